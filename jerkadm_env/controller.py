@@ -381,6 +381,12 @@ class JerkLimitedAdmittance:
         """j*_k, the jerk the linear proxy (24a) asked for in the last step, rad/s^3 (24b)."""
         return self._jstar.copy()
 
+    def state_view(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q_k, v_k, a_k, j_k, j*_k) of the last step without copies (rad, rad/s,
+        rad/s^2, rad/s^3, rad/s^3). For hot loops; do not modify them. Each
+        step replaces the arrays, so earlier views stay valid snapshots."""
+        return self._q1, self._v1, self._a1, self._jerk, self._jstar
+
     @property
     def feasible_interval(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of L_k in the last step, rad/s^3 (24k); +-inf for ``"linear"``."""
