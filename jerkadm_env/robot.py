@@ -131,6 +131,7 @@ POLE_BODY = "pole"
 POLE_GEOM = "pole_geom"
 HAND_BODY = "hand"
 HAND_TENDON = "hand_spring"
+HAND_GRIP_TENDONS = ("hand_grip_x", "hand_grip_y")
 
 #: Pose used by :func:`measure_pole_stiffness` (rad): an Experiment II-like
 #: posture with the tool pointing down, next to a vertical pole.
@@ -258,6 +259,8 @@ class URPlant:
         hand_body = self._find(mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
         self._hand_mocap = int(m.body_mocapid[hand_body]) if hand_body >= 0 else -1
         self._hand_tendon = self._find(mujoco.mjtObj.mjOBJ_TENDON, HAND_TENDON)
+        grips = [self._find(mujoco.mjtObj.mjOBJ_TENDON, name) for name in HAND_GRIP_TENDONS]
+        self._grip_tendons = np.array([g for g in grips if g >= 0], dtype=int)
 
         # --- parameters into the model ---
         self.servo_kp = _per_joint(DEFAULT_SERVO_KP if servo_kp is None else servo_kp, "servo_kp")
@@ -323,6 +326,8 @@ class URPlant:
         mujoco.mj_forward(m, d)
         if self._hand_mocap >= 0:
             d.mocap_pos[self._hand_mocap] = d.site_xpos[self._ee_site]
+            # the hand's grip points start on the tool's (relaxed grip springs)
+            mujoco.mju_mat2Quat(d.mocap_quat[self._hand_mocap], d.site_xmat[self._ee_site])
             mujoco.mj_forward(m, d)
         self._substep = 0
         self._tick = 0
@@ -603,6 +608,18 @@ class URPlant:
             raise ValueError("hand stiffness (N/m) and damping (N s/m) must be finite and >= 0")
         self.model.tendon_stiffness[self._hand_tendon] = k
         self.model.tendon_damping[self._hand_tendon] = d
+
+    def set_grip_stiffness(self, k: float, d: float) -> None:
+        """Stiffness k (N/m) and damping d (N s/m) of the two grip springs that
+        let the hand hold the tool's orientation (hand scene); each adds about
+        k (0.2 m)^2 Nm/rad of rotational stiffness (and k N/m of translational
+        stiffness). (0, 0): a point contact."""
+        if self._grip_tendons.size == 0:
+            raise RuntimeError("set_grip_stiffness needs the hand scene")
+        if not (math.isfinite(k) and math.isfinite(d) and k >= 0 and d >= 0):
+            raise ValueError("grip stiffness (N/m) and damping (N s/m) must be finite and >= 0")
+        self.model.tendon_stiffness[self._grip_tendons] = k
+        self.model.tendon_damping[self._grip_tendons] = d
 
     def hand_force(self) -> np.ndarray:
         """Force of the hand spring-damper on the ee (N, world), shape (3,)."""

@@ -21,6 +21,8 @@
     <geom name="floor" type="plane" size="1 1 0.01" rgba="0.9 0.9 0.9 1" contype="0" conaffinity="0"/>
     <body name="hand" mocap="true" pos="0 -0.3 0.3">
       <site name="hand_site" size="0.01" rgba="0.9 0.6 0.5 1" group="1"/>
+      <site name="hand_grip_x" pos="0.2 0 0" size="0.005" rgba="0.9 0.6 0.5 1" group="1"/>
+      <site name="hand_grip_y" pos="0 0.2 0" size="0.005" rgba="0.9 0.6 0.5 1" group="1"/>
       <geom name="hand_geom" type="sphere" size="0.03" rgba="0.9 0.7 0.6 0.4" contype="0" conaffinity="0"/>
     </body>
   </worldbody>
@@ -28,6 +30,19 @@
     <spatial name="hand_spring" stiffness="0" damping="0" springlength="0" width="0.003" rgba="0.9 0.5 0.3 1">
       <site site="hand_site"/>
       <site site="ee"/>
+    </spatial>
+    <!-- The grip: two more springs between points 0.2 m off the ee on the hand and on
+         the tool. With them the hand also holds the tool's orientation (rotational
+         stiffness about each axis ~ k (0.2 m)^2 per spring, Nm/rad, while adding only
+         k per spring to the translational stiffness); 0 by default
+         (a point push, as in Experiment I). -->
+    <spatial name="hand_grip_x" stiffness="0" damping="0" springlength="0" width="0.002" rgba="0.9 0.5 0.3 1">
+      <site site="hand_grip_x"/>
+      <site site="grip_x"/>
+    </spatial>
+    <spatial name="hand_grip_y" stiffness="0" damping="0" springlength="0" width="0.002" rgba="0.9 0.5 0.3 1">
+      <site site="hand_grip_y"/>
+      <site site="grip_y"/>
     </spatial>
   </tendon>
 </mujoco>

@@ -126,6 +126,10 @@
                         material="steel" contype="2" conaffinity="2" condim="3" friction="0.3 0.005 0.0001"/>
                   <site name="flange" pos="0 0 0"/>
                   <site name="ee" pos="0 0 0.075"/>
+                  <!-- grip points: with the hand's grip_x/grip_y sites (scene_hand.xml) they
+                       let a grasping hand hold the tool's orientation -->
+                  <site name="grip_x" pos="0.2 0 0.075"/>
+                  <site name="grip_y" pos="0 0.2 0.075"/>
                 </body>
               </body>
             </body>

@@ -1,0 +1,218 @@
+"""One 2 ms control tick of the admittance loop, and runs of many ticks.
+
+A tick does, in order (ARCHITECTURE.md, "How data flows"):
+
+1. read the plant: q_s (getActualQ), v_s (getActualQd), c (getActualCurrent),
+   v_r (getTargetQd);
+2. estimate the force f = dzn(-k_c c + f_g(q_s)) (eq. (34), :mod:`sensing`);
+3. step the controller: q_k (eq. (24), :mod:`controller`);
+4. v = (q_k - q_{k-1}) / T (the controller's velocity);
+5. plant.speedJ(v, A*); joints outside the controlled set get 0 and are held
+   by the robot's servo;
+6. advance the physics by T (on a real robot: wait for the next RTDE cycle).
+
+The loop talks to the plant only through :class:`URInterface`, shaped like
+ur_rtde's RTDEControlInterface/RTDEReceiveInterface, so that a backend
+driving a real UR3e can take the simulator's place unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+from .controller import JerkLimitedAdmittance
+from .sensing import ForceEstimator
+
+__all__ = ["URInterface", "AdmittanceLoop", "LoopLog", "SPEEDJ_ACCELERATION"]
+
+#: A*, the acceleration argument of speedJ used in the paper (Sec. 4.1), rad/s^2.
+SPEEDJ_ACCELERATION = 5.0
+
+
+class URInterface(Protocol):
+    """The calls of a UR e-series robot the loop uses (ur_rtde names and units)."""
+
+    def speedJ(self, qd: np.ndarray, acceleration: float = 0.5, time: float = 0.0) -> bool:
+        """Joint velocity command qd (rad/s) with acceleration limit (rad/s^2)."""
+
+    def getActualQ(self) -> np.ndarray:
+        """Measured joint angles, rad."""
+
+    def getActualQd(self) -> np.ndarray:
+        """Measured joint velocities, rad/s."""
+
+    def getActualCurrent(self) -> np.ndarray:
+        """Motor currents, A."""
+
+    def getTargetQd(self) -> np.ndarray:
+        """The controller's target velocity v_r, rad/s."""
+
+    def isProtectiveStopped(self) -> bool:
+        """Whether the robot is in a protective stop."""
+
+    def advance(self) -> None:
+        """Let one control period T pass (simulation: integrate the physics)."""
+
+
+#: Per-tick fields of a :class:`LoopLog`, with their shapes' last axis:
+#: "c" = controlled joints, "r" = all robot joints.
+LOG_FIELDS = {
+    "pd": "c",  # rad, desired position
+    "q_cmd": "c",  # rad, controller output q_k
+    "v_cmd": "c",  # rad/s, v_k (sent with speedJ)
+    "a_cmd": "c",  # rad/s^2, a_k
+    "j_cmd": "c",  # rad/s^3, j_k
+    "j_star": "c",  # rad/s^3, j*_k
+    "bound": "c",  # Bound code (int)
+    "f": "c",  # Nm, admittance input
+    "q": "r",  # rad, measured position
+    "qd": "r",  # rad/s, measured velocity
+    "target_qd": "r",  # rad/s, v_r
+    "tau_motor": "r",  # Nm, k_c c (f_hat_c)
+}
+
+
+@dataclasses.dataclass
+class LoopLog:
+    """Per-tick arrays of a run; each field has shape (ticks, n_joints).
+
+    ``ticks`` is the number of ticks actually run: fewer than asked for when
+    the run stopped (``stop_reason`` is then set).
+    """
+
+    arrays: dict[str, np.ndarray]
+    ticks: int
+    stop_reason: str | None = None
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self.arrays[name][: self.ticks]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+class AdmittanceLoop:
+    """The jerk-limited admittance loop on a UR-like plant.
+
+    Args:
+        plant: anything with the :class:`URInterface` calls.
+        controller: the admittance controller, with ``n_dof == len(joints)``.
+        estimator: the force estimate (34) over all robot joints.
+        joints: indices of the admittance-controlled joints.
+        n_joints: number of robot joints (6 for a UR).
+        speedj_acceleration: A*, rad/s^2.
+    """
+
+    def __init__(
+        self,
+        plant: URInterface,
+        controller: JerkLimitedAdmittance,
+        estimator: ForceEstimator,
+        joints: tuple[int, ...] | list[int] | np.ndarray,
+        *,
+        n_joints: int = 6,
+        speedj_acceleration: float = SPEEDJ_ACCELERATION,
+    ) -> None:
+        self.joints = np.asarray(joints, dtype=np.intp)
+        if controller.n_dof != len(self.joints):
+            raise ValueError(f"controller has {controller.n_dof} DOF but {len(self.joints)} joints are controlled")
+        if not (np.isfinite(speedj_acceleration) and speedj_acceleration > 0):
+            raise ValueError(f"speedj_acceleration must be positive, rad/s^2, got {speedj_acceleration!r}")
+        self.plant = plant
+        self.controller = controller
+        self.estimator = estimator
+        self.n_joints = int(n_joints)
+        self.speedj_acceleration = float(speedj_acceleration)
+        self._command = np.zeros(self.n_joints)  # rad/s, the full speedJ vector
+        self.stop_reason: str | None = None
+
+    def reset(self, pd0: np.ndarray | float | None = None) -> None:
+        """Put the controller at rest at the robot's measured position of the controlled joints."""
+        q = np.asarray(self.plant.getActualQ(), dtype=np.float64)[self.joints]
+        self.controller.reset(q, pd0)
+        self._command[:] = 0.0
+        self.stop_reason = None
+
+    def tick(self, pd: np.ndarray | float, fd: np.ndarray | float = 0.0, log: dict | None = None, k: int = 0) -> bool:
+        """Run one control tick; return False (and set ``stop_reason``) if the run must stop.
+
+        Args:
+            pd: desired position of the controlled joints, rad.
+            fd: desired force, Nm.
+            log: optional arrays (see ``LOG_FIELDS``) to write row ``k`` of.
+        """
+        plant = self.plant
+        q_s = plant.getActualQ()
+        current = plant.getActualCurrent()
+        if not (np.all(np.isfinite(q_s)) and np.all(np.isfinite(current))):
+            self.stop_reason = "diverged: non-finite robot readings"
+            return False
+        f_all, tau_motor = self.estimator.estimate(current, q_s)
+        f = f_all[self.joints]
+        try:
+            self.controller.step(f, pd, fd)
+        except ValueError as exc:
+            self.stop_reason = f"diverged: {exc}"
+            return False
+        q_k, v, a_k, j_k, j_star = self.controller.state_view()
+        self._command[self.joints] = v
+        if log is not None:
+            log["pd"][k] = pd
+            log["q_cmd"][k] = q_k
+            log["v_cmd"][k] = v
+            log["a_cmd"][k] = a_k
+            log["j_cmd"][k] = j_k
+            log["j_star"][k] = j_star
+            log["bound"][k] = self.controller.active_bound
+            log["f"][k] = f
+            log["q"][k] = q_s
+            log["qd"][k] = plant.getActualQd()
+            log["target_qd"][k] = plant.getTargetQd()
+            log["tau_motor"][k] = tau_motor
+        plant.speedJ(self._command, self.speedj_acceleration)
+        if plant.isProtectiveStopped():
+            self.stop_reason = f"protective stop: {getattr(plant, 'protective_stop_reason', '')}"
+            return False
+        plant.advance()
+        return True
+
+    def new_log(self, ticks: int) -> dict[str, np.ndarray]:
+        """Preallocated log arrays for ``ticks`` ticks."""
+        n_c = len(self.joints)
+        out = {}
+        for name, axis in LOG_FIELDS.items():
+            width = n_c if axis == "c" else self.n_joints
+            out[name] = np.zeros((ticks, width), dtype=np.int8 if name == "bound" else np.float64)
+        return out
+
+    def run(
+        self,
+        ticks: int,
+        pd: Callable[[int], np.ndarray | float] | np.ndarray | float,
+        fd: np.ndarray | float = 0.0,
+        before_tick: Callable[[int], None] | None = None,
+    ) -> LoopLog:
+        """Run ``ticks`` ticks and return their log.
+
+        Args:
+            ticks: number of control ticks.
+            pd: desired position, rad: a constant, an array (ticks, n_c), or a
+                callable tick -> pd.
+            fd: desired force, Nm.
+            before_tick: called with the tick index before each tick (for
+                example, to move a simulated hand).
+        """
+        log = self.new_log(ticks)
+        pd_at = pd if callable(pd) else (lambda k, arr=np.asarray(pd): arr[k] if arr.ndim == 2 else arr)
+        done = 0
+        for k in range(ticks):
+            if before_tick is not None:
+                before_tick(k)
+            if not self.tick(pd_at(k), fd, log, k):
+                break
+            done += 1
+        return LoopLog(log, done, self.stop_reason)
