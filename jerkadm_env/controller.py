@@ -395,19 +395,27 @@ class JerkLimitedAdmittance:
     @property
     def active_bound(self) -> np.ndarray:
         """Per-joint :class:`Bound` code (int8) of the bound that clipped j*_k in the last step."""
-        code = np.zeros(self.shape, dtype=np.int8)
         if self._bounds is None:
-            return code
-        vb, vt, ab, at, jb, jt = self._bounds
-        lower = self._jstar < self._lo
-        upper = self._jstar > self._hi
-        # The binding bound is the one equal to the clipped value. Where
-        # several are equal, the later entry wins: acceleration over
-        # velocity over jerk (the priority of the empty-set rule).
-        for lo_b, hi_b, level in ((jb, jt, 3), (vb, vt, 1), (ab, at, 2)):
-            code = np.where(lower & (self._jerk == lo_b), np.int8(-level), code)
-            code = np.where(upper & (self._jerk == hi_b), np.int8(level), code)
-        return code
+            return np.zeros(self.shape, dtype=np.int8)
+        return _bound_codes(self._jstar, self._jerk, self._bounds)
+
+    def classify_bounds(
+        self, v_prev: np.ndarray, a_prev: np.ndarray, jstar: np.ndarray, jerk: np.ndarray
+    ) -> np.ndarray:
+        """:class:`Bound` codes (int8) for recorded steps, vectorised over leading axes.
+
+        Args:
+            v_prev, a_prev: v_{k-1} (rad/s) and a_{k-1} (rad/s^2) before each step.
+            jstar, jerk: j*_k and j_k of each step, rad/s^3.
+
+        All arrays broadcast against the controller's state shape, e.g.
+        ``(ticks, n_dof)`` for a log of an unbatched controller. Uses the
+        current limiter parameters. Steps taken by the empty-L_k rule report
+        the bound they ended on where it equals one of (24e)-(24j).
+        """
+        if self.variant == "linear":
+            return np.zeros(np.shape(jstar), dtype=np.int8)
+        return _bound_codes(jstar, jerk, self._interval_bounds(v_prev, a_prev))
 
     # ------------------------------------------------------------------- step
     def step(self, f: ArrayLike, pd: ArrayLike, fd: ArrayLike = 0.0) -> np.ndarray:
@@ -457,10 +465,10 @@ class JerkLimitedAdmittance:
         self.steps += 1
         return q
 
-    def _project(
-        self, jstar: np.ndarray, a1: np.ndarray, v1: np.ndarray, base_a: np.ndarray
-    ) -> np.ndarray:
-        """(24e)-(24l): project j* onto L_k, with the documented rule when L_k is empty."""
+    def _interval_bounds(self, v1: np.ndarray, a1: np.ndarray, base_a: np.ndarray | None = None):
+        """(24e)-(24j): the bounds (Vb, Vt, Ab, At, Jb, Jt) of L_k from v_{k-1}, a_{k-1}, rad/s^3."""
+        if base_a is None:
+            base_a = a1 * self._neg_inv_t
         base_v = self._k_vv * v1
         base_v += self._k_va * a1
         vb = base_v - self._v_off
@@ -477,6 +485,13 @@ class JerkLimitedAdmittance:
             np.minimum(jt, self._J, out=jt)
         else:
             jb, jt = self._neg_J, self._J
+        return vb, vt, ab, at, jb, jt
+
+    def _project(
+        self, jstar: np.ndarray, a1: np.ndarray, v1: np.ndarray, base_a: np.ndarray
+    ) -> np.ndarray:
+        """(24k)-(24l): project j* onto L_k, with the documented rule when L_k is empty."""
+        bounds = vb, vt, ab, at, jb, jt = self._interval_bounds(v1, a1, base_a)
         lo = np.maximum(vb, ab)
         np.maximum(lo, jb, out=lo)
         hi = np.minimum(vt, at)
@@ -486,10 +501,25 @@ class JerkLimitedAdmittance:
             self.empty_set_count += int(np.count_nonzero(empty))
             lo, hi = _intersect_by_priority(((ab, at), (vb, vt), (jb, jt)))
         self._lo, self._hi = lo, hi
-        self._bounds = (vb, vt, ab, at, jb, jt)
+        self._bounds = bounds
         j = np.maximum(jstar, lo)
         np.minimum(j, hi, out=j)
         return j
+
+
+def _bound_codes(jstar: np.ndarray, jerk: np.ndarray, bounds: tuple[np.ndarray, ...]) -> np.ndarray:
+    """Bound codes from j*, the applied j and the six bounds of (24e)-(24j)."""
+    vb, vt, ab, at, jb, jt = bounds
+    clipped_down = jstar > jerk  # an upper bound was active
+    clipped_up = jstar < jerk  # a lower bound was active
+    code = np.zeros(np.broadcast_shapes(np.shape(jstar), np.shape(vb)), dtype=np.int8)
+    # The binding bound is the one equal to the applied jerk. Where several
+    # are equal, the later entry wins: acceleration over velocity over jerk
+    # (the priority of the empty-set rule).
+    for lo_b, hi_b, level in ((jb, jt, 3), (vb, vt, 1), (ab, at, 2)):
+        code[clipped_up & (jerk == lo_b)] = -level
+        code[clipped_down & (jerk == hi_b)] = level
+    return code
 
 
 def _check_broadcast(what: str, values: dict[str, np.ndarray], shape: tuple[int, ...]) -> None:

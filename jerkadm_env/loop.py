@@ -167,7 +167,6 @@ class AdmittanceLoop:
             log["a_cmd"][k] = a_k
             log["j_cmd"][k] = j_k
             log["j_star"][k] = j_star
-            log["bound"][k] = self.controller.active_bound
             log["f"][k] = f
             log["q"][k] = q_s
             log["qd"][k] = plant.getActualQd()
@@ -208,6 +207,7 @@ class AdmittanceLoop:
         """
         log = self.new_log(ticks)
         pd_at = pd if callable(pd) else (lambda k, arr=np.asarray(pd): arr[k] if arr.ndim == 2 else arr)
+        _, v0, a0, _, _ = self.controller.state_view()
         done = 0
         for k in range(ticks):
             if before_tick is not None:
@@ -215,4 +215,17 @@ class AdmittanceLoop:
             if not self.tick(pd_at(k), fd, log, k):
                 break
             done += 1
+        self.classify_bounds(log, v0, a0, done)
         return LoopLog(log, done, self.stop_reason)
+
+    def classify_bounds(self, log: dict[str, np.ndarray], v0: np.ndarray, a0: np.ndarray, ticks: int) -> None:
+        """Fill ``log["bound"]`` for the first ``ticks`` rows, vectorised over the
+        window (cheaper than classifying at every tick). v0, a0: the controller's
+        v (rad/s) and a (rad/s^2) before the window's first tick."""
+        if ticks == 0:
+            return
+        v_prev = np.concatenate([v0[None], log["v_cmd"][: ticks - 1]])
+        a_prev = np.concatenate([a0[None], log["a_cmd"][: ticks - 1]])
+        log["bound"][:ticks] = self.controller.classify_bounds(
+            v_prev, a_prev, log["j_star"][:ticks], log["j_cmd"][:ticks]
+        )

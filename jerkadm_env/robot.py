@@ -552,10 +552,10 @@ class URPlant:
         d = self.data
         if self._pole_geom < 0 or d.ncon == 0:
             return []
-        g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
-        ee, pole = self._ee_geom, self._pole_geom
-        hit = ((g1 == ee) & (g2 == pole)) | ((g1 == pole) & (g2 == ee))
-        return [int(i) for i in np.flatnonzero(hit)]
+        pair = {self._ee_geom, self._pole_geom}
+        contact = d.contact
+        # a Python loop: scenes have one or two contacts, fewer than numpy's overhead
+        return [i for i in range(d.ncon) if {int(contact.geom1[i]), int(contact.geom2[i])} == pair]
 
     def gravity_torque(self, q) -> np.ndarray:
         """Motor torque (Nm) that holds the arm still at ``q`` (rad) against

@@ -22,10 +22,13 @@ import numpy as np
 
 __all__ = ["ForceEstimator", "deadzone"]
 
+#: Current-noise samples drawn from the generator at once (readings).
+NOISE_BLOCK = 1024
+
 
 def deadzone(x: np.ndarray, width: np.ndarray) -> np.ndarray:
     """dzn_[-F, F](x) of eq. (2): x - proj_[-F, F](x) (same units as x)."""
-    return x - np.clip(x, -width, width)
+    return x - np.minimum(np.maximum(x, -width), width)
 
 
 class ForceEstimator:
@@ -72,12 +75,25 @@ class ForceEstimator:
         self.gravity = gravity
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._noisy = bool(np.any(self.current_noise_std > 0))
+        self._noise = np.zeros((0, n))
+        self._scaled = bool(np.any(self.gravity_scale != 1.0))
+        self._noise_next = 0
 
     def measured_current(self, current: np.ndarray) -> np.ndarray:
-        """The current as read, with the configured noise added, A."""
+        """The current as read, with the configured noise added, A.
+
+        The noise is drawn from ``rng`` in blocks of ``NOISE_BLOCK`` readings
+        (the same sequence as one draw per reading, and cheaper per tick).
+        """
         if not self._noisy:
             return np.asarray(current, dtype=np.float64)
-        return current + self.current_noise_std * self.rng.standard_normal(current.shape)
+        if self._noise_next >= len(self._noise):
+            self._noise = self.rng.standard_normal((NOISE_BLOCK, self.current_noise_std.shape[0]))
+            self._noise *= self.current_noise_std
+            self._noise_next = 0
+        noise = self._noise[self._noise_next]
+        self._noise_next += 1
+        return current + noise
 
     def estimate(self, current: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (f, f_hat_c): the admittance input f (Nm) and the motor torque estimate k_c c (Nm).
@@ -87,5 +103,8 @@ class ForceEstimator:
             q: measured joint angles q_s, rad (getActualQ).
         """
         tau_motor = self.torque_constants * self.measured_current(current)  # (34a)
-        raw = self.gravity_scale * self.gravity(q) - tau_motor
+        raw = self.gravity(q)
+        if self._scaled:
+            raw = raw * self.gravity_scale
+        raw -= tau_motor
         return deadzone(raw, self.deadzone), tau_motor  # (34b)
