@@ -37,11 +37,19 @@ from typing import Any
 import numpy as np
 
 from .controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
-from .loop import SPEEDJ_ACCELERATION, AdmittanceLoop
+from .loop import SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
 from .robot import CONTROL_PERIOD, URPlant
 from .sensing import ForceEstimator
 
-__all__ = ["EXPERIMENTS", "ExperimentConfig", "Trace", "run_experiment", "experiment_config", "HOME_POSE"]
+__all__ = [
+    "EXPERIMENTS",
+    "Experiment",
+    "ExperimentConfig",
+    "Trace",
+    "run_experiment",
+    "experiment_config",
+    "HOME_POSE",
+]
 
 #: Pose of all experiments (rad; joint 0 replaced by pd0 in exp2): upper arm
 #: raised, forearm level, tool pointing radially outwards. A force on the tool
@@ -110,7 +118,7 @@ class ExperimentConfig:
     pd_rate: float = EXP2_PD_RATE  # rad/s
     ramp_start: float = EXP2_RAMP_START  # s
     contact_offset: float = EXP2_CONTACT_OFFSET  # rad
-    pole_solref: tuple[float, float] | None = None  # MuJoCo solref of the pole geom (None: the scene's)
+    pole_stiffness_scale: float = 1.0  # contact stiffness / the scene's 5e4 N/m (damping ratio kept)
     # exp3: the circle
     circle_radius: float = 0.08  # m
     circle_period: float = 4.0  # s
@@ -237,134 +245,172 @@ def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
     return foot
 
 
-def _build(cfg: ExperimentConfig, variant: str, seed: int) -> tuple[URPlant, AdmittanceLoop]:
-    scene = "pole" if cfg.name == "exp2" else "hand"
-    plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
-    n_c = len(cfg.joints)
-    deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
-    estimator = ForceEstimator(
-        plant.torque_constants,
-        deadzone,
-        plant.gravity_torque,
-        current_noise_std=cfg.current_noise_std,
-        gravity_scale=cfg.gravity_scale,
-        rng=np.random.default_rng(seed),
-    )
-    ctrl = JerkLimitedAdmittance(cfg.admittance(), cfg.limiter(), plant.control_period, n_dof=n_c, variant=variant)
-    loop = AdmittanceLoop(plant, ctrl, estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
-    return plant, loop
+POLE_PAIR = "tool_pole"
+
+
+class Experiment:
+    """One run of an experiment that can be advanced window by window.
+
+    ``run_experiment`` runs it to the end; the tuning environment runs it in
+    windows of ``ticks_per_step`` ticks and changes the limiter between them.
+
+    Args:
+        cfg: the experiment configuration (see :func:`experiment_config`).
+        variant: controller variant.
+        seed: seed of the current noise.
+        limiter: initial limiter parameters (default: those in ``cfg``).
+    """
+
+    def __init__(self, cfg: ExperimentConfig, variant: str, seed: int = 0, limiter: LimiterParams | None = None):
+        self.cfg, self.variant, self.seed = cfg, variant, seed
+        scene = "pole" if cfg.name == "exp2" else "hand"
+        plant = self.plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
+        estimator = ForceEstimator(
+            plant.torque_constants,
+            deadzone,
+            plant.gravity_torque,
+            current_noise_std=cfg.current_noise_std,
+            gravity_scale=cfg.gravity_scale,
+            rng=np.random.default_rng(seed),
+        )
+        ctrl = JerkLimitedAdmittance(
+            cfg.admittance(), limiter or cfg.limiter(), plant.control_period, n_dof=len(cfg.joints), variant=variant
+        )
+        self.controller = ctrl
+        self.loop = AdmittanceLoop(plant, ctrl, estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
+        self.T = plant.control_period
+        self.ticks = int(round(cfg.duration / self.T))
+        self.k = 0  # ticks run so far
+        self.phase = np.empty(self.ticks, dtype=object)
+        self.contact = np.zeros(self.ticks, dtype=bool)
+        self.hand_force = np.zeros((self.ticks, 3))
+        q0 = np.asarray(cfg.q0, dtype=float)
+        self._joints = list(cfg.joints)
+        if cfg.name == "exp2":
+            self._setup_pole(q0)
+        else:
+            plant.reset(q0)
+            self.loop.reset(pd0=q0[self._joints])
+            self._pd_fixed = q0[self._joints]
+            self._hand_origin = plant.ee_position()
+            if cfg.name == "exp3":
+                plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
+                plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
+        self._touched = False
+
+    # ------------------------------------------------------------ setup
+    def _setup_pole(self, q0: np.ndarray) -> None:
+        cfg, plant = self.cfg, self.plant
+        import mujoco
+
+        pid = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_PAIR, POLE_PAIR)
+        scale = cfg.pole_stiffness_scale
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"pole_stiffness_scale must be positive, got {scale!r}")
+        # direct solref (-k, -b): K in N/m is proportional to k; b ~ sqrt(k) keeps the damping ratio
+        plant.model.pair_solref[pid, 0] *= scale
+        plant.model.pair_solref[pid, 1] *= math.sqrt(scale)
+        q_contact = q0.copy()
+        q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
+        place_pole_for_contact(plant, q_contact)
+        plant.reset(q0)
+        self.loop.reset(pd0=cfg.pd0)
+
+    # ------------------------------------------------------------ per tick
+    def pd_at(self, k: int):
+        """Desired position of the controlled joints at tick k, rad."""
+        cfg = self.cfg
+        if cfg.name == "exp2":
+            return cfg.pd0 + cfg.pd_rate * max(k * self.T - cfg.ramp_start, 0.0)
+        return self._pd_fixed
+
+    def before_tick(self, k: int) -> None:
+        """Move the hand (or read the contact) before tick k; label its phase."""
+        cfg, plant, t = self.cfg, self.plant, k * self.T
+        if cfg.name == "exp2":
+            self.contact[k] = touching = plant.ee_contact()
+            self._touched = self._touched or touching
+            self.phase[k] = "contact" if self._touched else "approach"
+            return
+        if cfg.name == "exp1":
+            if t < cfg.t_push:
+                self.phase[k] = "rest"
+                plant.set_hand_stiffness(0.0, 0.0)
+                plant.set_hand_target(plant.ee_position())
+            elif t < cfg.t_grasp:
+                if k == 0 or self.phase[k - 1] != "A":  # the hand arrives at the ee
+                    self._hand_origin = plant.ee_position()
+                self.phase[k] = "A"
+                s = _min_jerk((t - cfg.t_push) / cfg.push_time)
+                plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
+                plant.set_hand_target(_rotate_z(self._hand_origin, cfg.push_angle * float(s)))
+            elif t < cfg.t_release:
+                if k == 0 or self.phase[k - 1] != "B":
+                    # The hand grips the ee where it is and keeps pushing as
+                    # hard as it did: the stiffer spring is pre-stretched so
+                    # that the force stays continuous.
+                    plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
+                self.phase[k] = "B"
+                plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
+            else:
+                self.phase[k] = "release"
+                plant.set_hand_stiffness(0.0, 0.0)
+        else:  # exp3: angle with the angular speed ramped in smoothly over circle_ramp
+            omega = 2.0 * math.pi / cfg.circle_period
+            if t < cfg.circle_ramp:
+                angle = omega * t * t / (2.0 * cfg.circle_ramp)
+            else:
+                angle = omega * (t - cfg.circle_ramp / 2.0)
+            self.phase[k] = "circle"
+            center = self._hand_origin - np.array([cfg.circle_radius, 0.0, 0.0])
+            plant.set_hand_target(center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0]))
+        self.hand_force[k] = plant.hand_force()
+
+    # ------------------------------------------------------------ running
+    @property
+    def done(self) -> bool:
+        """True once all ticks have run or the run stopped."""
+        return self.k >= self.ticks or self.loop.stop_reason is not None
+
+    def run(self, ticks: int | None = None) -> LoopLog:
+        """Run the next ``ticks`` ticks (default: to the end); return their log."""
+        k0 = self.k
+        n = self.ticks - k0 if ticks is None else min(int(ticks), self.ticks - k0)
+        log = self.loop.run(n, lambda k: self.pd_at(k0 + k), before_tick=lambda k: self.before_tick(k0 + k))
+        self.k += log.ticks
+        return log
+
+    def trace(self, log: LoopLog) -> Trace:
+        """The :class:`Trace` of a log that covers the run from tick 0."""
+        n = log.ticks
+        return Trace(
+            name=self.cfg.name,
+            variant=self.variant,
+            seed=self.seed,
+            config=self.cfg,
+            t=np.arange(n) * self.T,
+            pd=log.pd,
+            q_cmd=log.q_cmd,
+            v_cmd=log.v_cmd,
+            a_cmd=log.a_cmd,
+            j_cmd=log.j_cmd,
+            j_star=log.j_star,
+            bound=log.bound,
+            f=log.f,
+            q=log.q,
+            qd=log.qd,
+            target_qd=log.target_qd,
+            tau_motor=log.tau_motor,
+            contact=self.contact[:n].copy(),
+            phase=self.phase[:n].astype(str),
+            stop_reason=log.stop_reason,
+            hand_force=self.hand_force[:n].copy() if self.cfg.name != "exp2" else None,
+        )
 
 
 def run_experiment(name: str, variant: str, seed: int = 0, **overrides: Any) -> Trace:
     """Run experiment ``name`` ("exp1", "exp2", "exp3") with ``variant``
     ("proposed", "simple", "linear"); see the module doc and :class:`Trace`."""
-    cfg = experiment_config(name, **overrides)
-    plant, loop = _build(cfg, variant, seed)
-    T = plant.control_period
-    ticks = int(round(cfg.duration / T))
-    q0 = np.asarray(cfg.q0, dtype=float)
-    phase = np.empty(ticks, dtype=object)
-    contact = np.zeros(ticks, dtype=bool)
-    hand_force = np.zeros((ticks, 3))
-
-    if cfg.name == "exp2":
-        if cfg.pole_solref is not None:
-            import mujoco
-
-            gid = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_GEOM, "pole_geom")
-            plant.model.geom_solref[gid] = cfg.pole_solref
-        q_contact = q0.copy()
-        q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
-        place_pole_for_contact(plant, q_contact)
-        plant.reset(q0)
-        loop.reset(pd0=cfg.pd0)
-        touched = [False]
-
-        def pd_at(k: int) -> float:
-            return cfg.pd0 + cfg.pd_rate * max(k * T - cfg.ramp_start, 0.0)
-
-        def before(k: int) -> None:
-            contact[k] = plant.ee_contact()
-            touched[0] = touched[0] or contact[k]
-            phase[k] = "contact" if touched[0] else "approach"
-
-    else:
-        plant.reset(q0)
-        loop.reset(pd0=q0[list(cfg.joints)])
-        ee0 = plant.ee_position()
-        pd_fixed = q0[list(cfg.joints)]
-
-        def pd_at(k: int) -> np.ndarray:
-            return pd_fixed
-
-        if cfg.name == "exp1":
-            state = {"frozen": None}
-
-            def before(k: int) -> None:
-                t = k * T
-                if t < cfg.t_push:
-                    phase[k] = "rest"
-                    plant.set_hand_stiffness(0.0, 0.0)
-                    plant.set_hand_target(plant.ee_position())
-                elif t < cfg.t_grasp:
-                    if phase[k - 1] != "A":  # the hand arrives at the ee
-                        state["origin"] = plant.ee_position()
-                    phase[k] = "A"
-                    s = _min_jerk((t - cfg.t_push) / cfg.push_time)
-                    plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
-                    plant.set_hand_target(_rotate_z(state["origin"], cfg.push_angle * float(s)))
-                elif t < cfg.t_release:
-                    if phase[k - 1] != "B":
-                        # The hand grips the ee where it is and keeps pushing as
-                        # hard as it did: the stiffer spring is pre-stretched so
-                        # that the force stays continuous.
-                        plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
-                    phase[k] = "B"
-                    plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
-                else:
-                    phase[k] = "release"
-                    plant.set_hand_stiffness(0.0, 0.0)
-                hand_force[k] = plant.hand_force()
-
-        else:  # exp3
-            omega = 2.0 * math.pi / cfg.circle_period
-            center = ee0 - np.array([cfg.circle_radius, 0.0, 0.0])
-            plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
-            plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
-
-            def before(k: int) -> None:
-                t = k * T
-                # angle with the angular speed ramped in smoothly over circle_ramp
-                if t < cfg.circle_ramp:
-                    angle = omega * t * t / (2.0 * cfg.circle_ramp)
-                else:
-                    angle = omega * (t - cfg.circle_ramp / 2.0)
-                phase[k] = "circle"
-                plant.set_hand_target(center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0]))
-                hand_force[k] = plant.hand_force()
-
-    log = loop.run(ticks, pd_at, before_tick=before)
-    n = log.ticks
-    return Trace(
-        name=cfg.name,
-        variant=variant,
-        seed=seed,
-        config=cfg,
-        t=np.arange(n) * T,
-        pd=log.pd,
-        q_cmd=log.q_cmd,
-        v_cmd=log.v_cmd,
-        a_cmd=log.a_cmd,
-        j_cmd=log.j_cmd,
-        j_star=log.j_star,
-        bound=log.bound,
-        f=log.f,
-        q=log.q,
-        qd=log.qd,
-        target_qd=log.target_qd,
-        tau_motor=log.tau_motor,
-        contact=contact[:n],
-        phase=phase[:n].astype(str),
-        stop_reason=log.stop_reason,
-        hand_force=hand_force[:n] if cfg.name != "exp2" else None,
-    )
+    exp = Experiment(experiment_config(name, **overrides), variant, seed)
+    return exp.trace(exp.run())
