@@ -11,3 +11,7 @@ The library is layered; each module knows only the ones below it:
 """
 
 __version__ = "0.1.0"
+
+from .envs import register_envs as _register_envs
+
+_register_envs()

@@ -316,7 +316,14 @@ class JerkLimitedAdmittance:
         self._neg_Jy = -self._Jy
         self.limiter = limiter
 
-    def reset(self, q0: ArrayLike, pd0: ArrayLike | None = None) -> None:
+    def reset(
+        self,
+        q0: ArrayLike,
+        pd0: ArrayLike | None = None,
+        *,
+        v0: ArrayLike | None = None,
+        a0: ArrayLike | None = None,
+    ) -> None:
         """Put the controller at rest at ``q0`` (rad): q_{k-1} = q_{k-2} = q_{k-3} = q0.
 
         Args:
@@ -324,20 +331,23 @@ class JerkLimitedAdmittance:
                 Its shape (broadcast with ``(n_dof,)``) fixes the batch shape.
             pd0: the desired-position history p_{d,k-1} = p_{d,k-2}, rad
                 (default q0).
+            v0, a0: start in motion instead, with v_{k-1} = v0 (rad/s) and
+                a_{k-1} = a0 (rad/s^2) (default 0: at rest).
         """
         q0 = np.asarray(q0, dtype=np.float64)
         shape = np.broadcast_shapes(q0.shape, (self.n_dof,))
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
-        if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(pd0))):
-            raise ValueError("reset: q0 and pd0 must be finite")
+        v_start = np.zeros(shape) if v0 is None else np.array(np.broadcast_to(v0, shape), dtype=np.float64)
+        a_start = np.zeros(shape) if a0 is None else np.array(np.broadcast_to(a0, shape), dtype=np.float64)
+        if not all(np.all(np.isfinite(x)) for x in (q0, pd0, v_start, a_start)):
+            raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
         adm = self.admittance
         _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
         limiter = getattr(self, "limiter", None)
         if limiter is not None:
             _check_broadcast("limiter", limiter.as_dict(), shape)
         self._q1 = np.array(np.broadcast_to(q0, shape))  # q_{k-1}, rad
-        self._v1 = np.zeros(shape)  # v_{k-1}, rad/s
-        self._a1 = np.zeros(shape)  # a_{k-1}, rad/s^2
+        self._v1, self._a1 = v_start, a_start
         self._pd1 = np.array(np.broadcast_to(pd0, shape))  # p_{d,k-1}, rad
         self._k_dpd1_x_prev = np.zeros(shape)  # -c2 (pd_{k-1} - pd_{k-2}) / T^3, rad/s^3
         self._jerk = np.zeros(shape)

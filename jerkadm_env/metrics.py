@@ -20,6 +20,7 @@ import numpy as np
 __all__ = [
     "VIBRATION_CUTOFF_HZ",
     "band_rms",
+    "detrend_linear",
     "contact_losses",
     "spectral_centroid",
 ]
@@ -30,7 +31,25 @@ VIBRATION_CUTOFF_HZ = 10.0
 CONTACT_DEBOUNCE_TICKS = 2
 
 
-def band_rms(x: np.ndarray, dt: float, f_lo: float = VIBRATION_CUTOFF_HZ, f_hi: float | None = None) -> np.ndarray:
+def detrend_linear(x: np.ndarray) -> np.ndarray:
+    """``x`` minus its least-squares straight line along axis 0."""
+    x = np.asarray(x, dtype=np.float64)
+    n = x.shape[0]
+    t = np.arange(n, dtype=np.float64) - (n - 1) / 2.0
+    t = t[(...,) + (None,) * (x.ndim - 1)]
+    mean = x.mean(axis=0)
+    slope = (t * (x - mean)).sum(axis=0) / max(float((t * t).sum()), 1e-300)
+    return x - mean - slope * t
+
+
+def band_rms(
+    x: np.ndarray,
+    dt: float,
+    f_lo: float = VIBRATION_CUTOFF_HZ,
+    f_hi: float | None = None,
+    *,
+    detrend: str = "mean",
+) -> np.ndarray:
     """RMS of the part of ``x`` whose frequency lies in [f_lo, f_hi] Hz.
 
     Args:
@@ -38,6 +57,9 @@ def band_rms(x: np.ndarray, dt: float, f_lo: float = VIBRATION_CUTOFF_HZ, f_hi: 
         dt: sample period, s.
         f_lo: lower band edge, Hz.
         f_hi: upper band edge, Hz (default: Nyquist).
+        detrend: "mean" removes the mean; "linear" also a straight-line
+            trend, so that a slow ramp inside a short window (shorter than
+            1/f_lo) is not counted as vibration.
 
     Returns:
         The band RMS per trailing index, in the unit of ``x``; 0 for fewer
@@ -47,7 +69,13 @@ def band_rms(x: np.ndarray, dt: float, f_lo: float = VIBRATION_CUTOFF_HZ, f_hi: 
     n = x.shape[0]
     if n < 2:
         return np.zeros(x.shape[1:])
-    spec = np.fft.rfft(x - x.mean(axis=0), axis=0)
+    if detrend == "linear":
+        x = detrend_linear(x)
+    elif detrend == "mean":
+        x = x - x.mean(axis=0)
+    else:
+        raise ValueError(f"detrend must be 'mean' or 'linear', got {detrend!r}")
+    spec = np.fft.rfft(x, axis=0)
     freqs = np.fft.rfftfreq(n, dt)
     hi = np.inf if f_hi is None else f_hi
     band = (freqs >= f_lo) & (freqs <= hi)

@@ -1,0 +1,35 @@
+"""Test session setup: pick a working offscreen OpenGL backend, or none.
+
+MuJoCo reads MUJOCO_GL when it is first imported, and importing it with a
+backend whose library is missing fails outright. So before any test imports
+mujoco, probe the backends in subprocesses: keep MUJOCO_GL if it works, else
+use the first of egl, osmesa that does, else unset it (render tests skip).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+_PROBE = "import mujoco; mujoco.Renderer(mujoco.MjModel.from_xml_string('<mujoco/>'), 8, 8).close()"
+
+
+def _works(backend: str) -> bool:
+    env = {**os.environ, "MUJOCO_GL": backend}
+    try:
+        return subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, timeout=60).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
+def _choose_gl_backend() -> None:
+    wanted = os.environ.get("MUJOCO_GL")
+    for backend in ([wanted] if wanted else []) + ["egl", "osmesa"]:
+        if _works(backend):
+            os.environ["MUJOCO_GL"] = backend
+            return
+    os.environ.pop("MUJOCO_GL", None)
+
+
+_choose_gl_backend()
