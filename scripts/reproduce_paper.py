@@ -5,7 +5,7 @@
 
 import sys
 
-from jerkadm_env.cli import main
+from agents.cli import main
 
 if __name__ == "__main__":
     sys.exit(main(["reproduce", *sys.argv[1:]]))

@@ -1,6 +1,6 @@
 """The command line runs and the demo shows the limits acting."""
 
-from jerkadm_env import cli
+from agents import cli
 from jerkadm_env.controller import LimiterParams
 
 

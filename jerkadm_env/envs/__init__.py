@@ -1,8 +1,9 @@
 """Gymnasium environments of jerkadm (registered on ``import jerkadm_env``)."""
 
 from .tuning_env import EVAL_SEEDS, SCENARIOS, TRAIN_SEED_LIMIT, JerkAdmittanceTuningEnv
+from .wrappers import SeedSequenceReset
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "TRAIN_SEED_LIMIT", "ENV_IDS"]
+__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "TRAIN_SEED_LIMIT", "ENV_IDS", "SeedSequenceReset"]
 
 #: Registered ids -> (scenario, episode length in env steps of 0.1 s, default kwargs).
 ENV_IDS = {

@@ -177,6 +177,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             randomisation (e.g. ``{"deadtime": 0.008}``).
         deadtime: shorthand for ``overrides["deadtime"]`` (s), disabling the
             deadtime randomisation.
+        record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
         render_mode: None, "rgb_array" or "human".
         width, height: rgb_array size in pixels.
     """
@@ -200,6 +201,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         episode_seconds: float | None = None,
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,
+        record_trace: bool = False,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -230,6 +232,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self.overrides["deadtime"] = float(deadtime)
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
+        self.record_trace = bool(record_trace)
+        self._logs: list = []
 
         groups = N_JOINTS if self.per_joint else 1
         self.action_space = spaces.Box(-1.0, 1.0, (5 * groups,), dtype=np.float32)
@@ -352,6 +356,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._mask = np.zeros(N_JOINTS)
         self._mask[list(cfg.joints)] = 1.0
         self._ideal = JerkLimitedAdmittance(cfg.admittance(), cfg.limiter(), CONTROL_PERIOD, n_dof=n_c, variant="linear")
+        self._logs = []
         self._tau_hist = np.zeros((0, n_c))
         self._acc_hist = np.zeros((0, n_c))
         if self._renderer is not None:
@@ -393,6 +398,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         q_cmd0, v0, a0 = q_cmd0.copy(), v0.copy(), a0.copy()
         pd_prev = np.asarray(exp.pd_at(max(exp.k - 1, 0)), dtype=np.float64)
         log = exp.run(self.ticks_per_step)
+        if self.record_trace:
+            self._logs.append(log)
         metrics = self._window_metrics(log, q_cmd0, v0, a0, pd_prev)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
@@ -489,6 +496,18 @@ class JerkAdmittanceTuningEnv(gym.Env):
             "P": float(np.mean(self.limiter.P)),
             "H": float(np.mean(self.limiter.H)),
         }
+
+    def episode_trace(self):
+        """The episode so far as a :class:`jerkadm_env.scenarios.Trace` (needs ``record_trace=True``)."""
+        if not self.record_trace:
+            raise RuntimeError("construct the env with record_trace=True to keep the episode's log")
+        from ..loop import LoopLog
+
+        logs = self._logs
+        ticks = sum(lg.ticks for lg in logs)
+        arrays = {key: np.concatenate([lg.arrays[key][: lg.ticks] for lg in logs]) for key in logs[0].arrays} if logs else {}
+        stop = logs[-1].stop_reason if logs else None
+        return self._exp.trace(LoopLog(arrays, ticks, stop)) if logs else None
 
     # ------------------------------------------------------------ rendering
     def render(self):

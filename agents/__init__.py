@@ -1,0 +1,1 @@
+"""Training, baselines and evaluation for jerkadm's tuning envs (stable-baselines3, Optuna)."""

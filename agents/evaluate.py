@@ -1,0 +1,291 @@
+"""Evaluate trained tuners and the fixed baselines on held-out seeds.
+
+    jerkadm evaluate --run runs/NAME [--run ...] [--best-fixed FILE.json]
+                     [--env jerkadm/PoleContact-v0 ...] [--episodes 20] [--out DIR]
+
+Every policy (trained or baseline) plays the same episodes: each env id
+with the evaluation seeds ``EVAL_SEEDS`` (held out from training). Metrics
+per episode:
+
+- ``return``: the env's total reward;
+- ``vibration``: mean per-step vibration cost (-reward_vibration; lower is
+  better), and ``vib_tau_Nm``, its f_hat_c part;
+- ``responsiveness``: mean per-step responsiveness cost
+  (-reward_responsiveness; lower is better), and ``resp_err_rad``;
+- ``bounces``: contact losses with the pole after first contact;
+- ``stops``: 1 if a protective stop ended the episode; ``diverged`` likewise.
+
+Output (in ``--out``): ``results.csv`` (one row per episode), ``summary.csv``
+and ``summary.md`` (mean and 95% bootstrap interval per policy and env),
+``traces_<env>.png`` (f_hat_c and a over one episode, one line per policy,
+like Figs. 8-10) and ``pareto.png`` (vibration against responsiveness, with
+the Pareto front).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import pickle
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import jerkadm_env  # noqa: F401
+from jerkadm_env.envs import EVAL_SEEDS
+from jerkadm_env.metrics import contact_losses
+
+__all__ = ["TrainedPolicy", "evaluate", "summarize", "write_outputs", "load_run"]
+
+METRICS = ("return", "vibration", "responsiveness", "vib_tau_Nm", "resp_err_rad", "bounces", "stops", "diverged")
+#: Bootstrap resamples for the 95% intervals (seeded).
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+
+
+class TrainedPolicy:
+    """A saved SB3 model with the observation normalisation it was trained with.
+
+    ``predict`` takes raw env observations, like the baselines' does.
+    """
+
+    def __init__(self, name: str, model, obs_normalizer=None, env_id: str | None = None, env_kwargs: dict | None = None):
+        self.name = name
+        self.model = model
+        self.obs_normalizer = obs_normalizer
+        self.env_id = env_id
+        self.env_kwargs = dict(env_kwargs or {})
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.obs_normalizer is not None:
+            obs = self.obs_normalizer.normalize_obs(obs)
+        return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip") -> TrainedPolicy:
+    """Load ``runs/<name>/``: its model, VecNormalize statistics and config."""
+    import yaml
+    from stable_baselines3 import PPO, SAC
+
+    with open(os.path.join(run_dir, "config.yaml")) as fh:
+        cfg = yaml.safe_load(fh)
+    algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
+    model = algo.load(os.path.join(run_dir, model_file), device="cpu")
+    normalizer = None
+    vn_path = os.path.join(run_dir, "vecnormalize.pkl")
+    if os.path.exists(vn_path):
+        with open(vn_path, "rb") as fh:
+            normalizer = pickle.load(fh)
+        normalizer.training = False
+        normalizer.norm_reward = False
+    return TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"], cfg.get("env_kwargs"))
+
+
+@dataclasses.dataclass
+class Episode:
+    policy: str
+    env_id: str
+    seed: int
+    values: dict[str, float]
+    trace: Any = None
+
+
+def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = None, keep_trace: bool = False) -> Episode:
+    """Play one episode of ``policy`` on ``env_id`` from ``reset(seed=seed)``."""
+    kwargs = {**(env_kwargs or {}), **getattr(policy, "env_kwargs", {}), "record_trace": True}
+    env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    obs, _ = env.reset(seed=seed)
+    ret, vib, resp, vib_tau, resp_err, steps = 0.0, 0.0, 0.0, 0.0, 0.0, 0
+    reason = ""
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, r, term, trunc, info = env.step(action)
+        ret += r
+        vib -= info["reward_vibration"]
+        resp -= info["reward_responsiveness"]
+        vib_tau += info["vib_tau_Nm"]
+        resp_err += info["resp_err_rad"]
+        steps += 1
+        if term or trunc:
+            reason = info["termination_reason"]
+            break
+    trace = env.unwrapped.episode_trace()
+    env.close()
+    values = {
+        "return": ret,
+        "vibration": vib / steps,
+        "responsiveness": resp / steps,
+        "vib_tau_Nm": vib_tau / steps,
+        "resp_err_rad": resp_err / steps,
+        "bounces": float(contact_losses(trace.contact)) if trace.name == "exp2" else 0.0,
+        "stops": float(reason.startswith("protective stop")),
+        "diverged": float(reason.startswith("diverged")),
+        "steps": float(steps),
+    }
+    return Episode(getattr(policy, "name", type(policy).__name__), env_id, seed, values, trace if keep_trace else None)
+
+
+def evaluate(
+    policies: Sequence,
+    env_ids: Sequence[str],
+    seeds: Sequence[int] = EVAL_SEEDS,
+    *,
+    trace_seed: int | None = None,
+    verbose: bool = True,
+) -> list[Episode]:
+    """Every policy on every env id and seed; keeps the trace of ``trace_seed`` (default: the first seed)."""
+    trace_seed = seeds[0] if trace_seed is None else trace_seed
+    episodes = []
+    for env_id in env_ids:
+        for pol in policies:
+            for seed in seeds:
+                episodes.append(run_episode(pol, env_id, int(seed), keep_trace=int(seed) == trace_seed))
+            if verbose:
+                mine = [e for e in episodes if e.policy == pol.name and e.env_id == env_id]
+                print(f"  evaluated {pol.name:>12} on {env_id}: mean return "
+                      f"{np.mean([e.values['return'] for e in mine]):.2f} over {len(mine)} episodes", flush=True)
+    return episodes
+
+
+def bootstrap_ci(x: np.ndarray, rng: np.random.Generator) -> tuple[float, float]:
+    """95% percentile-bootstrap interval of the mean."""
+    x = np.asarray(x, dtype=float)
+    if len(x) < 2 or np.all(x == x[0]):
+        return float(np.mean(x)), float(np.mean(x))
+    means = rng.choice(x, size=(BOOTSTRAP_RESAMPLES, len(x)), replace=True).mean(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def summarize(episodes: Sequence[Episode]) -> list[dict[str, Any]]:
+    """Mean and 95% interval of each metric per (policy, env)."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    rows = []
+    keys = list(dict.fromkeys((e.policy, e.env_id) for e in episodes))
+    for pol, env_id in keys:
+        mine = [e for e in episodes if e.policy == pol and e.env_id == env_id]
+        row: dict[str, Any] = {"policy": pol, "env": env_id, "episodes": len(mine)}
+        for m in METRICS:
+            vals = np.array([e.values[m] for e in mine])
+            lo, hi = bootstrap_ci(vals, rng)
+            row[m] = float(vals.mean())
+            row[f"{m}_lo"], row[f"{m}_hi"] = lo, hi
+        rows.append(row)
+    return rows
+
+
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The summary as a markdown table: mean [95% interval]."""
+    cols = ("return", "vibration", "responsiveness", "bounces", "stops")
+    head = "| env | policy | " + " | ".join(cols) + " |\n|---|---|" + "---|" * len(cols) + "\n"
+    lines = []
+    for r in rows:
+        cells = [f"{r[c]:.2f} [{r[c + '_lo']:.2f}, {r[c + '_hi']:.2f}]" for c in cols]
+        lines.append(f"| {r['env'].split('/')[-1]} | {r['policy']} | " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
+
+
+def pareto_front(points: np.ndarray) -> np.ndarray:
+    """Indices of the points not dominated in (minimise x, minimise y), sorted by x."""
+    idx = []
+    for i, p in enumerate(points):
+        dominated = np.any(np.all(points <= p, axis=1) & np.any(points < p, axis=1))
+        if not dominated:
+            idx.append(i)
+    return np.array(sorted(idx, key=lambda i: points[i, 0]), dtype=int)
+
+
+def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, Any]]:
+    """Write results.csv, summary.csv, summary.md, traces_*.png and pareto.png; return the summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "results.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["policy", "env", "seed", *METRICS, "steps"])
+        for e in episodes:
+            w.writerow([e.policy, e.env_id, e.seed, *[e.values[m] for m in METRICS], e.values["steps"]])
+    rows = summarize(episodes)
+    with open(os.path.join(out_dir, "summary.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(out_dir, "summary.md"), "w") as fh:
+        fh.write(markdown_table(rows))
+
+    for env_id in dict.fromkeys(e.env_id for e in episodes):
+        traced = [e for e in episodes if e.env_id == env_id and e.trace is not None]
+        if not traced:
+            continue
+        fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+        for e in traced:
+            tr = e.trace
+            j0 = tr.joints[0]
+            axes[0].plot(tr.t, tr.q[:, j0], lw=0.8, label=e.policy)
+            axes[1].plot(tr.t, tr.tau_motor[:, j0], lw=0.6, label=e.policy)
+            axes[2].plot(tr.t, tr.a_cmd[:, 0], lw=0.6, label=e.policy)
+        axes[0].set_ylabel(f"p_s joint {traced[0].trace.joints[0]} [rad]")
+        axes[1].set_ylabel("f_hat_c [Nm]")
+        axes[2].set_ylabel("a [rad/s^2]")
+        axes[2].set_xlabel("t [s]")
+        axes[0].set_title(f"{env_id}, seed {traced[0].seed}")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out_dir, f"traces_{env_id.split('/')[-1]}.png"), dpi=100)
+        plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    pts = np.array([[r["responsiveness"], r["vibration"]] for r in rows])
+    for r in rows:
+        ax.errorbar(
+            r["responsiveness"],
+            r["vibration"],
+            xerr=[[r["responsiveness"] - r["responsiveness_lo"]], [r["responsiveness_hi"] - r["responsiveness"]]],
+            yerr=[[r["vibration"] - r["vibration_lo"]], [r["vibration_hi"] - r["vibration"]]],
+            fmt="o",
+            capsize=3,
+            label=f"{r['policy']} ({r['env'].split('/')[-1]})",
+        )
+    front = pareto_front(pts)
+    ax.plot(pts[front, 0], pts[front, 1], "k--", lw=1, label="Pareto front")
+    ax.set_xlabel("responsiveness cost per step (lower is better)")
+    ax.set_ylabel("vibration cost per step (lower is better)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out_dir, "pareto.png"), dpi=110)
+    plt.close(fig)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    from .baselines import BASELINES, BestFixed
+
+    p = argparse.ArgumentParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
+    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable)")
+    p.add_argument("--best-fixed", action="append", default=[], help="a tune-fixed result JSON (repeatable)")
+    p.add_argument("--env", action="append", default=[], help="env id (repeatable; default: the runs' env)")
+    p.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
+    p.add_argument("--no-baselines", action="store_true")
+    p.add_argument("--out", default="out/evaluate")
+    args = p.parse_args(argv)
+    policies = [load_run(r) for r in args.run]
+    policies += [BestFixed.load(f) for f in args.best_fixed]
+    if not args.no_baselines:
+        policies += [make() for make in BASELINES.values()]
+    envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
+    if not 1 <= args.episodes <= len(EVAL_SEEDS):
+        raise SystemExit(f"--episodes must be in 1..{len(EVAL_SEEDS)}")
+    episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes])
+    rows = write_outputs(episodes, args.out)
+    print(markdown_table(rows))
+    print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png")
+    return 0

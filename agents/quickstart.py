@@ -1,0 +1,91 @@
+"""``jerkadm quickstart``: train a small tuner, compare it with every baseline.
+
+On 2 CPU cores it takes a few minutes with the defaults:
+
+1. train PPO on ``jerkadm/PoleContact-v0`` (Experiment II's randomised
+   family) for ``--timesteps`` env steps;
+2. search the best fixed parameters (BestFixed) with Optuna, with the same
+   number of env steps;
+3. evaluate the tuner, Table1, SimpleJerk (cN), Linear and BestFixed on the
+   held-out evaluation seeds; print the table; write it and the plots.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from .baselines import BASELINES, BestFixed, tune_fixed
+from .evaluate import evaluate, load_run, markdown_table, write_outputs
+from .train import TrainConfig, train
+
+#: The built-in default (also in configs/ppo_pole.yaml).
+QUICKSTART_CONFIG = dict(
+    algo="ppo",
+    env_id="jerkadm/PoleContact-v0",
+    n_envs=2,
+    total_timesteps=20000,
+    seed=0,
+    policy_kwargs={"net_arch": [64, 64]},
+    algo_kwargs={
+        "n_steps": 256,
+        "batch_size": 64,
+        "n_epochs": 10,
+        "gamma": 0.98,
+        "gae_lambda": 0.95,
+        "learning_rate": 3e-4,
+        "ent_coef": 0.0,
+    },
+    normalize=True,
+    eval_freq=4000,
+    n_eval_episodes=5,
+    checkpoint_freq=10000,
+    progress_bar=False,
+)
+
+
+def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0) -> dict:
+    """Run the three stages; return a summary (also written to ``out_dir/quickstart.json``)."""
+    t_all = time.time()
+    cfg = TrainConfig(**{**QUICKSTART_CONFIG, "seed": seed, "runs_dir": os.path.dirname(out_dir) or ".",
+                         "name": os.path.basename(out_dir),
+                         **({"total_timesteps": timesteps} if timesteps else {})})
+    print(f"[1/3] training PPO on {cfg.env_id} for {cfg.total_timesteps} env steps ({cfg.n_envs} envs) ...", flush=True)
+    t0 = time.time()
+    run_dir = train(cfg, verbose=0)
+    t_train = time.time() - t0
+    print(f"      done in {t_train:.0f} s -> {run_dir}", flush=True)
+
+    print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps ...", flush=True)
+    t0 = time.time()
+    best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"))
+    t_search = time.time() - t0
+    print(f"      done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
+
+    print(f"[3/3] evaluating on {episodes} held-out seeds ...", flush=True)
+    from jerkadm_env.envs import EVAL_SEEDS
+
+    policies = [load_run(run_dir, name="PPO tuner"), BestFixed.load(os.path.join(run_dir, "best_fixed.json"))]
+    policies += [make() for make in BASELINES.values()]
+    t0 = time.time()
+    episodes_ = evaluate(policies, [cfg.env_id], EVAL_SEEDS[:episodes])
+    rows = write_outputs(episodes_, os.path.join(run_dir, "evaluation"))
+    t_eval = time.time() - t0
+    table = markdown_table(rows)
+    print()
+    print(table)
+    summary = {
+        "env_id": cfg.env_id,
+        "train_timesteps": cfg.total_timesteps,
+        "best_fixed_env_steps": best["env_steps"],
+        "eval_episodes": episodes,
+        "seconds": {"train": round(t_train, 1), "best_fixed": round(t_search, 1), "evaluate": round(t_eval, 1),
+                    "total": round(time.time() - t_all, 1)},
+        "summary": rows,
+    }
+    with open(os.path.join(run_dir, "quickstart.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    print(f"wrote {run_dir}/evaluation/ (summary.md, summary.csv, results.csv, traces_*.png, pareto.png)")
+    print(f"total wall time {summary['seconds']['total']:.0f} s")
+    return summary
