@@ -76,6 +76,8 @@ class TrainConfig:
 
 
 ALGOS = ("ppo", "sac")
+#: torch threads for the learner (the policies are small MLPs).
+TORCH_THREADS = 1
 
 
 def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
@@ -130,6 +132,7 @@ def _git_commit() -> str:
 
 def train(cfg: TrainConfig, verbose: int = 1) -> str:
     """Train per ``cfg``; return the run directory."""
+    import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
@@ -144,6 +147,8 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
         fh.write(_git_commit() + "\n")
 
+    # Small MLPs: one torch thread, so the env workers keep the other cores.
+    torch.set_num_threads(TORCH_THREADS)
     fns = [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, i) for i in range(cfg.n_envs)]
     venv = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
     eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=EVAL_SEEDS)])

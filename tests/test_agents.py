@@ -1,0 +1,127 @@
+"""Agents: training, baselines, BestFixed search and evaluation, end to end (small)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from agents.baselines import BASELINES, BestFixed, FixedPolicy, SimpleJerk, Table1, tune_fixed
+from agents.evaluate import evaluate, load_run, markdown_table, pareto_front, run_episode, write_outputs
+from agents.train import load_config, train
+from jerkadm_env.controller import LimiterParams
+from jerkadm_env.envs import EVAL_SEEDS
+
+ENV = "jerkadm/PoleContact-v0"
+
+
+def test_bad_configs_get_clear_errors(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("algo: ppo\nenv_id: jerkadm/PoleContact-v0\nlearning_rat: 0.1\n")
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) \['learning_rat'\].*valid keys"):
+        load_config(str(bad))
+    with pytest.raises(ValueError, match="algo must be one of"):
+        load_config(None, algo="dqn")
+    with pytest.raises(ValueError, match="evaluation seeds"):
+        load_config(None, seed=EVAL_SEEDS[0])
+    (tmp_path / "list.yaml").write_text("- a\n- b\n")
+    with pytest.raises(ValueError, match="mapping"):
+        load_config(str(tmp_path / "list.yaml"))
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    cfg = load_config(
+        os.path.join(os.path.dirname(__file__), "..", "configs", "ppo_pole.yaml"),
+        total_timesteps=300,
+        runs_dir=str(runs),
+        name="tiny",
+        progress_bar=False,
+    )
+    cfg.algo_kwargs = {**cfg.algo_kwargs, "n_steps": 128}
+    cfg.eval_freq, cfg.n_eval_episodes, cfg.checkpoint_freq = 256, 1, 256
+    return train(cfg, verbose=0)
+
+
+def test_training_run_writes_its_directory(trained_run):
+    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "git_commit.txt", "evaluations.npz"):
+        assert os.path.exists(os.path.join(trained_run, name)), name
+    assert os.listdir(os.path.join(trained_run, "checkpoints"))
+    assert os.listdir(os.path.join(trained_run, "tensorboard"))
+    cfg = yaml.safe_load(open(os.path.join(trained_run, "config.yaml")))
+    assert cfg["env_id"] == ENV and cfg["name"] == "tiny" and cfg["n_envs"] == 2  # SubprocVecEnv was used
+    evals = np.load(os.path.join(trained_run, "evaluations.npz"))
+    assert len(evals["results"]) >= 1
+
+
+def test_saved_model_loads_and_evaluates(trained_run):
+    pol = load_run(trained_run, name="tiny")
+    ep = run_episode(pol, ENV, EVAL_SEEDS[0])
+    assert ep.values["steps"] > 0 and np.isfinite(ep.values["return"])
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    env = gym.make(ENV)
+    mean, _ = evaluate_policy(pol, env, n_eval_episodes=1)
+    assert np.isfinite(mean)
+
+
+@pytest.mark.parametrize("name", list(BASELINES))
+def test_each_baseline_goes_through_evaluate_policy(name):
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    pol = BASELINES[name]()
+    venv = DummyVecEnv([lambda: gym.make(ENV, **pol.env_kwargs)] * 2)
+    mean, std = evaluate_policy(pol, venv, n_eval_episodes=2)
+    assert np.isfinite(mean)
+
+
+def test_baselines_set_the_papers_parameters():
+    env = gym.make(ENV).unwrapped
+    t1 = env.action_to_params(Table1().action)
+    assert float(t1.J) == pytest.approx(300.0, rel=1e-4) and float(t1.Jy) == pytest.approx(30.0, rel=1e-4)
+    cn = env.action_to_params(SimpleJerk().action)
+    assert float(cn.Jy) == float(cn.J)
+    assert BASELINES["Linear"]().env_kwargs == {"variant": "linear"}
+    actions, _ = Table1().predict(np.zeros((3, env.observation_space.shape[0])))
+    assert actions.shape == (3, 5)
+
+
+def test_tune_fixed_with_sqlite_storage(tmp_path):
+    out = tmp_path / "best.json"
+    storage = f"sqlite:///{tmp_path / 'shared.db'}"
+    res = tune_fixed(ENV, 200, seed=1, storage=storage, out=str(out), verbose=False)
+    assert res["env_steps"] >= 200 and res["trials"] >= 2 and res["storage"] == storage
+    assert os.path.exists(tmp_path / "shared.db")
+    doc = json.loads(out.read_text())
+    best = BestFixed.load(str(out))
+    np.testing.assert_allclose(best.action, doc["action"])
+    LimiterParams(**doc["limiter"])  # a valid limiter
+    # a second process resuming the same study sees the first one's trials
+    again = tune_fixed(ENV, 280, seed=1, storage=storage, verbose=False)
+    assert again["trials"] > res["trials"]
+
+
+def test_evaluation_table_has_a_row_for_every_policy(tmp_path):
+    policies = [Table1(), SimpleJerk(), BASELINES["Linear"](), FixedPolicy(np.zeros(5, np.float32), name="Zero")]
+    episodes = evaluate(policies, [ENV], EVAL_SEEDS[:2], verbose=False)
+    rows = write_outputs(episodes, str(tmp_path))
+    assert [r["policy"] for r in rows] == ["Table1", "SimpleJerk", "Linear", "Zero"]
+    for r in rows:
+        assert r["return_lo"] <= r["return"] <= r["return_hi"]
+    table = markdown_table(rows)
+    assert all(f"| {p} |" in table for p in ("Table1", "SimpleJerk", "Linear", "Zero"))
+    for name in ("summary.md", "summary.csv", "results.csv", "pareto.png", "traces_PoleContact-v0.png"):
+        assert (tmp_path / name).exists(), name
+    by = {r["policy"]: r for r in rows}
+    assert by["SimpleJerk"]["bounces"] > by["Table1"]["bounces"]  # Exp II seen through the evaluator
+
+
+def test_pareto_front():
+    pts = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 3.0], [5.0, 1.0], [2.0, 6.0]])
+    assert pareto_front(pts).tolist() == [0, 1, 3]
