@@ -41,7 +41,7 @@ QUICKSTART_CONFIG = dict(
     eval_freq=4000,
     n_eval_episodes=5,
     checkpoint_freq=10000,
-    progress_bar=False,
+    progress_bar=True,
 )
 
 

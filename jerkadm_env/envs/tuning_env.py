@@ -124,11 +124,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
     responsiveness + stop``, each term in ``info`` as ``reward_<name>``:
 
     - ``vibration`` = -(band RMS of f_hat_c / 1 Nm + band RMS of a / 1
-      rad/s^2) / 2, averaged over the controlled joints, above 10 Hz after
-      removing each window's linear trend. The paper judges vibration by the
-      chatter in f_hat_c (what the experimenter hears and feels: the motor
-      torque) and in the commanded acceleration a (Figs. 8-10); both live at
-      tens of Hz while the intended motion lies below a few Hz.
+      rad/s^2) / 2, averaged over the controlled joints, over the last
+      ``vibration_window`` (0.5 s) above ``vibration_cutoff_hz`` (2 Hz), after
+      removing the linear trend. The paper judges vibration by the chatter in
+      f_hat_c (what the experimenter hears and feels: the motor torque) and
+      in the commanded acceleration a (Figs. 8-10), at tens of Hz, and by the
+      bouncing at contact (Fig. 9), at a few Hz; the intended motion (the
+      hand, the slow pd ramp) lies below 1 Hz.
     - ``responsiveness`` = -RMS over the window of (measured q - ideal q) /
       0.01 rad, averaged over the controlled joints. The ideal q is the plain
       admittance law (5), without limits or deadtime, driven by the same
@@ -168,6 +170,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             admittance) and "simple" ignores J_y, J_s and H (cN).
         randomize: draw the scenario's parameters at every reset.
         vibration_weight, responsiveness_weight: reward weights.
+        vibration_window: s of history the vibration term looks at.
+        vibration_cutoff_hz: lower band edge of the vibration term, Hz.
         stop_penalty: reward lost per env step cut off by a stop.
         max_param_rate: largest change of each normalised parameter per step
             (None: unlimited).
