@@ -117,6 +117,51 @@ def episode_return(env: gym.Env, action: np.ndarray, seed: int) -> tuple[float, 
             return total, steps
 
 
+def _search(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    budget_steps: int,
+    episodes_per_trial: int,
+    seed: int,
+    storage: str | None,
+    study_name: str,
+    worker: int,
+    verbose: bool,
+):
+    """One search worker: ask, play, tell, until the study's env steps reach the budget."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
+    dim = env.action_space.shape[0]
+    sampler = optuna.samplers.TPESampler(seed=seed + worker, constant_liar=True)
+    study = optuna.load_study(study_name=study_name, storage=storage, sampler=sampler) if storage else None
+    study = study or _MEMORY_STUDIES[study_name]
+    rng = np.random.default_rng([seed, worker])
+    t0 = time.time()
+
+    def used() -> int:
+        return sum(int(t.user_attrs.get("env_steps", 0)) for t in study.get_trials(deepcopy=False))
+
+    while used() < budget_steps:
+        trial = study.ask()
+        action = np.array([trial.suggest_float(f"a{i}", -1.0, 1.0) for i in range(dim)], dtype=np.float32)
+        returns, steps = [], 0
+        for _ in range(episodes_per_trial):
+            r, n = episode_return(env, action, int(rng.integers(TRAIN_SEED_LIMIT)))
+            returns.append(r)
+            steps += n
+        trial.set_user_attr("env_steps", steps)
+        study.tell(trial, float(np.mean(returns)))
+        if verbose and worker == 0 and len(study.trials) % 20 == 0:
+            print(f"  tune-fixed: {len(study.trials)} trials, {used()}/{budget_steps} env steps, "
+                  f"best return {study.best_value:.2f} ({time.time() - t0:.0f} s)", flush=True)
+    env.close()
+
+
+_MEMORY_STUDIES: dict[str, Any] = {}
+
+
 def tune_fixed(
     env_id: str,
     budget_steps: int,
@@ -127,87 +172,100 @@ def tune_fixed(
     storage: str | None = None,
     study_name: str | None = None,
     out: str | None = None,
+    n_workers: int = 1,
     verbose: bool = True,
 ) -> dict[str, Any]:
     """Search the best constant action with Optuna (TPE) within ``budget_steps`` env steps.
 
     Each trial plays ``episodes_per_trial`` training episodes (seeds drawn
     below ``TRAIN_SEED_LIMIT``, never the evaluation seeds) and scores their
-    mean return. The search stops when the env steps used reach the budget,
-    so it sees as much experience as the RL run it is compared with.
+    mean return. The search stops when the env steps of all trials reach the
+    budget, so it sees as much experience as the RL run it is compared with
+    (it may pass the budget by up to ``n_workers - 1`` trials; the result
+    says how many steps were used). The first trial is Table 1.
 
     Args:
         env_id: registered env id.
         budget_steps: env steps for the whole search.
         env_kwargs: passed to ``gym.make``.
         episodes_per_trial: episodes averaged per trial.
-        seed: seed of the sampler and the episode seeds.
+        seed: seed of the sampler and the episode seeds (with ``n_workers``
+            1 the search is reproducible; parallel workers race).
         storage: an Optuna RDB URL (e.g. ``sqlite:///best_fixed.db`` or a
-            PostgreSQL URL shared by several processes); default: an embedded
-            SQLite file next to ``out`` (or in memory without ``out``).
-        study_name: name of the study in the storage (default from env id).
+            PostgreSQL URL shared by several processes or machines, each
+            running ``jerkadm tune-fixed`` with the same ``--study-name``);
+            default: an embedded SQLite file next to ``out`` (in memory
+            without ``out``).
+        study_name: name of the study in the storage (default from env id and seed).
         out: JSON file to write the result to.
+        n_workers: processes searching in parallel (needs a storage).
 
     Returns:
         dict with the best action, its limiter parameters, its mean training
         return, the trials run and the env steps used.
     """
+    import multiprocessing as mp
+
     import optuna
 
     env_kwargs = dict(env_kwargs or {})
-    env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
-    base: JerkAdmittanceTuningEnv = env.unwrapped
-    dim = base.action_space.shape[0]
+    if out is not None:
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     if storage is None and out is not None:
         storage = "sqlite:///" + os.path.splitext(os.path.abspath(out))[0] + ".db"
+    if n_workers > 1 and storage is None:
+        raise ValueError("n_workers > 1 needs a storage (an RDB URL or an out file)")
     study_name = study_name or f"best_fixed_{env_id.replace('/', '_')}_{seed}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
         direction="maximize",
-        sampler=optuna.samplers.TPESampler(seed=seed),
         storage=storage,
         study_name=study_name,
         load_if_exists=True,
+        sampler=optuna.samplers.TPESampler(seed=seed, constant_liar=True),
     )
+    if storage is None:
+        _MEMORY_STUDIES[study_name] = study
+    base: JerkAdmittanceTuningEnv = gym.make(env_id, disable_env_checker=True, **env_kwargs).unwrapped
     # Start from the paper's choice, so the search can only improve on it.
     if len(study.trials) == 0:
         study.enqueue_trial({f"a{i}": float(v) for i, v in enumerate(Table1(base.per_joint).action)})
-    rng = np.random.default_rng(seed)
-    used = sum(int(t.user_attrs.get("env_steps", 0)) for t in study.trials)
     t0 = time.time()
-    while used < budget_steps:
-        trial = study.ask()
-        action = np.array([trial.suggest_float(f"a{i}", -1.0, 1.0) for i in range(dim)], dtype=np.float32)
-        returns, steps = [], 0
-        for _ in range(episodes_per_trial):
-            r, n = episode_return(env, action, int(rng.integers(TRAIN_SEED_LIMIT)))
-            returns.append(r)
-            steps += n
-        trial.set_user_attr("env_steps", steps)
-        study.tell(trial, float(np.mean(returns)))
-        used += steps
-        if verbose and len(study.trials) % 10 == 0:
-            print(f"  tune-fixed: {len(study.trials)} trials, {used}/{budget_steps} env steps, "
-                  f"best return {study.best_value:.2f} ({time.time() - t0:.0f} s)", flush=True)
-    best = np.array([study.best_params[f"a{i}"] for i in range(dim)], dtype=np.float32)
+    args = (env_id, env_kwargs, budget_steps, episodes_per_trial, seed, storage, study_name)
+    if n_workers > 1:
+        ctx = mp.get_context("spawn")
+        procs = [ctx.Process(target=_search, args=(*args, w, verbose)) for w in range(n_workers)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join()
+        if any(p.exitcode != 0 for p in procs):
+            raise RuntimeError(f"a tune-fixed worker failed (exit codes {[p.exitcode for p in procs]})")
+        study = optuna.load_study(study_name=study_name, storage=storage)
+    else:
+        _search(*args, 0, verbose)
+    best_trial = study.best_trial
+    dim = base.action_space.shape[0]
+    best = np.array([best_trial.params[f"a{i}"] for i in range(dim)], dtype=np.float32)
     lim = base.action_to_params(best)
+    used = sum(int(t.user_attrs.get("env_steps", 0)) for t in study.trials)
     result = {
         "name": "BestFixed",
         "env_id": env_id,
         "env_kwargs": env_kwargs,
         "action": best.tolist(),
         "limiter": {k: np.asarray(v).tolist() for k, v in lim.as_dict().items()},
-        "train_return": float(study.best_value),
+        "train_return": float(best_trial.value),
         "trials": len(study.trials),
         "env_steps": int(used),
         "budget_steps": int(budget_steps),
         "storage": storage,
         "study_name": study_name,
+        "n_workers": int(n_workers),
         "seconds": time.time() - t0,
     }
-    env.close()
+    _MEMORY_STUDIES.pop(study_name, None)
     if out is not None:
-        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
         with open(out, "w") as fh:
             json.dump(result, fh, indent=2)
     return result

@@ -41,7 +41,7 @@ def _cmd_tune_fixed(args: argparse.Namespace) -> int:
     from .baselines import tune_fixed
 
     res = tune_fixed(args.env, args.budget, episodes_per_trial=args.episodes_per_trial, seed=args.seed,
-                     storage=args.storage, study_name=args.study_name, out=args.out)
+                     storage=args.storage, study_name=args.study_name, out=args.out, n_workers=args.workers)
     print(json.dumps({k: res[k] for k in ("action", "limiter", "train_return", "trials", "env_steps", "storage")}, indent=2))
     return 0
 
@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("quickstart", help="train a small tuner, evaluate it against every baseline (a few minutes)")
     p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
-    p.add_argument("--timesteps", type=int, default=None, help="env steps of training and of the BestFixed search (default 20000)")
+    p.add_argument("--timesteps", type=int, default=None, help="env steps of training and of the BestFixed search (default 40000)")
     p.add_argument("--episodes", type=int, default=20, help="held-out evaluation episodes (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_quickstart)
@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--storage", default=None, help="Optuna RDB URL (default: an SQLite file beside --out)")
     p.add_argument("--study-name", default=None)
+    p.add_argument("--workers", type=int, default=1, help="parallel search processes sharing the storage")
     p.add_argument("--out", default="runs/best_fixed.json")
     p.set_defaults(func=_cmd_tune_fixed)
     p = sub.add_parser("demo", help="compare cP, cN and plain admittance on a constant push (no robot)")

@@ -17,6 +17,7 @@ per episode:
 
 Output (in ``--out``): ``results.csv`` (one row per episode), ``summary.csv``
 and ``summary.md`` (mean and 95% bootstrap interval per policy and env),
+``paired.md`` (per-seed differences of return between every two policies),
 ``traces_<env>.png`` (f_hat_c and a over one episode, one line per policy,
 like Figs. 8-10) and ``pareto.png`` (vibration against responsiveness, with
 the Pareto front).
@@ -38,7 +39,7 @@ import jerkadm_env  # noqa: F401
 from jerkadm_env.envs import EVAL_SEEDS
 from jerkadm_env.metrics import contact_losses
 
-__all__ = ["TrainedPolicy", "evaluate", "summarize", "write_outputs", "load_run"]
+__all__ = ["TrainedPolicy", "evaluate", "summarize", "paired_differences", "write_outputs", "load_run"]
 
 METRICS = ("return", "vibration", "responsiveness", "vib_tau_Nm", "resp_err_rad", "bounces", "stops", "diverged")
 #: Bootstrap resamples for the 95% intervals (seeded).
@@ -189,6 +190,37 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     return head + "\n".join(lines) + "\n"
 
 
+def paired_differences(episodes: Sequence[Episode], metric: str = "return") -> list[dict[str, Any]]:
+    """For each env and each pair of policies: the mean per-seed difference of
+    ``metric`` (first minus second, on the same seeds), its 95% bootstrap
+    interval and on how many seeds the first was higher."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    rows = []
+    for env_id in dict.fromkeys(e.env_id for e in episodes):
+        by: dict[str, dict[int, float]] = {}
+        for e in episodes:
+            if e.env_id == env_id:
+                by.setdefault(e.policy, {})[e.seed] = e.values[metric]
+        names = list(by)
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                seeds = sorted(set(by[a]) & set(by[b]))
+                d = np.array([by[a][s] - by[b][s] for s in seeds])
+                lo, hi = bootstrap_ci(d, rng)
+                rows.append({"env": env_id, "policy": a, "versus": b, "metric": metric, "mean_difference": float(d.mean()),
+                             "lo": lo, "hi": hi, "higher_on": int((d > 0).sum()), "seeds": len(seeds)})
+    return rows
+
+
+def paired_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Paired differences as markdown."""
+    out = "| env | policy | versus | mean difference of return [95%] | higher on |\n|---|---|---|---|---|\n"
+    for r in rows:
+        out += (f"| {r['env'].split('/')[-1]} | {r['policy']} | {r['versus']} | {r['mean_difference']:+.2f} "
+                f"[{r['lo']:+.2f}, {r['hi']:+.2f}] | {r['higher_on']}/{r['seeds']} seeds |\n")
+    return out
+
+
 def pareto_front(points: np.ndarray) -> np.ndarray:
     """Indices of the points not dominated in (minimise x, minimise y), sorted by x."""
     idx = []
@@ -219,6 +251,8 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
         w.writerows(rows)
     with open(os.path.join(out_dir, "summary.md"), "w") as fh:
         fh.write(markdown_table(rows))
+    with open(os.path.join(out_dir, "paired.md"), "w") as fh:
+        fh.write(paired_table(paired_differences(episodes)))
 
     for env_id in dict.fromkeys(e.env_id for e in episodes):
         traced = [e for e in episodes if e.env_id == env_id and e.trace is not None]

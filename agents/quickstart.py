@@ -3,9 +3,9 @@
 On 2 CPU cores it takes a few minutes with the defaults:
 
 1. train PPO on ``jerkadm/PoleContact-v0`` (Experiment II's randomised
-   family) for ``--timesteps`` env steps;
+   family) for ``--timesteps`` env steps (default 40000, 2 envs);
 2. search the best fixed parameters (BestFixed) with Optuna, with the same
-   number of env steps;
+   number of env steps, in two processes;
 3. evaluate the tuner, Table1, SimpleJerk (cN), Linear and BestFixed on the
    held-out evaluation seeds; print the table; write it and the plots.
 """
@@ -17,17 +17,23 @@ import os
 import time
 
 from .baselines import BASELINES, BestFixed, tune_fixed
-from .evaluate import evaluate, load_run, markdown_table, write_outputs
+from .evaluate import evaluate, load_run, markdown_table, paired_differences, paired_table, write_outputs
 from .train import TrainConfig, train
+
+#: Processes of the BestFixed search (the machine's two cores).
+BEST_FIXED_WORKERS = 2
 
 #: The built-in default (also in configs/ppo_pole.yaml).
 QUICKSTART_CONFIG = dict(
     algo="ppo",
     env_id="jerkadm/PoleContact-v0",
     n_envs=2,
-    total_timesteps=20000,
+    total_timesteps=40000,
     seed=0,
-    policy_kwargs={"net_arch": [64, 64]},
+    # a small initial exploration noise (std 0.37 in the [-1, 1] box): with
+    # std 1 the parameters jump about every 0.1 s and PPO settles on cN-like
+    # bouncing (measured: return -41 against -35 at 20000 steps)
+    policy_kwargs={"net_arch": [64, 64], "log_std_init": -1.0},
     algo_kwargs={
         "n_steps": 256,
         "batch_size": 64,
@@ -38,9 +44,9 @@ QUICKSTART_CONFIG = dict(
         "ent_coef": 0.0,
     },
     normalize=True,
-    eval_freq=4000,
+    eval_freq=8000,
     n_eval_episodes=5,
-    checkpoint_freq=10000,
+    checkpoint_freq=20000,
     progress_bar=True,
 )
 
@@ -59,7 +65,8 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
 
     print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps ...", flush=True)
     t0 = time.time()
-    best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"))
+    best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"),
+                      n_workers=BEST_FIXED_WORKERS)
     t_search = time.time() - t0
     print(f"      done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
 
@@ -75,6 +82,8 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
     table = markdown_table(rows)
     print()
     print(table)
+    paired = [r for r in paired_differences(episodes_) if r["policy"] == "PPO tuner"]
+    print(paired_table(paired))
     summary = {
         "env_id": cfg.env_id,
         "train_timesteps": cfg.total_timesteps,
@@ -83,9 +92,10 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
         "seconds": {"train": round(t_train, 1), "best_fixed": round(t_search, 1), "evaluate": round(t_eval, 1),
                     "total": round(time.time() - t_all, 1)},
         "summary": rows,
+        "paired": paired,
     }
     with open(os.path.join(run_dir, "quickstart.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
-    print(f"wrote {run_dir}/evaluation/ (summary.md, summary.csv, results.csv, traces_*.png, pareto.png)")
+    print(f"wrote {run_dir}/evaluation/ (summary.md, paired.md, summary.csv, results.csv, traces_*.png, pareto.png)")
     print(f"total wall time {summary['seconds']['total']:.0f} s")
     return summary

@@ -2,10 +2,10 @@
 algo: ppo
 env_id: jerkadm/PoleContact-v0
 n_envs: 2
-total_timesteps: 20000
+total_timesteps: 40000
 seed: 0
 policy: MlpPolicy
-policy_kwargs: {net_arch: [64, 64]}
+policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
 algo_kwargs:
   n_steps: 256
   batch_size: 64
@@ -15,6 +15,6 @@ algo_kwargs:
   learning_rate: 0.0003
   ent_coef: 0.0
 normalize: true
-eval_freq: 4000
+eval_freq: 8000
 n_eval_episodes: 5
-checkpoint_freq: 10000
+checkpoint_freq: 20000

@@ -125,3 +125,18 @@ def test_evaluation_table_has_a_row_for_every_policy(tmp_path):
 def test_pareto_front():
     pts = np.array([[1.0, 5.0], [2.0, 2.0], [3.0, 3.0], [5.0, 1.0], [2.0, 6.0]])
     assert pareto_front(pts).tolist() == [0, 1, 3]
+
+
+def test_tune_fixed_is_reproducible_in_one_process():
+    a = tune_fixed(ENV, 240, seed=3, verbose=False)
+    b = tune_fixed(ENV, 240, seed=3, verbose=False)
+    assert a["action"] == b["action"] and a["storage"] is None
+    assert a["train_return"] >= -1e9 and a["env_steps"] >= 240
+
+
+def test_tune_fixed_parallel_workers_share_one_study(tmp_path):
+    res = tune_fixed(ENV, 320, seed=2, out=str(tmp_path / "bf.json"), n_workers=2, verbose=False)
+    assert res["n_workers"] == 2 and res["env_steps"] >= 320
+    assert res["env_steps"] <= 320 + 2 * 80  # at most one trial per worker past the budget
+    with pytest.raises(ValueError, match="needs a storage"):
+        tune_fixed(ENV, 100, n_workers=2, verbose=False)

@@ -254,6 +254,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
+        self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
+        self._set_limiter()
 
     # ------------------------------------------------------------ mapping
     def _a_limit(self, n: int) -> np.ndarray:
@@ -371,9 +373,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self._draw_config(self.np_random)
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
-        table1 = LimiterParams.table1()
-        self._u = (self.params_to_action(table1).astype(np.float64) + 1.0) / 2.0
-        self._set_limiter()
+        self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
+        self._set_limiter()  # every episode starts with Table 1
         obs = self._observation(None)
         info = self._info(terms={"vibration": 0.0, "responsiveness": 0.0, "stop": 0.0}, reason="", metrics=None)
         return obs, info
@@ -387,8 +388,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.limiter = lim
 
     def step(self, action):
-        if self._exp is None:
-            raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
         u = (a + 1.0) / 2.0
         if self.max_param_rate is not None:
