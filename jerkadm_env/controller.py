@@ -52,6 +52,7 @@ __all__ = [
     "VARIANTS",
     "check_condition_28",
     "JerkLimitedAdmittance",
+    "IdealAdmittance",
 ]
 
 #: The controller variants: the paper's cP, cN, and plain admittance.
@@ -515,6 +516,74 @@ class JerkLimitedAdmittance:
         j = np.maximum(jstar, lo)
         np.minimum(j, hi, out=j)
         return j
+
+
+class IdealAdmittance:
+    """The plain admittance law (5) over a window, in one shot: what
+    ``JerkLimitedAdmittance(..., variant="linear")`` would command.
+
+    In e = q - pd, (24a) is the linear recursion
+    e_k = c1 e_{k-1} - c2 e_{k-2} + c3 (f_k + fd_k), so a window's response
+    is a fixed matrix (the impulse response, lower-triangular Toeplitz) times
+    the force plus the free response to the two initial errors. The matrices
+    are built once per window length by running that recursion.
+
+    Args:
+        admittance: M, B, K (scalars or per joint).
+        dt: control period T, s.
+        n_dof: joints.
+    """
+
+    def __init__(self, admittance: AdmittanceParams, dt: float, n_dof: int = 1) -> None:
+        self.dt, self.n_dof = float(dt), int(n_dof)
+        T = self.dt
+        shape = (self.n_dof,)
+        M, B, K = (np.broadcast_to(x, shape).astype(np.float64) for x in (admittance.M, admittance.B, admittance.K))
+        den = M + B * T + K * T * T
+        self._c = ((2.0 * M + B * T) / den, M / den, T * T / den)
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if n not in self._cache:
+            c1, c2, c3 = self._c
+            # free responses to e_{-1} = 1 and to e_{-2} = 1, and the impulse response
+            free = np.zeros((2, n + 2, self.n_dof))
+            free[0, 1], free[1, 0] = 1.0, 1.0
+            imp = np.zeros((n + 2, self.n_dof))
+            for k in range(2, n + 2):
+                free[:, k] = c1 * free[:, k - 1] - c2 * free[:, k - 2]
+                imp[k] = c1 * imp[k - 1] - c2 * imp[k - 2] + (c3 if k == 2 else 0.0)
+            h = imp[2:]  # (n, n_dof): response at k to a unit force at 0
+            idx = np.arange(n)[:, None] - np.arange(n)[None, :]
+            toeplitz = np.where(idx[..., None] >= 0, h[np.clip(idx, 0, None)], 0.0)  # (n, n, n_dof)
+            self._cache[n] = (free[0, 2:], free[1, 2:], np.moveaxis(toeplitz, -1, 0).copy())
+        return self._cache[n]
+
+    def response(
+        self,
+        f: np.ndarray,
+        pd: np.ndarray,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        pd_prev: np.ndarray,
+        fd: np.ndarray | float = 0.0,
+    ) -> np.ndarray:
+        """Positions q_0..q_{n-1} (rad), shape (n, n_dof), from the state before the window.
+
+        Args:
+            f, pd: force (Nm) and desired position (rad) per tick, shape (n, n_dof).
+            q0, v0: q_{k-1} (rad) and v_{k-1} (rad/s) before the window.
+            pd_prev: p_{d,k-1} = p_{d,k-2} before the window, rad.
+            fd: desired force, Nm.
+        """
+        f = np.asarray(f, dtype=np.float64)
+        n = f.shape[0]
+        phi1, phi2, toeplitz = self._matrices(n)
+        e1 = np.asarray(q0, dtype=np.float64) - pd_prev
+        e2 = e1 - self.dt * np.asarray(v0, dtype=np.float64)
+        u = f + fd
+        forced = np.einsum("jkl,lj->kj", toeplitz, u)
+        return np.asarray(pd, dtype=np.float64) + phi1 * e1 + phi2 * e2 + forced
 
 
 def _bound_codes(jstar: np.ndarray, jerk: np.ndarray, bounds: tuple[np.ndarray, ...]) -> np.ndarray:

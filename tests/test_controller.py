@@ -434,3 +434,19 @@ def test_per_env_limiter_params_in_a_batch():
     assert np.all(j[0] > j[1])
     with pytest.raises(ValueError, match="broadcast"):
         ctrl.reset(np.zeros((3, 2)))
+
+
+def test_ideal_admittance_window_equals_the_linear_variant():
+    from jerkadm_env.controller import IdealAdmittance
+
+    rng = np.random.default_rng(9)
+    adm = TABLE1_ADM.replace(K=np.array([1.0, 0.0, 4.0]), B=np.array([0.5, 0.8, 0.1]))
+    ideal = IdealAdmittance(adm, T, n_dof=3)
+    lin = JerkLimitedAdmittance(adm, TABLE1_LIM, T, n_dof=3, variant="linear")
+    for n in (1, 7, 50, 50):
+        q0, v0, pd_prev = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        f = rng.normal(0, 20, (n, 3))
+        pd = pd_prev + np.cumsum(rng.normal(0, 1e-3, (n, 3)), axis=0)
+        lin.reset(q0, pd_prev, v0=v0)
+        ref = np.array([lin.step(f[k], pd[k], 0.3).copy() for k in range(n)])
+        np.testing.assert_allclose(ideal.response(f, pd, q0, v0, pd_prev, fd=0.3), ref, rtol=0, atol=1e-9)

@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..controller import JerkLimitedAdmittance, LimiterParams
+from ..controller import IdealAdmittance, LimiterParams
 from ..metrics import band_rms, spectral_centroid
 from ..robot import CONTROL_PERIOD, N_JOINTS
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
@@ -247,7 +247,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         base = experiment_config(SCENARIOS.get(scenario, "exp2"))
         self._V, self._A = float(base.V), float(base.A)
         self._exp: Experiment | None = None
-        self._ideal: JerkLimitedAdmittance | None = None
+        self._ideal: IdealAdmittance | None = None
         self._renderer = None
         self._viewer = None
         self._u = np.zeros(5 * groups)
@@ -361,7 +361,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         n_c = len(cfg.joints)
         self._mask = np.zeros(N_JOINTS)
         self._mask[list(cfg.joints)] = 1.0
-        self._ideal = JerkLimitedAdmittance(cfg.admittance(), cfg.limiter(), CONTROL_PERIOD, n_dof=n_c, variant="linear")
+        self._ideal = IdealAdmittance(cfg.admittance(), CONTROL_PERIOD, n_dof=n_c)
         self._logs = []
         self._tau_hist = np.zeros((0, n_c))
         self._acc_hist = np.zeros((0, n_c))
@@ -397,13 +397,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if self.variant != "linear":
             self._set_limiter()
         exp = self._exp
-        q_cmd0, v0, a0, _, _ = exp.controller.state_view()
-        q_cmd0, v0, a0 = q_cmd0.copy(), v0.copy(), a0.copy()
+        q_cmd0, v0, _, _, _ = exp.controller.state_view()  # views of arrays the step replaces
         pd_prev = np.asarray(exp.pd_at(max(exp.k - 1, 0)), dtype=np.float64)
         log = exp.run(self.ticks_per_step)
         if self.record_trace:
             self._logs.append(log)
-        metrics = self._window_metrics(log, q_cmd0, v0, a0, pd_prev)
+        metrics = self._window_metrics(log, q_cmd0, v0, pd_prev)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
         terminated = bool(reason)
@@ -420,7 +419,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------ measurement
-    def _window_metrics(self, log, q0, v0, a0, pd_prev) -> dict[str, float]:
+    def _window_metrics(self, log, q0, v0, pd_prev) -> dict[str, float]:
         n = log.ticks
         j = list(self._exp.cfg.joints)
         if n < 2:
@@ -433,11 +432,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         vib_tau = band_rms(self._tau_hist, CONTROL_PERIOD, cut, detrend="linear")
         vib_acc = band_rms(self._acc_hist, CONTROL_PERIOD, cut, detrend="linear")
         # ideal admittance: (5) without limits or deadtime, the same measured f
-        ideal = self._ideal
-        ideal.reset(q0, pd_prev, v0=v0, a0=a0)
-        q_ideal = np.empty((n, len(j)))
-        for k in range(n):
-            q_ideal[k] = ideal.step(log.f[k], log.pd[k])
+        q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev)
         err = np.sqrt(np.mean((log.q[:, j] - q_ideal) ** 2, axis=0))
         vib = float(np.mean(vib_tau / TAU_VIB_SCALE + vib_acc / ACC_VIB_SCALE) / 2.0)
         return {
