@@ -140,3 +140,14 @@ def test_tune_fixed_parallel_workers_share_one_study(tmp_path):
     assert res["env_steps"] <= 320 + 2 * 80  # at most one trial per worker past the budget
     with pytest.raises(ValueError, match="needs a storage"):
         tune_fixed(ENV, 100, n_workers=2, verbose=False)
+
+
+def test_sac_config_trains_and_loads(tmp_path):
+    cfg = load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "sac_mixed.yaml"),
+                      total_timesteps=200, runs_dir=str(tmp_path), name="sac", progress_bar=False, n_envs=1)
+    cfg.algo_kwargs = {**cfg.algo_kwargs, "learning_starts": 100}
+    cfg.eval_freq = cfg.checkpoint_freq = 0
+    run = train(cfg, verbose=0)
+    pol = load_run(run)
+    action, _ = pol.predict(np.zeros(gym.make("jerkadm/Mixed-v0").observation_space.shape, np.float32))
+    assert action.shape == (5,) and np.all(np.abs(action) <= 1.0)
