@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
-from .loop import SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
+from .loop import LOG_FIELDS, SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
 from .robot import CONTROL_PERIOD, URPlant
 from .sensing import ForceEstimator
 
@@ -390,18 +390,7 @@ class Experiment:
             seed=self.seed,
             config=self.cfg,
             t=np.arange(n) * self.T,
-            pd=log.pd,
-            q_cmd=log.q_cmd,
-            v_cmd=log.v_cmd,
-            a_cmd=log.a_cmd,
-            j_cmd=log.j_cmd,
-            j_star=log.j_star,
-            bound=log.bound,
-            f=log.f,
-            q=log.q,
-            qd=log.qd,
-            target_qd=log.target_qd,
-            tau_motor=log.tau_motor,
+            **{name: getattr(log, name) for name in LOG_FIELDS},
             contact=self.contact[:n].copy(),
             phase=self.phase[:n].astype(str),
             stop_reason=log.stop_reason,
