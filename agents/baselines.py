@@ -133,10 +133,11 @@ def _search(
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
-    dim = env.action_space.shape[0]
     sampler = optuna.samplers.TPESampler(seed=seed + worker, constant_liar=True)
-    study = optuna.load_study(study_name=study_name, storage=storage, sampler=sampler) if storage else None
-    study = study or _MEMORY_STUDIES[study_name]
+    if storage:
+        study = optuna.load_study(study_name=study_name, storage=_rdb(storage), sampler=sampler)
+    else:
+        study = _MEMORY_STUDIES[study_name]
     rng = np.random.default_rng([seed, worker])
     t0 = time.time()
 
@@ -144,15 +145,7 @@ def _search(
         return sum(int(t.user_attrs.get("env_steps", 0)) for t in study.get_trials(deepcopy=False))
 
     while used() < budget_steps:
-        trial = study.ask()
-        action = np.array([trial.suggest_float(f"a{i}", -1.0, 1.0) for i in range(dim)], dtype=np.float32)
-        returns, steps = [], 0
-        for _ in range(episodes_per_trial):
-            r, n = episode_return(env, action, int(rng.integers(TRAIN_SEED_LIMIT)))
-            returns.append(r)
-            steps += n
-        trial.set_user_attr("env_steps", steps)
-        study.tell(trial, float(np.mean(returns)))
+        _play_trial(study, study.ask(), env, episodes_per_trial, rng)
         if verbose and worker == 0 and len(study.trials) % 20 == 0:
             print(f"  tune-fixed: {len(study.trials)} trials, {used()}/{budget_steps} env steps, "
                   f"best return {study.best_value:.2f} ({time.time() - t0:.0f} s)", flush=True)
@@ -160,6 +153,32 @@ def _search(
 
 
 _MEMORY_STUDIES: dict[str, Any] = {}
+#: Random stream of the first (Table 1) trial's episode seeds; workers use 0, 1, ...
+FIRST_TRIAL_STREAM = 2**31
+#: Seconds a process waits for a locked SQLite study before it fails.
+SQLITE_TIMEOUT = 60.0
+
+
+def _rdb(storage: str):
+    """An Optuna storage for the URL; SQLite gets a lock timeout so that parallel workers wait."""
+    import optuna
+
+    if storage.startswith("sqlite"):
+        return optuna.storages.RDBStorage(storage, engine_kwargs={"connect_args": {"timeout": SQLITE_TIMEOUT}})
+    return storage
+
+
+def _play_trial(study, trial, env: gym.Env, episodes_per_trial: int, rng: np.random.Generator) -> None:
+    """Play ``episodes_per_trial`` training episodes with the trial's constant action and tell the mean return."""
+    dim = env.action_space.shape[0]
+    action = np.array([trial.suggest_float(f"a{i}", -1.0, 1.0) for i in range(dim)], dtype=np.float32)
+    returns, steps = [], 0
+    for _ in range(episodes_per_trial):
+        r, n = episode_return(env, action, int(rng.integers(TRAIN_SEED_LIMIT)))
+        returns.append(r)
+        steps += n
+    trial.set_user_attr("env_steps", steps)
+    study.tell(trial, float(np.mean(returns)))
 
 
 def tune_fixed(
@@ -219,18 +238,22 @@ def tune_fixed(
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(
         direction="maximize",
-        storage=storage,
+        storage=_rdb(storage) if storage else None,
         study_name=study_name,
         load_if_exists=True,
         sampler=optuna.samplers.TPESampler(seed=seed, constant_liar=True),
     )
     if storage is None:
         _MEMORY_STUDIES[study_name] = study
-    base: JerkAdmittanceTuningEnv = gym.make(env_id, disable_env_checker=True, **env_kwargs).unwrapped
-    # Start from the paper's choice, so the search can only improve on it.
+    env = gym.make(env_id, disable_env_checker=True, **env_kwargs)
+    base: JerkAdmittanceTuningEnv = env.unwrapped
+    t0 = time.time()
+    # Start from the paper's choice, so the search can only improve on it. It is
+    # played here, before any worker starts: an enqueued trial handed to two
+    # parallel workers at once would make one of them fail.
     if len(study.trials) == 0:
         study.enqueue_trial({f"a{i}": float(v) for i, v in enumerate(Table1(base.per_joint).action)})
-    t0 = time.time()
+        _play_trial(study, study.ask(), env, episodes_per_trial, np.random.default_rng([seed, FIRST_TRIAL_STREAM]))
     args = (env_id, env_kwargs, budget_steps, episodes_per_trial, seed, storage, study_name)
     if n_workers > 1:
         ctx = mp.get_context("spawn")
@@ -241,7 +264,7 @@ def tune_fixed(
             p.join()
         if any(p.exitcode != 0 for p in procs):
             raise RuntimeError(f"a tune-fixed worker failed (exit codes {[p.exitcode for p in procs]})")
-        study = optuna.load_study(study_name=study_name, storage=storage)
+        study = optuna.load_study(study_name=study_name, storage=_rdb(storage))
     else:
         _search(*args, 0, verbose)
     best_trial = study.best_trial
@@ -265,6 +288,7 @@ def tune_fixed(
         "seconds": time.time() - t0,
     }
     _MEMORY_STUDIES.pop(study_name, None)
+    env.close()
     if out is not None:
         with open(out, "w") as fh:
             json.dump(result, fh, indent=2)

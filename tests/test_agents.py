@@ -135,9 +135,15 @@ def test_tune_fixed_is_reproducible_in_one_process():
 
 
 def test_tune_fixed_parallel_workers_share_one_study(tmp_path):
+    import optuna
+
     res = tune_fixed(ENV, 320, seed=2, out=str(tmp_path / "bf.json"), n_workers=2, verbose=False)
     assert res["n_workers"] == 2 and res["env_steps"] >= 320
     assert res["env_steps"] <= 320 + 2 * 80  # at most one trial per worker past the budget
+    trials = optuna.load_study(study_name=res["study_name"], storage=res["storage"]).trials
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
+    first = [trials[0].params[f"a{i}"] for i in range(5)]
+    np.testing.assert_allclose(first, Table1().action, atol=1e-6)  # the search starts at Table 1
     with pytest.raises(ValueError, match="needs a storage"):
         tune_fixed(ENV, 100, n_workers=2, verbose=False)
 
