@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 
 from .baselines import BASELINES, BestFixed, tune_fixed
@@ -54,6 +55,11 @@ QUICKSTART_CONFIG = dict(
 def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0) -> dict:
     """Run the three stages; return a summary (also written to ``out_dir/quickstart.json``)."""
     t_all = time.time()
+    if os.path.isdir(out_dir):
+        # A rerun starts over: the BestFixed study in the old directory would
+        # otherwise be resumed with its budget already spent.
+        print(f"replacing the previous run in {out_dir}", flush=True)
+        shutil.rmtree(out_dir)
     cfg = TrainConfig(**{**QUICKSTART_CONFIG, "seed": seed, "runs_dir": os.path.dirname(out_dir) or ".",
                          "name": os.path.basename(out_dir),
                          **({"total_timesteps": timesteps} if timesteps else {})})

@@ -31,3 +31,5 @@ def test_quickstart_end_to_end(tmp_path):
     policies = [r["policy"] for r in summary["summary"]]
     assert policies == ["PPO tuner", "BestFixed", "Table1", "SimpleJerk", "Linear"]
     assert (tmp_path / "qs" / "evaluation" / "summary.md").exists()
+    again = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)  # a rerun searches again
+    assert again["best_fixed_env_steps"] >= 1024 and again["best_fixed_env_steps"] < 2 * 1024
