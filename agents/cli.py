@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget", type=int, default=20000, help="env steps for the whole search (match the RL run)")
     p.add_argument("--episodes-per-trial", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--storage", default=None, help="Optuna RDB URL (default: an SQLite file beside --out)")
+    p.add_argument("--storage", default=None, help="Optuna RDB URL (default: an SQLite file beside --out); an existing study of the same name is resumed and its env steps count against --budget")
     p.add_argument("--study-name", default=None)
     p.add_argument("--workers", type=int, default=1, help="parallel search processes sharing the storage")
     p.add_argument("--out", default="runs/best_fixed.json")
