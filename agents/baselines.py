@@ -99,7 +99,8 @@ class BestFixed(FixedPolicy):
     def load(cls, path: str) -> "BestFixed":
         with open(path) as fh:
             doc = json.load(fh)
-        return cls(np.asarray(doc["action"], dtype=np.float32), name=doc.get("name", "BestFixed"))
+        return cls(np.asarray(doc["action"], dtype=np.float32), name=doc.get("name", "BestFixed"),
+                   env_kwargs=doc.get("env_kwargs") or None)
 
 
 BASELINES = {"Table1": Table1, "SimpleJerk": SimpleJerk, "Linear": Linear}

@@ -136,15 +136,23 @@ def evaluate(
     seeds: Sequence[int] = EVAL_SEEDS,
     *,
     trace_seed: int | None = None,
+    env_kwargs: dict | None = None,
     verbose: bool = True,
 ) -> list[Episode]:
-    """Every policy on every env id and seed; keeps the trace of ``trace_seed`` (default: the first seed)."""
+    """Every policy on every env id and seed; keeps the trace of ``trace_seed`` (default: the first seed).
+
+    ``env_kwargs`` go to every env (a policy's own ``env_kwargs``, such as
+    the Linear baseline's variant, are applied on top), so that all policies
+    play the same episodes with the same reward.
+    """
     trace_seed = seeds[0] if trace_seed is None else trace_seed
     episodes = []
     for env_id in env_ids:
         for pol in policies:
             for seed in seeds:
-                episodes.append(run_episode(pol, env_id, int(seed), keep_trace=int(seed) == trace_seed))
+                episodes.append(
+                    run_episode(pol, env_id, int(seed), env_kwargs=env_kwargs, keep_trace=int(seed) == trace_seed)
+                )
             if verbose:
                 mine = [e for e in episodes if e.policy == pol.name and e.env_id == env_id]
                 print(f"  evaluated {pol.name:>12} on {env_id}: mean return "
@@ -309,6 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env", action="append", default=[], help="env id (repeatable; default: the runs' env)")
     p.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
     p.add_argument("--no-baselines", action="store_true")
+    p.add_argument("--env-kwargs", default=None, help="JSON dict for every env (default: the first run's env_kwargs)")
     p.add_argument("--out", default="out/evaluate")
     args = p.parse_args(argv)
     policies = [load_run(r) for r in args.run]
@@ -318,7 +327,13 @@ def main(argv: list[str] | None = None) -> int:
     envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
     if not 1 <= args.episodes <= len(EVAL_SEEDS):
         raise SystemExit(f"--episodes must be in 1..{len(EVAL_SEEDS)}")
-    episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes])
+    import json
+
+    if args.env_kwargs is not None:
+        common = json.loads(args.env_kwargs)
+    else:
+        common = next((pol.env_kwargs for pol in policies if isinstance(pol, TrainedPolicy)), {})
+    episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes], env_kwargs=common)
     rows = write_outputs(episodes, args.out)
     print(markdown_table(rows))
     print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png")

@@ -82,7 +82,7 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
     policies = [load_run(run_dir, name="PPO tuner"), BestFixed.load(os.path.join(run_dir, "best_fixed.json"))]
     policies += [make() for make in BASELINES.values()]
     t0 = time.time()
-    episodes_ = evaluate(policies, [cfg.env_id], EVAL_SEEDS[:episodes])
+    episodes_ = evaluate(policies, [cfg.env_id], EVAL_SEEDS[:episodes], env_kwargs=cfg.env_kwargs)
     rows = write_outputs(episodes_, os.path.join(run_dir, "evaluation"))
     t_eval = time.time() - t0
     table = markdown_table(rows)

@@ -15,7 +15,7 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     algo_kwargs: {n_steps: 256} # any keyword of the SB3 algorithm
     normalize: true             # VecNormalize (observations and rewards)
     eval_freq: 2000             # env steps between evaluations (0: none)
-    n_eval_episodes: 5          # episodes on the held-out EVAL_SEEDS
+    n_eval_episodes: 5          # the same first episodes of VALIDATION_SEEDS at every evaluation
     checkpoint_freq: 0          # env steps between checkpoints (0: none)
     progress_bar: true
     runs_dir: runs
@@ -115,7 +115,8 @@ def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=
         env = Monitor(env, info_keywords=keys)
         if eval_seeds is not None:
             env = SeedSequenceReset(env, eval_seeds)
-        env.reset(seed=seed + rank if eval_seeds is None else None)
+        if eval_seeds is None:
+            env.reset(seed=seed + rank)  # an evaluation env's first reset is its first seed
         env.action_space.seed(seed + rank)
         return env
 
@@ -134,10 +135,10 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     """Train per ``cfg``; return the run directory."""
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-    from jerkadm_env.envs import EVAL_SEEDS
+    from jerkadm_env.envs import VALIDATION_SEEDS
 
     name = cfg.name or f"{cfg.algo}_{cfg.env_id.split('/')[-1]}_s{cfg.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir = os.path.join(cfg.runs_dir, name)
@@ -151,7 +152,7 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     torch.set_num_threads(TORCH_THREADS)
     fns = [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, i) for i in range(cfg.n_envs)]
     venv = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
-    eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=EVAL_SEEDS)])
+    eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS)])
     if cfg.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
@@ -170,7 +171,7 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     callbacks = []
     if cfg.eval_freq:
         callbacks.append(
-            EvalCallback(  # it syncs the VecNormalize statistics before each evaluation
+            _seeded_eval_callback(  # EvalCallback syncs the VecNormalize statistics itself
                 eval_env,
                 n_eval_episodes=cfg.n_eval_episodes,
                 eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
@@ -194,6 +195,19 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     venv.close()
     eval_env.close()
     return run_dir
+
+
+def _seeded_eval_callback(eval_env, **kwargs):
+    """An EvalCallback that plays the same validation episodes at every evaluation."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class SeededEvalCallback(EvalCallback):
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.env_method("restart")
+            return super()._on_step()
+
+    return SeededEvalCallback(eval_env, **kwargs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -566,6 +566,7 @@ class IdealAdmittance:
         q0: np.ndarray,
         v0: np.ndarray,
         pd_prev: np.ndarray,
+        pd_prev2: np.ndarray | None = None,
         fd: np.ndarray | float = 0.0,
     ) -> np.ndarray:
         """Positions q_0..q_{n-1} (rad), shape (n, n_dof), from the state before the window.
@@ -573,14 +574,17 @@ class IdealAdmittance:
         Args:
             f, pd: force (Nm) and desired position (rad) per tick, shape (n, n_dof).
             q0, v0: q_{k-1} (rad) and v_{k-1} (rad/s) before the window.
-            pd_prev: p_{d,k-1} = p_{d,k-2} before the window, rad.
+            pd_prev, pd_prev2: p_{d,k-1} and p_{d,k-2} before the window, rad
+                (pd_prev2 defaults to pd_prev, as after ``reset``).
             fd: desired force, Nm.
         """
         f = np.asarray(f, dtype=np.float64)
         n = f.shape[0]
         phi1, phi2, toeplitz = self._matrices(n)
-        e1 = np.asarray(q0, dtype=np.float64) - pd_prev
-        e2 = e1 - self.dt * np.asarray(v0, dtype=np.float64)
+        pd_prev2 = pd_prev if pd_prev2 is None else pd_prev2
+        q0 = np.asarray(q0, dtype=np.float64)
+        e1 = q0 - pd_prev
+        e2 = q0 - self.dt * np.asarray(v0, dtype=np.float64) - pd_prev2
         u = f + fd
         forced = np.einsum("jkl,lj->kj", toeplitz, u)
         return np.asarray(pd, dtype=np.float64) + phi1 * e1 + phi2 * e2 + forced

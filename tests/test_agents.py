@@ -157,3 +157,48 @@ def test_sac_config_trains_and_loads(tmp_path):
     pol = load_run(run)
     action, _ = pol.predict(np.zeros(gym.make("jerkadm/Mixed-v0").observation_space.shape, np.float32))
     assert action.shape == (5,) and np.all(np.abs(action) <= 1.0)
+
+
+def test_training_evaluations_replay_the_same_validation_episodes():
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.train import make_env_fn
+    from jerkadm_env.envs import VALIDATION_SEEDS
+
+    assert not set(VALIDATION_SEEDS) & set(EVAL_SEEDS)
+    venv = DummyVecEnv([make_env_fn(ENV, {}, 0, 0, eval_seeds=VALIDATION_SEEDS)])
+    first = evaluate_policy(Table1(), venv, n_eval_episodes=2, return_episode_rewards=True)[0]
+    venv.env_method("restart")
+    again = evaluate_policy(Table1(), venv, n_eval_episodes=2, return_episode_rewards=True)[0]
+    assert first == again
+    direct = [total for total, _ in (run_episode_returns(s) for s in VALIDATION_SEEDS[:2])]
+    np.testing.assert_allclose(first, direct, rtol=1e-6)  # episode i is VALIDATION_SEEDS[i]
+
+
+def run_episode_returns(seed):
+    ep = run_episode(Table1(), ENV, seed)
+    return ep.values["return"], ep
+
+
+def test_stop_penalty_covers_exactly_the_steps_cut_off():
+    env = gym.make("jerkadm/HandGuide-v0", randomize=False)
+    env.reset(seed=0)
+    action = env.unwrapped.params_to_action(LimiterParams.table1().replace(J=30.0, Jy=30.0, P=5.0 / 30.0))
+    steps = 0
+    while True:
+        _, _, term, trunc, info = env.step(action)
+        steps += 1
+        if term or trunc:
+            break
+    assert term
+    assert info["reward_stop"] == pytest.approx(-5.0 * (1 + 90 - steps))  # this step and the 90 - steps after it
+
+
+def test_overrides_of_V_and_A_reach_the_limiter():
+    env = gym.make(ENV, overrides={"A": 2.0, "V": 0.5}).unwrapped
+    env.reset(seed=0)
+    assert float(env.limiter.A) == 2.0 and float(env.limiter.V) == 0.5
+    assert float(env._exp.controller.limiter.A) == 2.0
+    with pytest.raises(ValueError, match="too large"):
+        gym.make(ENV, overrides={"A": 20.0})

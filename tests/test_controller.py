@@ -450,3 +450,12 @@ def test_ideal_admittance_window_equals_the_linear_variant():
         lin.reset(q0, pd_prev, v0=v0)
         ref = np.array([lin.step(f[k], pd[k], 0.3).copy() for k in range(n)])
         np.testing.assert_allclose(ideal.response(f, pd, q0, v0, pd_prev, fd=0.3), ref, rtol=0, atol=1e-9)
+    # mid-run, with the desired position ramping: the window continues the controller exactly
+    ramp = -0.01 * T * np.arange(400)[:, None] * np.ones(3)
+    lin.reset(np.zeros(3))
+    for k in range(300):
+        lin.step(np.zeros(3), ramp[k])
+    q0, v0 = lin.position, lin.velocity
+    ref = np.array([lin.step(np.zeros(3), ramp[k]).copy() for k in range(300, 350)])
+    got = ideal.response(np.zeros((50, 3)), ramp[300:350], q0, v0, ramp[299], ramp[298])
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9)

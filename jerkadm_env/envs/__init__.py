@@ -1,9 +1,17 @@
 """Gymnasium environments of jerkadm (registered on ``import jerkadm_env``)."""
 
-from .tuning_env import EVAL_SEEDS, SCENARIOS, TRAIN_SEED_LIMIT, JerkAdmittanceTuningEnv
+from .tuning_env import EVAL_SEEDS, SCENARIOS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS, JerkAdmittanceTuningEnv
 from .wrappers import SeedSequenceReset
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "TRAIN_SEED_LIMIT", "ENV_IDS", "SeedSequenceReset"]
+__all__ = [
+    "JerkAdmittanceTuningEnv",
+    "SCENARIOS",
+    "EVAL_SEEDS",
+    "VALIDATION_SEEDS",
+    "TRAIN_SEED_LIMIT",
+    "ENV_IDS",
+    "SeedSequenceReset",
+]
 
 #: Registered ids -> (scenario, episode length in env steps of 0.1 s, default kwargs).
 ENV_IDS = {

@@ -21,7 +21,7 @@ from ..metrics import band_rms, spectral_centroid
 from ..robot import CONTROL_PERIOD, N_JOINTS
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "TRAIN_SEED_LIMIT"]
+__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
@@ -32,6 +32,9 @@ EPISODE_SECONDS = {"hand_guide": 9.0, "pole_contact": 4.0, "circle6d": 9.0, "mix
 #: seeds below ``TRAIN_SEED_LIMIT``, so no evaluation episode is ever trained on.
 TRAIN_SEED_LIMIT = 1_000_000
 EVAL_SEEDS = tuple(range(TRAIN_SEED_LIMIT, TRAIN_SEED_LIMIT + 20))
+#: Held out from training too, but not the test set: for choosing checkpoints
+#: during training (EvalCallback), so that the reported EVAL_SEEDS stay unseen.
+VALIDATION_SEEDS = tuple(range(TRAIN_SEED_LIMIT + 1000, TRAIN_SEED_LIMIT + 1020))
 
 # --- action ranges (physical units) ------------------------------------------
 J_MIN, J_MAX = 30.0, 3000.0  # rad/s^3
@@ -138,7 +141,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
       of the window. It is what the paper means by responsiveness: how
       faithfully the robot yields to the force as the virtual M, B, K say;
       an over-limited controller lags it, a limiter that never acts matches
-      it up to the deadtime.
+      it up to the deadtime (and one control period: q is read before each
+      tick's command).
     - ``stop`` = -stop_penalty * (1 + the env steps the experiment had
       left) on the step where a protective stop or a diverging simulation
       ends the episode (``terminated``), else 0, so that stopping early never
@@ -244,8 +248,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         obs_dim = N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (obs_dim,), dtype=np.float32)
 
-        base = experiment_config(SCENARIOS.get(scenario, "exp2"))
-        self._V, self._A = float(base.V), float(base.A)
+        base = experiment_config(SCENARIOS.get(scenario, "exp2"), **self.overrides)
+        self._set_safety_limits(base)
         self._exp: Experiment | None = None
         self._ideal: IdealAdmittance | None = None
         self._renderer = None
@@ -354,7 +358,18 @@ class JerkAdmittanceTuningEnv(gym.Env):
                     draws[key] = float(rng.uniform(lo, hi))
         return experiment_config(name, **{**draws, "duration": self.episode_seconds, **self.overrides})
 
+    def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
+        """V (rad/s) and A (rad/s^2) come from the configuration; the action ranges need A/J_MIN - T < P_MAX."""
+        p_lo = cfg.A / J_MIN - CONTROL_PERIOD + P_MARGIN
+        if p_lo >= P_MAX:
+            raise ValueError(
+                f"A = {cfg.A} rad/s^2 is too large for the action ranges: condition (28) needs "
+                f"P >= A/J_MIN - T = {p_lo - P_MARGIN:.4f} s, above P_MAX = {P_MAX} s"
+            )
+        self._V, self._A = float(cfg.V), float(cfg.A)
+
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
+        self._set_safety_limits(cfg)
         self._exp = Experiment(cfg, self.variant, seed=seed)
         self.model = self._exp.plant.model
         self.data = self._exp.plant.data
@@ -368,6 +383,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:  # it shows the previous episode's model
+            self._viewer.close()
+            self._viewer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -398,17 +416,20 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self._set_limiter()
         exp = self._exp
         q_cmd0, v0, _, _, _ = exp.controller.state_view()  # views of arrays the step replaces
+        # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
         pd_prev = np.asarray(exp.pd_at(max(exp.k - 1, 0)), dtype=np.float64)
+        pd_prev2 = np.asarray(exp.pd_at(max(exp.k - 2, 0)), dtype=np.float64)
         log = exp.run(self.ticks_per_step)
         if self.record_trace:
             self._logs.append(log)
-        metrics = self._window_metrics(log, q_cmd0, v0, pd_prev)
+        metrics = self._window_metrics(log, q_cmd0, v0, pd_prev, pd_prev2)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
         terminated = bool(reason)
         if terminated:
             # a stop costs stop_penalty for this step and each one the episode had left
-            steps_left = math.ceil((exp.ticks - exp.k) / self.ticks_per_step)
+            window_end = exp.k - log.ticks + self.ticks_per_step  # where this step would have ended
+            steps_left = math.ceil(max(exp.ticks - window_end, 0) / self.ticks_per_step)
             terms["stop"] = -self.stop_penalty * (1 + steps_left)
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
@@ -419,7 +440,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------ measurement
-    def _window_metrics(self, log, q0, v0, pd_prev) -> dict[str, float]:
+    def _window_metrics(self, log, q0, v0, pd_prev, pd_prev2) -> dict[str, float]:
         n = log.ticks
         j = list(self._exp.cfg.joints)
         if n < 2:
@@ -432,7 +453,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         vib_tau = band_rms(self._tau_hist, CONTROL_PERIOD, cut, detrend="linear")
         vib_acc = band_rms(self._acc_hist, CONTROL_PERIOD, cut, detrend="linear")
         # ideal admittance: (5) without limits or deadtime, the same measured f
-        q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev)
+        q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev, pd_prev2)
         err = np.sqrt(np.mean((log.q[:, j] - q_ideal) ** 2, axis=0))
         vib = float(np.mean(vib_tau / TAU_VIB_SCALE + vib_acc / ACC_VIB_SCALE) / 2.0)
         return {

@@ -22,6 +22,10 @@ class SeedSequenceReset(gym.Wrapper):
         self.seeds = [int(s) for s in seeds]
         self.episode = 0
 
+    def restart(self) -> None:
+        """Start again from ``seeds[0]`` at the next reset (before each evaluation)."""
+        self.episode = 0
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         if seed is None:
             seed = self.seeds[self.episode % len(self.seeds)]
