@@ -253,3 +253,26 @@ def test_rl_zoo3_trains_on_the_env(tmp_path):
     assert runs and (runs[0] / "jerkadm-PoleContact-v0.zip").exists()
     header = (runs[0] / "1.monitor.csv").read_text().splitlines()[1]
     assert "reward_vibration" in header  # the info keys reach the Monitor
+
+
+def test_stop_penalty_covers_exactly_the_steps_cut_off():
+    env = gym.make("jerkadm/HandGuide-v0", randomize=False)
+    env.reset(seed=0)
+    action = env.unwrapped.params_to_action(LimiterParams.table1().replace(J=30.0, Jy=30.0, P=5.0 / 30.0))
+    steps = 0
+    while True:
+        _, _, term, trunc, info = env.step(action)
+        steps += 1
+        if term or trunc:
+            break
+    assert term
+    assert info["reward_stop"] == pytest.approx(-5.0 * (1 + 90 - steps))  # this step and the 90 - steps after it
+
+
+def test_overrides_of_V_and_A_reach_the_limiter():
+    env = gym.make("jerkadm/PoleContact-v0", overrides={"A": 2.0, "V": 0.5}).unwrapped
+    env.reset(seed=0)
+    assert float(env.limiter.A) == 2.0 and float(env.limiter.V) == 0.5
+    assert float(env._exp.controller.limiter.A) == 2.0
+    with pytest.raises(ValueError, match="too large"):
+        gym.make("jerkadm/PoleContact-v0", overrides={"A": 20.0})
