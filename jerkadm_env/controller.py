@@ -53,6 +53,12 @@ __all__ = [
     "check_condition_28",
     "JerkLimitedAdmittance",
     "IdealAdmittance",
+    "step_reference",
+    "admittance_coefficients",
+    "limiter_coefficients",
+    "N_STATE",
+    "N_COEFFS",
+    "VARIANT_CODES",
 ]
 
 #: The controller variants: the paper's cP, cN, and plain admittance.
@@ -218,8 +224,197 @@ class Bound(enum.IntEnum):
     JERK_UPPER = 3
 
 
+# --- the kernel's array layout -------------------------------------------------
+# State rows (each of the state shape (..., n_dof)); units in the comments.
+S_Q = 0  # q_{k-1}, rad
+S_V = 1  # v_{k-1}, rad/s
+S_A = 2  # a_{k-1}, rad/s^2
+S_PD = 3  # p_{d,k-1}, rad
+S_DPD = 4  # -c2 (p_{d,k-1} - p_{d,k-2}) / T^3, rad/s^3
+S_JERK = 5  # j_{k-1}, rad/s^3
+S_JSTAR = 6  # j*_{k-1}, rad/s^3
+S_LO = 7  # lower end of L_{k-1}, rad/s^3
+S_HI = 8  # upper end of L_{k-1}, rad/s^3
+S_VPREV = 9  # v_{k-2}: the velocity the last step started from, rad/s
+S_APREV = 10  # a_{k-2}, rad/s^2
+N_STATE = 11
+#: Names of the state rows, in order.
+STATE_ROWS = ("q", "v", "a", "pd", "dpd_term", "jerk", "jerk_star", "lo", "hi", "v_prev", "a_prev")
+
+# Coefficient rows: what _set_admittance and set_limiter derive from M, B, K,
+# the limiter and T (see JerkLimitedAdmittance._set_admittance).
+C_DPD1 = 0  # -c2 / T^3, 1/s^3
+C_E1 = 1  # -K T^2 / den / T^3, 1/s^3
+C_U = 2  # T^2 / den / T^3, rad/(Nm s^3)
+C_V1 = 3  # (c2 - 1) / T^2, 1/s^2
+C_INV_T3 = 4  # 1 / T^3, 1/s^3
+C_NEG_INV_T = 5  # -1 / T, 1/s
+C_T = 6  # T, s
+C_VV = 7  # -1 / (T^2 + P T), 1/s^2
+C_VA = 8  # -(T + P) / (T^2 + P T), 1/s
+C_VOFF = 9  # V / (T^2 + P T), rad/s^3
+C_AOFF = 10  # A / T, rad/s^3
+C_JA = 11  # -H / (1 + H T), 1/s
+C_JOFF = 12  # Js / (1 + H T), rad/s^3
+C_J = 13  # J, rad/s^3
+C_JY = 14  # J_y, rad/s^3
+N_COEFFS = 15
+
+#: Variant codes of the kernel.
+VARIANT_CODES = {"proposed": 0, "simple": 1, "linear": 2}
+#: Backends of :class:`JerkLimitedAdmittance`: the numpy reference and its compiled twin.
+BACKENDS = ("numpy", "compiled")
+#: Status of a step that met a non-finite input or command (the state is untouched).
+STEP_NONFINITE = -1
+
+
+def admittance_coefficients(adm: AdmittanceParams, dt: float, shape: tuple[int, ...]) -> np.ndarray:
+    """Rows C_DPD1..C_T of the coefficient array for (24a)-(24b), broadcast to ``shape``.
+
+    (24a)-(24b), rewritten with q_{k-2} = q_{k-1} - T v_{k-1} and
+    q_{k-3} = q_{k-1} - 2 T v_{k-1} + T^2 a_{k-1} (same values, fewer
+    cancellations)::
+
+        j* = [(pd - pd1) - c2 (pd1 - pd2) + kq (q1 - pd1) + c3 (f + fd)] / T^3
+             + (c2 - 1) v1 / T^2 - a1 / T
+
+    with den = M + B T + K T^2, c2 = M/den, c3 = T^2/den, kq = -K T^2/den.
+    """
+    T = float(dt)
+    den = adm.M + adm.B * T + adm.K * T * T
+    inv_t3 = 1.0 / T**3
+    c2 = adm.M / den
+    rows = (
+        -c2 * inv_t3,
+        -adm.K * T * T / den * inv_t3,
+        T * T / den * inv_t3,
+        (c2 - 1.0) / (T * T),
+        inv_t3,
+        -1.0 / T,
+        T,
+    )
+    return np.stack([np.broadcast_to(r, shape) for r in rows]).astype(np.float64)
+
+
+def limiter_coefficients(limiter: LimiterParams, dt: float, shape: tuple[int, ...]) -> np.ndarray:
+    """Rows C_VV..C_JY of the coefficient array for (24e)-(24j), broadcast to ``shape``.
+
+    (24e, f): Vb/Vt = base_v -+ V/(T^2 + PT), base_v = -(v1 + (T + P) a1)/(T^2 + PT);
+    (24g, h): Ab/At = -a1/T -+ A/T;
+    (24i, j): proj_[-J,-Jy](base_j - Js'), proj_[Jy,J](base_j + Js'),
+    base_j = -H a1/(1 + HT), Js' = Js/(1 + HT).
+    """
+    T = float(dt)
+    inv_v = 1.0 / (T * T + limiter.P * T)
+    inv_h = 1.0 / (1.0 + limiter.H * T)
+    rows = (
+        -inv_v,
+        -(T + limiter.P) * inv_v,
+        limiter.V * inv_v,
+        limiter.A / T,
+        -limiter.H * inv_h,
+        limiter.Js * inv_h,
+        limiter.J,
+        limiter.Jy,
+    )
+    return np.stack([np.broadcast_to(r, shape) for r in rows]).astype(np.float64)
+
+
+def step_reference(state: np.ndarray, coeffs: np.ndarray, variant: int, f, pd, fd, out: np.ndarray) -> int:
+    """One step of eq. (24) on plain arrays: the numpy reference kernel.
+
+    Args:
+        state: (N_STATE, ..., n_dof) rows S_Q..S_APREV before the step.
+        coeffs: (N_COEFFS, ..., n_dof) from :func:`admittance_coefficients`
+            and :func:`limiter_coefficients`.
+        variant: a code of ``VARIANT_CODES``.
+        f, pd, fd: force f_k (Nm), desired position p_{d,k} (rad) and desired
+            force f_{d,k} (Nm), broadcast against the state shape.
+        out: where the new state goes (may be ``state`` itself).
+
+    Returns:
+        the number of joints whose L_k was empty (>= 0; the documented
+        priority rule then applied), or ``STEP_NONFINITE`` when an input or
+        the command was not finite; ``out`` is then not written.
+    """
+    c = coeffs
+    q1, v1, a1, pd1 = state[S_Q], state[S_V], state[S_A], state[S_PD]
+    u = np.add(f, fd)
+    dpd = np.subtract(pd, pd1)  # p_{d,k} - p_{d,k-1}, rad
+    neg_a1_t = a1 * c[C_NEG_INV_T]  # -a1/T, rad/s^3; also base of (24g, h)
+    jstar = c[C_E1] * (q1 - pd1)
+    jstar += dpd * c[C_INV_T3]
+    jstar += state[S_DPD]
+    jstar += c[C_U] * u
+    jstar += c[C_V1] * v1
+    jstar += neg_a1_t
+    if not np.isfinite(jstar).all():
+        return STEP_NONFINITE
+    if jstar.shape != q1.shape:
+        raise ValueError(f"inputs of shape {jstar.shape} do not match the state shape {q1.shape}")
+    n_empty = 0
+    if variant == VARIANT_CODES["linear"]:
+        j, lo, hi = jstar, np.full(q1.shape, -np.inf), np.full(q1.shape, np.inf)
+    else:
+        vb, vt, ab, at, jb, jt = interval_bounds(c, variant, v1, a1, neg_a1_t)
+        lo = np.maximum(vb, ab)
+        np.maximum(lo, jb, out=lo)
+        hi = np.minimum(vt, at)
+        np.minimum(hi, jt, out=hi)
+        empty = lo > hi
+        if empty.any():
+            n_empty = int(np.count_nonzero(empty))
+            lo, hi = _intersect_by_priority(((ab, at), (vb, vt), (jb, jt)))
+        j = np.maximum(jstar, lo)
+        np.minimum(j, hi, out=j)
+    a = j * c[C_T]
+    a += a1
+    v = a * c[C_T]
+    v += v1
+    q = v * c[C_T]
+    q += q1
+    pd_new = pd1 + dpd  # p_{d,k}, to 1 ulp, in the state shape
+    out[S_VPREV], out[S_APREV] = v1, a1
+    out[S_Q], out[S_V], out[S_A], out[S_PD] = q, v, a, pd_new
+    out[S_DPD] = c[C_DPD1] * dpd
+    out[S_JERK], out[S_JSTAR], out[S_LO], out[S_HI] = j, jstar, lo, hi
+    return n_empty
+
+
+def interval_bounds(c: np.ndarray, variant: int, v1, a1, base_a=None):
+    """(24e)-(24j): the bounds (Vb, Vt, Ab, At, Jb, Jt) of L_k from v_{k-1} (rad/s)
+    and a_{k-1} (rad/s^2), rad/s^3, with the coefficient rows ``c``."""
+    if base_a is None:
+        base_a = a1 * c[C_NEG_INV_T]
+    base_v = c[C_VV] * v1
+    base_v += c[C_VA] * a1
+    vb = base_v - c[C_VOFF]
+    vt = base_v + c[C_VOFF]
+    ab = base_a - c[C_AOFF]
+    at = base_a + c[C_AOFF]
+    if variant == VARIANT_CODES["proposed"]:
+        base_j = c[C_JA] * a1
+        jb = base_j - c[C_JOFF]
+        np.maximum(jb, -c[C_J], out=jb)
+        np.minimum(jb, -c[C_JY], out=jb)
+        jt = base_j + c[C_JOFF]
+        np.maximum(jt, c[C_JY], out=jt)
+        np.minimum(jt, c[C_J], out=jt)
+    else:
+        jb, jt = np.broadcast_to(-c[C_J], np.shape(base_v)), np.broadcast_to(c[C_J], np.shape(base_v))
+    return vb, vt, ab, at, jb, jt
+
+
 class JerkLimitedAdmittance:
     """Admittance controller with the jerk limiter of eq. (24).
+
+    A thin wrapper around one pure kernel: the state and the coefficients
+    that :meth:`set_limiter` derives are plain arrays (``state``, shape
+    ``(N_STATE, ..., n_dof)``; ``coeffs``, ``(N_COEFFS, ..., n_dof)``), and
+    every step is ``step(state, coeffs, variant, f, pd, fd, out) -> status``:
+    :func:`step_reference` (numpy) or its compiled twin
+    :func:`jerkadm_env.kernels.controller_step` (numba), which the tests hold
+    to the reference to 1e-12.
 
     Args:
         admittance: M, B, K of (5).
@@ -232,6 +427,8 @@ class JerkLimitedAdmittance:
         enforce_condition_28: check (28) on construction and in
             :meth:`set_limiter` (default). Turning it off is for studying what
             breaking (28) does; the controller stays finite (see module doc).
+        backend: ``"numpy"`` (the reference) or ``"compiled"`` (numba; the
+            same numbers, a fraction of the time per step).
 
     The controller starts at rest at q = 0; call :meth:`reset` to place it.
 
@@ -251,9 +448,12 @@ class JerkLimitedAdmittance:
         *,
         batch_shape: tuple[int, ...] = (),
         enforce_condition_28: bool = True,
+        backend: str = "numpy",
     ) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a positive finite period in s, got {dt!r}")
         if int(n_dof) != n_dof or n_dof < 1:
@@ -261,31 +461,21 @@ class JerkLimitedAdmittance:
         self.dt = float(dt)
         self.n_dof = int(n_dof)
         self.variant: Variant = variant
+        self.variant_code = VARIANT_CODES[variant]
         self.enforce_condition_28 = enforce_condition_28
-        self._set_admittance(admittance)
+        self.backend = backend
+        if backend == "compiled":
+            from . import kernels
+
+            self._kernels = kernels
+            self._scalar_buffers = (np.zeros(1), np.zeros(1), np.zeros(1))
+        self.admittance = admittance
+        self.limiter = limiter
+        if variant != "linear" and enforce_condition_28:
+            check_condition_28(limiter, self.dt, check_h=variant == "proposed")
         self.reset(np.zeros(tuple(batch_shape) + (self.n_dof,)))
-        self.set_limiter(limiter)
 
     # ------------------------------------------------------------------ setup
-    def _set_admittance(self, adm: AdmittanceParams) -> None:
-        T = self.dt
-        den = adm.M + adm.B * T + adm.K * T * T
-        # (24a)-(24b), rewritten with q_{k-2} = q_{k-1} - T v_{k-1} and
-        # q_{k-3} = q_{k-1} - 2 T v_{k-1} + T^2 a_{k-1} (same values, fewer
-        # cancellations):
-        #   j* = [(pd - pd1) - c2 (pd1 - pd2) + kq (q1 - pd1) + c3 (f + fd)] / T^3
-        #        + (c2 - 1) v1 / T^2 - a1 / T
-        # with c2 = M/den, c3 = T^2/den, kq = (2M + BT)/den - c2 - 1 = -K T^2/den.
-        inv_t3 = 1.0 / T**3
-        c2 = adm.M / den
-        self._k_dpd1 = -c2 * inv_t3  # 1/s^3
-        self._k_e1 = -adm.K * T * T / den * inv_t3  # 1/s^3
-        self._k_u = T * T / den * inv_t3  # rad/(Nm s^3)
-        self._k_v1 = (c2 - 1.0) / (T * T)  # 1/s^2
-        self._inv_t3 = inv_t3
-        self._neg_inv_t = -1.0 / T
-        self.admittance = adm
-
     def set_limiter(self, limiter: LimiterParams) -> None:
         """Change the limiter parameters between steps; the motion state is kept.
 
@@ -296,25 +486,9 @@ class JerkLimitedAdmittance:
         """
         if self.variant != "linear" and self.enforce_condition_28:
             check_condition_28(limiter, self.dt, check_h=self.variant == "proposed")
-        shape = self._q1.shape
+        shape = self.shape
         _check_broadcast("limiter", limiter.as_dict(), shape)
-        T = self.dt
-        inv_v = 1.0 / (T * T + limiter.P * T)
-        # (24e, f): Vb/Vt = base_v -+ V/(T^2 + PT), base_v = -(v1 + (T + P) a1)/(T^2 + PT)
-        self._k_vv = np.broadcast_to(-inv_v, shape).copy()
-        self._k_va = np.broadcast_to(-(T + limiter.P) * inv_v, shape).copy()
-        self._v_off = np.broadcast_to(limiter.V * inv_v, shape).copy()
-        # (24g, h): Ab/At = -a1/T -+ A/T
-        self._a_off = np.broadcast_to(limiter.A / T, shape).copy()
-        # (24i, j): proj_[-J,-Jy](base_j - Js'), proj_[Jy,J](base_j + Js'),
-        # base_j = -H a1/(1 + HT), Js' = Js/(1 + HT)
-        inv_h = 1.0 / (1.0 + limiter.H * T)
-        self._k_ja = np.broadcast_to(-limiter.H * inv_h, shape).copy()
-        self._j_off = np.broadcast_to(limiter.Js * inv_h, shape).copy()
-        self._J = np.broadcast_to(limiter.J, shape).copy()
-        self._neg_J = -self._J
-        self._Jy = np.broadcast_to(limiter.Jy, shape).copy()
-        self._neg_Jy = -self._Jy
+        self.coeffs[C_VV:] = limiter_coefficients(limiter, self.dt, shape)
         self.limiter = limiter
 
     def reset(
@@ -338,77 +512,80 @@ class JerkLimitedAdmittance:
         q0 = np.asarray(q0, dtype=np.float64)
         shape = np.broadcast_shapes(q0.shape, (self.n_dof,))
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
-        v_start = np.zeros(shape) if v0 is None else np.array(np.broadcast_to(v0, shape), dtype=np.float64)
-        a_start = np.zeros(shape) if a0 is None else np.array(np.broadcast_to(a0, shape), dtype=np.float64)
+        v_start = np.zeros(shape) if v0 is None else np.broadcast_to(np.asarray(v0, dtype=np.float64), shape)
+        a_start = np.zeros(shape) if a0 is None else np.broadcast_to(np.asarray(a0, dtype=np.float64), shape)
         if not all(np.all(np.isfinite(x)) for x in (q0, pd0, v_start, a_start)):
             raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
         adm = self.admittance
         _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
-        limiter = getattr(self, "limiter", None)
-        if limiter is not None:
-            _check_broadcast("limiter", limiter.as_dict(), shape)
-        self._q1 = np.array(np.broadcast_to(q0, shape))  # q_{k-1}, rad
-        self._v1, self._a1 = v_start, a_start
-        self._pd1 = np.array(np.broadcast_to(pd0, shape))  # p_{d,k-1}, rad
-        self._k_dpd1_x_prev = np.zeros(shape)  # -c2 (pd_{k-1} - pd_{k-2}) / T^3, rad/s^3
-        self._jerk = np.zeros(shape)
-        self._jstar = np.zeros(shape)
-        self._lo = np.full(shape, -np.inf)
-        self._hi = np.full(shape, np.inf)
-        self._bounds: tuple[np.ndarray, ...] | None = None
+        _check_broadcast("limiter", self.limiter.as_dict(), shape)
+        state = np.zeros((N_STATE,) + shape)
+        state[S_Q] = q0
+        state[S_V], state[S_A] = v_start, a_start
+        state[S_VPREV], state[S_APREV] = v_start, a_start
+        state[S_PD] = pd0
+        state[S_LO], state[S_HI] = -np.inf, np.inf
+        self.state = state
+        if getattr(self, "coeffs", None) is None or self.coeffs.shape[1:] != shape:
+            self.coeffs = np.concatenate(
+                [admittance_coefficients(adm, self.dt, shape), limiter_coefficients(self.limiter, self.dt, shape)]
+            )
         self.empty_set_count = 0
         self.steps = 0
-        if limiter is not None and self._J.shape != shape:
-            self.set_limiter(limiter)
+        if self.backend == "compiled":
+            size = self.state[0].size
+            self._flat = (self.state.reshape(N_STATE, size), self.coeffs.reshape(N_COEFFS, size))
 
     # ------------------------------------------------------------------ state
     @property
     def shape(self) -> tuple[int, ...]:
         """The state shape ``(..., n_dof)``."""
-        return self._q1.shape
+        return self.state.shape[1:]
 
     @property
     def position(self) -> np.ndarray:
         """q_k, the commanded position after the last step, rad."""
-        return self._q1.copy()
+        return self.state[S_Q].copy()
 
     @property
     def velocity(self) -> np.ndarray:
         """v_k = (q_k - q_{k-1}) / T, rad/s (10)."""
-        return self._v1.copy()
+        return self.state[S_V].copy()
 
     @property
     def acceleration(self) -> np.ndarray:
         """a_k = (q_k - 2 q_{k-1} + q_{k-2}) / T^2, rad/s^2 (11)."""
-        return self._a1.copy()
+        return self.state[S_A].copy()
 
     @property
     def jerk(self) -> np.ndarray:
         """j_k, the jerk applied in the last step, rad/s^3 (12), (24l)."""
-        return self._jerk.copy()
+        return self.state[S_JERK].copy()
 
     @property
     def jerk_star(self) -> np.ndarray:
         """j*_k, the jerk the linear proxy (24a) asked for in the last step, rad/s^3 (24b)."""
-        return self._jstar.copy()
+        return self.state[S_JSTAR].copy()
 
     def state_view(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q_k, v_k, a_k, j_k, j*_k) of the last step without copies (rad, rad/s,
-        rad/s^2, rad/s^3, rad/s^3). For hot loops; do not modify them. Each
-        step replaces the arrays, so earlier views stay valid snapshots."""
-        return self._q1, self._v1, self._a1, self._jerk, self._jstar
+        rad/s^2, rad/s^3, rad/s^3). For hot loops: they are views of ``state``,
+        which the next step overwrites; copy them to keep them."""
+        s = self.state
+        return s[S_Q], s[S_V], s[S_A], s[S_JERK], s[S_JSTAR]
 
     @property
     def feasible_interval(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of L_k in the last step, rad/s^3 (24k); +-inf for ``"linear"``."""
-        return self._lo.copy(), self._hi.copy()
+        return self.state[S_LO].copy(), self.state[S_HI].copy()
 
     @property
     def active_bound(self) -> np.ndarray:
         """Per-joint :class:`Bound` code (int8) of the bound that clipped j*_k in the last step."""
-        if self._bounds is None:
+        if self.steps == 0:
             return np.zeros(self.shape, dtype=np.int8)
-        return _bound_codes(self._jstar, self._jerk, self._bounds)
+        s = self.state
+        return self.classify_bounds(s[S_VPREV], s[S_APREV], s[S_JSTAR], s[S_JERK])
 
     def classify_bounds(
         self, v_prev: np.ndarray, a_prev: np.ndarray, jstar: np.ndarray, jerk: np.ndarray
@@ -426,7 +603,7 @@ class JerkLimitedAdmittance:
         """
         if self.variant == "linear":
             return np.zeros(np.shape(jstar), dtype=np.int8)
-        return _bound_codes(jstar, jerk, self._interval_bounds(v_prev, a_prev))
+        return _bound_codes(jstar, jerk, interval_bounds(self.coeffs, self.variant_code, v_prev, a_prev))
 
     # ------------------------------------------------------------------- step
     def step(self, f: ArrayLike, pd: ArrayLike, fd: ArrayLike = 0.0) -> np.ndarray:
@@ -441,81 +618,35 @@ class JerkLimitedAdmittance:
             ValueError: if any input is NaN or inf, or the step would produce
                 a non-finite command. The state is then left unchanged.
 
-        The returned array is the controller's own; copy it to keep it.
         """
-        T = self.dt
-        q1, v1, a1 = self._q1, self._v1, self._a1
-        u = f if isinstance(fd, float) and fd == 0.0 else np.add(f, fd)
-        # (24a)-(24b), see _set_admittance
-        dpd = np.subtract(pd, self._pd1)  # p_{d,k} - p_{d,k-1}, rad
-        neg_a1_t = a1 * self._neg_inv_t  # -a1/T, rad/s^3; also base of (24g, h)
-        jstar = self._k_e1 * (q1 - self._pd1)
-        jstar += dpd * self._inv_t3
-        jstar += self._k_dpd1_x_prev
-        jstar += np.multiply(self._k_u, u)
-        jstar += self._k_v1 * v1
-        jstar += neg_a1_t
-        if not np.isfinite(jstar).all():
+        if self.backend == "compiled":
+            status = self._step_compiled(f, pd, fd)
+        else:
+            status = step_reference(self.state, self.coeffs, self.variant_code, f, pd, fd, self.state)
+        if status < 0:
             raise ValueError(
                 "non-finite input or command: f, pd and fd must be finite "
                 f"(f={f!r}, pd={pd!r}, fd={fd!r})"
             )
-        if jstar.shape != q1.shape:
-            raise ValueError(f"inputs of shape {jstar.shape} do not match the state shape {q1.shape}")
-        j = jstar if self.variant == "linear" else self._project(jstar, a1, v1, neg_a1_t)
-        a = j * T
-        a += a1
-        v = a * T
-        v += v1
-        q = v * T
-        q += q1
-        self._q1, self._v1, self._a1 = q, v, a
-        self._pd1 = self._pd1 + dpd  # p_{d,k}, to 1 ulp, in the state shape
-        self._k_dpd1_x_prev = self._k_dpd1 * dpd
-        self._jstar, self._jerk = jstar, j
+        self.empty_set_count += status
         self.steps += 1
-        return q
+        return self.state[S_Q].copy()
 
-    def _interval_bounds(self, v1: np.ndarray, a1: np.ndarray, base_a: np.ndarray | None = None):
-        """(24e)-(24j): the bounds (Vb, Vt, Ab, At, Jb, Jt) of L_k from v_{k-1}, a_{k-1}, rad/s^3."""
-        if base_a is None:
-            base_a = a1 * self._neg_inv_t
-        base_v = self._k_vv * v1
-        base_v += self._k_va * a1
-        vb = base_v - self._v_off
-        vt = base_v + self._v_off
-        ab = base_a - self._a_off
-        at = base_a + self._a_off
-        if self.variant == "proposed":
-            base_j = self._k_ja * a1
-            jb = base_j - self._j_off
-            np.maximum(jb, self._neg_J, out=jb)
-            np.minimum(jb, self._neg_Jy, out=jb)
-            jt = base_j + self._j_off
-            np.maximum(jt, self._Jy, out=jt)
-            np.minimum(jt, self._J, out=jt)
-        else:
-            jb, jt = self._neg_J, self._J
-        return vb, vt, ab, at, jb, jt
 
-    def _project(
-        self, jstar: np.ndarray, a1: np.ndarray, v1: np.ndarray, base_a: np.ndarray
-    ) -> np.ndarray:
-        """(24k)-(24l): project j* onto L_k, with the documented rule when L_k is empty."""
-        bounds = vb, vt, ab, at, jb, jt = self._interval_bounds(v1, a1, base_a)
-        lo = np.maximum(vb, ab)
-        np.maximum(lo, jb, out=lo)
-        hi = np.minimum(vt, at)
-        np.minimum(hi, jt, out=hi)
-        empty = lo > hi
-        if empty.any():
-            self.empty_set_count += int(np.count_nonzero(empty))
-            lo, hi = _intersect_by_priority(((ab, at), (vb, vt), (jb, jt)))
-        self._lo, self._hi = lo, hi
-        self._bounds = bounds
-        j = np.maximum(jstar, lo)
-        np.minimum(j, hi, out=j)
-        return j
+    def _step_compiled(self, f, pd, fd) -> int:
+        """The compiled kernel, with scalars and matching arrays passed without copies."""
+        shape, size = self.shape, self.state[0].size
+        args = []
+        for x, buf in zip((f, pd, fd), self._scalar_buffers):
+            if isinstance(x, (float, int)):
+                buf[0] = x
+                args.append(buf)
+            elif type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == shape[-1]:
+                args.append(x)
+            else:
+                args.append(self._kernels.flat_input(x, shape, size))
+        state, coeffs = self._flat
+        return self._kernels.controller_step(state, coeffs, self.variant_code, args[0], args[1], args[2])
 
 
 class IdealAdmittance:
