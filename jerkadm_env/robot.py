@@ -61,10 +61,12 @@ from __future__ import annotations
 
 import math
 import os
-from collections import deque
 
 import mujoco
 import numpy as np
+
+from . import kernels
+from .status import Status
 
 # --- rates -----------------------------------------------------------------
 #: RTDE control cycle T of the UR e-series (s).
@@ -289,20 +291,26 @@ class URPlant:
         if not self.stop_deceleration > 0:
             raise ValueError("stop_deceleration must be > 0 rad/s^2")
 
-        # --- persistent views and buffers (the per-cycle path allocates little) ---
+        # --- persistent views of MjData and the bookkeeping arrays the kernels share ---
         d = self.data
         self._qpos = d.qpos[:N_JOINTS]
         self._qvel = d.qvel[:N_JOINTS]
         self._qref = d.act[:N_JOINTS]                      # activations of servo_p_j*: q_ref (rad)
-        self._ctrl_vr = d.ctrl[: 2 * N_JOINTS].reshape(2, N_JOINTS)   # servo_p and servo_v ctrl: v_r
-        self._ctrl_i = d.ctrl[2 * N_JOINTS: 3 * N_JOINTS]  # integral torque (Nm)
+        self._ctrl = d.ctrl[: 3 * N_JOINTS]                # v_r (servo_p, servo_v), integral torque (Nm)
+        self._ctrl_i = d.ctrl[2 * N_JOINTS: 3 * N_JOINTS]
         self._tau = d.qfrc_actuator[:N_JOINTS]
-        self._limit_signals = d.sensordata[: 2 * N_JOINTS]  # |qd| (rad/s), |tau| (Nm)
         self._limits = np.concatenate([self.max_speeds, self.torque_limits - SATURATION_MARGIN])
-        self._abs_buf = np.empty(2 * N_JOINTS)
-        self._flag_buf = np.empty(2 * N_JOINTS, dtype=bool)
-        self._err_buf = np.empty(N_JOINTS)
         self._ki_T = self.servo_ki * self.control_period
+        self._icfg = np.array([self.n_substeps, self._deadtime_steps], dtype=np.int64)
+        self._pcfg = np.array([self.control_period, self.torque_overload_time,
+                               self.stop_deceleration * self.control_period, RATIO_TOLERANCE, dt])
+        capacity = self._deadtime_steps // self.n_substeps + 4   # commands in flight at most, plus room
+        self._line_due = np.zeros(capacity, dtype=np.int64)      # due substep of each pending v_r
+        self._line_vr = np.zeros((capacity, N_JOINTS))           # the pending v_r (rad/s)
+        self._istate = np.zeros(kernels.N_ISTATE, dtype=np.int64)
+        self._fstate = np.zeros((kernels.N_FSTATE, N_JOINTS))
+        self._warnings = d.warning.number                  # MuJoCo's warning counters (a view)
+        self._step_buf = np.empty(N_JOINTS)
         self.reset(np.zeros(N_JOINTS) if q0 is None else q0)
 
     def _find(self, objtype, name: str) -> int:
@@ -329,19 +337,13 @@ class URPlant:
             # the hand's grip points start on the tool's (relaxed grip springs)
             mujoco.mju_mat2Quat(d.mocap_quat[self._hand_mocap], d.site_xmat[self._ee_site])
             mujoco.mj_forward(m, d)
-        self._substep = 0
-        self._tick = 0
-        self._vr = np.zeros(N_JOINTS)            # v_r in force (rad/s)
-        self._line = deque()                     # (due substep, v_r) not yet in force
-        self._sched_vr = self._vr                # v_r of the latest scheduled internal tick
-        self._sched_prev = self._vr              # ... and of the one before it
-        self._sched_tick = -1                    # control tick of the latest schedule
-        self._last_cmd = np.zeros(N_JOINTS)      # last speedJ velocity (rad/s)
-        self._last_step = DEFAULT_SPEEDJ_ACCELERATION * self.control_period
-        self._overload = np.zeros(N_JOINTS)      # time at the torque limit (s)
-        self._overloading = False
-        self._stopped = False
-        self.protective_stop_reason: str | None = None
+        ist, fst = self._istate, self._fstate
+        ist[:] = 0
+        ist[kernels.I_SCHED_TICK] = -1
+        ist[kernels.I_WARNINGS] = int(sum(self._warnings[w] for w in kernels.DIVERGENCE_WARNINGS))
+        fst[:] = 0.0
+        fst[kernels.F_LAST_STEP] = DEFAULT_SPEEDJ_ACCELERATION * self.control_period
+        self.diverged = False
 
     # ------------------------------------------------------- ur_rtde protocol
     def speedJ(self, qd, acceleration: float = DEFAULT_SPEEDJ_ACCELERATION, time: float = 0.0) -> bool:
@@ -360,7 +362,8 @@ class URPlant:
         if isinstance(acceleration, (float, int)):
             if not (math.isfinite(acceleration) and acceleration > 0.0):
                 raise ValueError(f"speedJ acceleration must be finite and > 0 rad/s^2, got {acceleration!r}")
-            step = float(acceleration) * self.control_period
+            step = self._step_buf
+            step[:] = float(acceleration) * self.control_period
         else:
             acc = np.asarray(acceleration, dtype=float)
             if acc.shape not in ((), (N_JOINTS,)) or not np.all(np.isfinite(acc)) or np.any(acc <= 0.0):
@@ -368,9 +371,9 @@ class URPlant:
             step = np.broadcast_to(acc * self.control_period, (N_JOINTS,)).copy()
         if not (math.isfinite(time) and time >= 0.0):
             raise ValueError(f"speedJ time must be finite and >= 0 s, got {time!r}")
-        if self._stopped:
+        if self._istate[kernels.I_STOPPED]:
             return False
-        self._schedule(v, step)
+        kernels.plant_schedule(self._istate, self._fstate, self._icfg, self._line_due, self._line_vr, v, step)
         return True
 
     def speedStop(self, a: float = DEFAULT_SPEEDSTOP_DECELERATION) -> None:
@@ -392,104 +395,56 @@ class URPlant:
 
     def getTargetQd(self) -> np.ndarray:
         """Target velocity v_r (rad/s) in force from the current time on, shape (6,)."""
-        line = self._line
-        if line and line[0][0] <= self._substep:
-            return line[0][1].copy()
-        return self._vr.copy()
+        ist = self._istate
+        head = ist[kernels.I_HEAD]
+        if ist[kernels.I_COUNT] and self._line_due[head] <= ist[kernels.I_SUBSTEP]:
+            return self._line_vr[head].copy()
+        return self._fstate[kernels.F_VR].copy()
 
     def isProtectiveStopped(self) -> bool:
         """True after a protective stop, until :meth:`reset`."""
-        return self._stopped
+        return bool(self._istate[kernels.I_STOPPED])
 
     # ------------------------------------------------------------- simulation
-    def advance(self) -> None:
-        """Advance the physics by exactly one control period T (s)."""
-        if self._sched_tick != self._tick:
-            # No speedJ this period: the internal controller re-applies the last command.
-            self._schedule(self._last_cmd, self._last_step)
-        m, d, line = self.model, self.data, self._line
-        now = self._substep
-        end = now + self.n_substeps
-        while line and line[0][0] < end:
-            due, vr = line.popleft()
-            if due > now:
-                mujoco.mj_step(m, d, due - now)
-                now = due
-            self._ctrl_vr[:] = vr
-            self._vr = vr
-        mujoco.mj_step(m, d, end - now)
-        self._substep = end
-        self._tick += 1
-        if not self._stopped:
-            # Integral of the position error (ki term), once per control period.
-            err = self._err_buf
-            np.subtract(self._qref, self._qpos, out=err)
-            err *= self._ki_T
-            self._ctrl_i += err
-            # Speed and torque limits: one vectorised test on the sensor block.
-            np.abs(self._limit_signals, out=self._abs_buf)
-            np.greater(self._abs_buf, self._limits, out=self._flag_buf)
-            if self._overloading or np.count_nonzero(self._flag_buf):
-                self._check_limits()
+    def advance(self) -> Status:
+        """Advance the physics by exactly one control period T (s).
 
-    def _schedule(self, v: np.ndarray, step: np.ndarray) -> None:
-        """Internal controller tick for the current control period's command.
-
-        v: command (rad/s); step: A* T (rad/s).  The resulting v_r comes into
-        force D later (no deadtime while protectively stopped).
+        Returns the period's :class:`~jerkadm_env.status.Status`: OK,
+        PROTECTIVE_STOP (its limit check stopped the robot) or DIVERGED (MuJoCo
+        found a bad state: the simulation blew up). Never raises.
         """
-        if self._sched_tick == self._tick:
-            # Second command in the same period: it replaces the first.
-            self._line.pop()
-            base = self._sched_prev
-        else:
-            base = self._sched_vr
-        dv = v - base
-        np.minimum(dv, step, out=dv)
-        np.maximum(dv, -step, out=dv)
-        vr = base + dv
-        delay = 0 if self._stopped else self._deadtime_steps
-        self._line.append((self._tick * self.n_substeps + delay, vr))
-        self._sched_prev, self._sched_vr, self._sched_tick = base, vr, self._tick
-        self._last_cmd, self._last_step = v, step
+        code = kernels.plant_advance(*self.kernel_arrays())
+        if code == kernels.ST_DIVERGED:
+            self.diverged = True
+        return Status(code)
 
-    def _check_limits(self) -> None:
-        """Slow path of the limit check: overload timers and protective stops."""
-        flags = self._flag_buf
-        speed = flags[:N_JOINTS]
-        if speed.any():
-            j = int(np.argmax(speed))
-            self._protective_stop(
-                f"joint {j} ({JOINT_NAMES[j]}) speed limit: |qd| = {abs(self._limit_signals[j]):.3f} rad/s"
-                f" > {self.max_speeds[j]:.3f} rad/s at t = {self.time:.4f} s"
-            )
-            return
-        sat = flags[N_JOINTS:]
-        self._overload = np.where(sat, self._overload + self.control_period, 0.0)
-        self._overloading = bool(sat.any())
-        over = self._overload >= self.torque_overload_time - RATIO_TOLERANCE
-        if over.any():
-            j = int(np.argmax(over))
-            demand = self.servo_demand()[j]
-            self._protective_stop(
-                f"joint {j} ({JOINT_NAMES[j]}) torque limit: servo demand {demand:.2f} Nm beyond"
-                f" +-{self.torque_limits[j]:.1f} Nm for {self._overload[j] * 1e3:.1f} ms at t = {self.time:.4f} s"
-            )
+    def kernel_arrays(self) -> tuple:
+        """The arguments of :func:`jerkadm_env.kernels.plant_advance`, in order:
+        model and data addresses, the bookkeeping arrays and views of MjData."""
+        d = self.data
+        return (self.model._address, d._address, self._istate, self._fstate, self._icfg, self._pcfg,
+                self._line_due, self._line_vr, self._qpos, self._qvel, self._qref, self._ctrl,
+                d.sensordata, self._limits, self._ki_T, d.actuator_force, d.qfrc_gravcomp, self._warnings)
 
-    def _protective_stop(self, reason: str) -> None:
-        self._stopped = True
-        self.protective_stop_reason = reason
-        self._overloading = False
-        self._overload[:] = 0.0
-        self._line.clear()
-        self._qref[:] = self._qpos          # hold where the robot is
-        self._ctrl_i[:] = 0.0               # drop the wound-up integral
-        vr = self._qvel.copy()              # brake from the actual motion
-        self._ctrl_vr[:] = vr
-        self._vr = self._sched_vr = self._sched_prev = vr
-        self._sched_tick = self._tick - 1
-        self._last_cmd = np.zeros(N_JOINTS)
-        self._last_step = self.stop_deceleration * self.control_period
+    @property
+    def status(self) -> Status:
+        """OK, PROTECTIVE_STOP (until :meth:`reset`) or DIVERGED."""
+        if self.diverged:
+            return Status.DIVERGED
+        return Status.PROTECTIVE_STOP if self._istate[kernels.I_STOPPED] else Status.OK
+
+    @property
+    def protective_stop_reason(self) -> str | None:
+        """What stopped the robot, with numbers (None while not stopped)."""
+        ist, info = self._istate, self._fstate[kernels.F_STOP]
+        if not ist[kernels.I_STOPPED]:
+            return None
+        j = int(ist[kernels.I_STOP_JOINT])
+        if ist[kernels.I_STOP_KIND] == kernels.STOP_SPEED:
+            return (f"joint {j} ({JOINT_NAMES[j]}) speed limit: |qd| = {info[0]:.3f} rad/s"
+                    f" > {self.max_speeds[j]:.3f} rad/s at t = {info[3]:.4f} s")
+        return (f"joint {j} ({JOINT_NAMES[j]}) torque limit: servo demand {info[0]:.2f} Nm beyond"
+                f" +-{self.torque_limits[j]:.1f} Nm for {info[2] * 1e3:.1f} ms at t = {info[3]:.4f} s")
 
     # --------------------------------------------------------- named readings
     @property

@@ -63,4 +63,9 @@
           friction="0.3 0.3 0.005 0.0001 0.0001"
           solref="-742 -1.855" solimp="0.02 0.02 0.001 0.5 2"/>
   </contact>
+  <!-- sensordata[12]: 1 while the tool touches the pole (after the robot's 12 sensors, see ur3e.xml);
+       the compiled control tick reads contact from it. -->
+  <sensor>
+    <contact name="tool_pole_contact" geom1="ee_geom" geom2="pole_geom" num="1" data="found"/>
+  </sensor>
 </mujoco>
