@@ -26,18 +26,34 @@ import numpy as np
 
 from .controller import JerkLimitedAdmittance
 from .sensing import ForceEstimator
+from .status import Status
 
-__all__ = ["URInterface", "AdmittanceLoop", "LoopLog", "SPEEDJ_ACCELERATION"]
+__all__ = ["URInterface", "AdmittanceLoop", "LoopLog", "SPEEDJ_ACCELERATION", "Status"]
 
 #: A*, the acceleration argument of speedJ used in the paper (Sec. 4.1), rad/s^2.
 SPEEDJ_ACCELERATION = 5.0
+#: Relative tolerance when matching the controller's period to the plant's.
+PERIOD_TOLERANCE = 1e-9
+#: Reason text of a simulation that blew up.
+DIVERGED_REASON = "diverged: the physics reported a bad position, velocity or acceleration"
 
 
 class URInterface(Protocol):
-    """The calls of a UR e-series robot the loop uses (ur_rtde names and units)."""
+    """The calls of a UR e-series robot the loop uses (ur_rtde names and units).
+
+    :class:`jerkadm_env.robot.URPlant` (MuJoCo) implements it; a backend for
+    a real arm implements the same calls over RTDE.
+    """
+
+    #: the control period T of one :meth:`advance`, s (0.002 on an e-series)
+    control_period: float
 
     def speedJ(self, qd: np.ndarray, acceleration: float = 0.5, time: float = 0.0) -> bool:
-        """Joint velocity command qd (rad/s) with acceleration limit (rad/s^2)."""
+        """Joint velocity command qd (rad/s) with acceleration limit (rad/s^2);
+        False (and ignored) while the robot is stopped."""
+
+    def speedStop(self, a: float = 10.0) -> None:
+        """Decelerate the joints to rest at a (rad/s^2)."""
 
     def getActualQ(self) -> np.ndarray:
         """Measured joint angles, rad."""
@@ -54,8 +70,17 @@ class URInterface(Protocol):
     def isProtectiveStopped(self) -> bool:
         """Whether the robot is in a protective stop."""
 
-    def advance(self) -> None:
-        """Let one control period T pass (simulation: integrate the physics)."""
+    @property
+    def status(self) -> Status:
+        """OK, or why the robot stopped (PROTECTIVE_STOP, DIVERGED, ...)."""
+
+    @property
+    def protective_stop_reason(self) -> str | None:
+        """What stopped the robot, for people (None while running)."""
+
+    def advance(self) -> Status | None:
+        """Let one control period T pass (simulation: integrate the physics;
+        a robot: wait for the next RTDE cycle); returns the period's status."""
 
 
 #: Per-tick fields of a :class:`LoopLog`, with their shapes' last axis:
@@ -87,6 +112,7 @@ class LoopLog:
     arrays: dict[str, np.ndarray]
     ticks: int
     stop_reason: str | None = None
+    status: Status = Status.OK
 
     def __getattr__(self, name: str) -> np.ndarray:
         try:
@@ -122,6 +148,9 @@ class AdmittanceLoop:
             raise ValueError(f"controller has {controller.n_dof} DOF but {len(self.joints)} joints are controlled")
         if not (np.isfinite(speedj_acceleration) and speedj_acceleration > 0):
             raise ValueError(f"speedj_acceleration must be positive, rad/s^2, got {speedj_acceleration!r}")
+        period = float(plant.control_period)
+        if abs(controller.dt - period) > PERIOD_TOLERANCE * period:
+            raise ValueError(f"controller period {controller.dt} s differs from the plant's control period {period} s")
         self.plant = plant
         self.controller = controller
         self.estimator = estimator
@@ -129,6 +158,7 @@ class AdmittanceLoop:
         self.speedj_acceleration = float(speedj_acceleration)
         self._command = np.zeros(self.n_joints)  # rad/s, the full speedJ vector
         self.stop_reason: str | None = None
+        self.status = Status.OK
 
     def reset(self, pd0: np.ndarray | float | None = None) -> None:
         """Put the controller at rest at the robot's measured position of the controlled joints."""
@@ -136,9 +166,15 @@ class AdmittanceLoop:
         self.controller.reset(q, pd0)
         self._command[:] = 0.0
         self.stop_reason = None
+        self.status = Status.OK
+
+    def _stop(self, status: Status, reason: str) -> bool:
+        self.status, self.stop_reason = status, reason
+        return False
 
     def tick(self, pd: np.ndarray | float, fd: np.ndarray | float = 0.0, log: dict | None = None, k: int = 0) -> bool:
-        """Run one control tick; return False (and set ``stop_reason``) if the run must stop.
+        """Run one control tick; return False (and set ``status`` and
+        ``stop_reason``) if the run must stop.
 
         Args:
             pd: desired position of the controlled joints, rad.
@@ -149,15 +185,13 @@ class AdmittanceLoop:
         q_s = plant.getActualQ()
         current = plant.getActualCurrent()
         if not (np.all(np.isfinite(q_s)) and np.all(np.isfinite(current))):
-            self.stop_reason = "diverged: non-finite robot readings"
-            return False
+            return self._stop(Status.NONFINITE_READING, "diverged: non-finite robot readings")
         f_all, tau_motor = self.estimator.estimate(current, q_s)
         f = f_all[self.joints]
         try:
             self.controller.step(f, pd, fd)
         except ValueError as exc:
-            self.stop_reason = f"diverged: {exc}"
-            return False
+            return self._stop(Status.CONTROLLER_ERROR, f"diverged: {exc}")
         q_k, v, a_k, j_k, j_star = self.controller.state_view()
         self._command[self.joints] = v
         if log is not None:
@@ -174,9 +208,9 @@ class AdmittanceLoop:
             log["tau_motor"][k] = tau_motor
         plant.speedJ(self._command, self.speedj_acceleration)
         if plant.isProtectiveStopped():
-            self.stop_reason = f"protective stop: {getattr(plant, 'protective_stop_reason', '')}"
-            return False
-        plant.advance()
+            return self._stop(Status.PROTECTIVE_STOP, f"protective stop: {plant.protective_stop_reason}")
+        if plant.advance() == Status.DIVERGED:
+            self.status, self.stop_reason = Status.DIVERGED, DIVERGED_REASON
         return True
 
     def new_log(self, ticks: int) -> dict[str, np.ndarray]:
@@ -215,8 +249,10 @@ class AdmittanceLoop:
             if not self.tick(pd_at(k), fd, log, k):
                 break
             done += 1
+            if self.status == Status.DIVERGED:  # the tick ran, the next one must not
+                break
         self.classify_bounds(log, v0, a0, done)
-        return LoopLog(log, done, self.stop_reason)
+        return LoopLog(log, done, self.stop_reason, self.status)
 
     def classify_bounds(self, log: dict[str, np.ndarray], v0: np.ndarray, a0: np.ndarray, ticks: int) -> None:
         """Fill ``log["bound"]`` for the first ``ticks`` rows, vectorised over the

@@ -134,6 +134,8 @@ POLE_GEOM = "pole_geom"
 HAND_BODY = "hand"
 HAND_TENDON = "hand_spring"
 HAND_GRIP_TENDONS = ("hand_grip_x", "hand_grip_y")
+POLE_PAIR = "tool_pole"
+CONTACT_SENSOR = "tool_pole_contact"
 
 #: Pose used by :func:`measure_pole_stiffness` (rad): an Experiment II-like
 #: posture with the tool pointing down, next to a vertical pole.
@@ -261,6 +263,8 @@ class URPlant:
         hand_body = self._find(mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
         self._hand_mocap = int(m.body_mocapid[hand_body]) if hand_body >= 0 else -1
         self._hand_tendon = self._find(mujoco.mjtObj.mjOBJ_TENDON, HAND_TENDON)
+        sensor = self._find(mujoco.mjtObj.mjOBJ_SENSOR, CONTACT_SENSOR)
+        self._contact_sensor = int(m.sensor_adr[sensor]) if sensor >= 0 else -1
         grips = [self._find(mujoco.mjtObj.mjOBJ_TENDON, name) for name in HAND_GRIP_TENDONS]
         self._grip_tendons = np.array([g for g in grips if g >= 0], dtype=int)
 
@@ -487,7 +491,35 @@ class URPlant:
 
     def ee_contact(self) -> bool:
         """True while the tool touches the pole (pole scene; False elsewhere)."""
-        return bool(self._pole_contacts())
+        if self.contact_sensor_index < 0:
+            return False
+        return bool(self.data.sensordata[self.contact_sensor_index] > 0.0)
+
+    # ------------------------------------------------- what the compiled tick reads
+    @property
+    def motor_torque_view(self) -> np.ndarray:
+        """A view of the motor torques (Nm, (6,)) in MjData (getActualCurrent is this / k_t)."""
+        return self._tau
+
+    @property
+    def hand_mocap_id(self) -> int:
+        """Mocap index of the hand (-1 without one)."""
+        return self._hand_mocap
+
+    @property
+    def hand_tendon_id(self) -> int:
+        """Tendon id of the hand spring (-1 without one)."""
+        return self._hand_tendon
+
+    @property
+    def ee_site_id(self) -> int:
+        """Site id of the tool tip "ee"."""
+        return self._ee_site
+
+    @property
+    def contact_sensor_index(self) -> int:
+        """Index in sensordata of the tool-pole contact sensor (-1 without a pole)."""
+        return self._contact_sensor
 
     def pole_contact_force(self) -> float:
         """Normal force between tool and pole (N), 0 without contact."""
@@ -538,6 +570,20 @@ class URPlant:
             raise ValueError("xyz must be a finite (3,) position in m")
         self.model.body_pos[self._pole_body] = xyz
         mujoco.mj_forward(self.model, self.data)
+
+    def set_pole_stiffness_scale(self, scale: float) -> None:
+        """Scale the tool-pole contact stiffness (the scene's 5e4 N/m) by ``scale`` > 0,
+        keeping its damping ratio: direct solref (-k, -b), K in N/m is proportional
+        to k and b ~ sqrt(k). Relative to the scene as loaded."""
+        if not (math.isfinite(scale) and scale > 0):
+            raise ValueError(f"pole_stiffness_scale must be positive, got {scale!r}")
+        pid = self._find(mujoco.mjtObj.mjOBJ_PAIR, POLE_PAIR)
+        if pid < 0:
+            raise RuntimeError("set_pole_stiffness_scale needs the pole scene")
+        if not hasattr(self, "_pole_solref0"):
+            self._pole_solref0 = self.model.pair_solref[pid].copy()
+        self.model.pair_solref[pid, 0] = self._pole_solref0[0] * scale
+        self.model.pair_solref[pid, 1] = self._pole_solref0[1] * math.sqrt(scale)
 
     def pole_position(self) -> np.ndarray:
         """Foot of the pole's axis (m), shape (3,)."""

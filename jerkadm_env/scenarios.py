@@ -36,10 +36,25 @@ from typing import Any
 
 import numpy as np
 
-from .controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
-from .loop import LOG_FIELDS, SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
-from .robot import CONTROL_PERIOD, URPlant
+from . import kernels
+from .controller import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams
+from .gravity import GravityModel
+from .loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
+from .robot import URPlant
 from .sensing import ForceEstimator
+from .status import Status
+from .tasks import (  # noqa: F401  (re-exported: the experiments' public names)
+    EXP1_DEADZONE,
+    EXP2_CONTACT_OFFSET,
+    EXP2_DEADZONE,
+    EXP2_PD0,
+    EXP3_DEADZONE,
+    EXPERIMENTS,
+    HOME_POSE,
+    ExperimentConfig,
+    Task,
+    experiment_config,
+)
 
 __all__ = [
     "EXPERIMENTS",
@@ -51,116 +66,7 @@ __all__ = [
     "HOME_POSE",
 ]
 
-#: Pose of all experiments (rad; joint 0 replaced by pd0 in exp2): upper arm
-#: raised, forearm level, tool pointing radially outwards. A force on the tool
-#: tangent to joint 0's motion then loads joint 0 (lever ~0.49 m) and none of
-#: the 9 Nm wrist joints, which with the tool pointing down would see up to
-#: 0.16 Nm per N and stop the robot before joint 0 passes its 28 Nm deadzone.
-HOME_POSE = (0.0, -1.2, 1.2, -math.pi / 2, 0.0, 0.0)
-#: Experiment II's initial joint 0 angle (rad, paper Sec. 4.4).
-EXP2_PD0 = -2.67
-#: Paper Sec. 4.4: d(pd)/dt = -0.01 rad/s from t = 1 s.
-EXP2_PD_RATE = -0.01
-EXP2_RAMP_START = 1.0
-#: Joint 0 travel from pd0 to first contact (rad): 0.6 s at 0.01 rad/s.
-EXP2_CONTACT_OFFSET = 0.006
-
-#: Deadzones F (Nm) of the paper: Exp I 28 Nm, Exp II 6 Nm, Exp III per joint.
-EXP1_DEADZONE = 28.0
-EXP2_DEADZONE = 6.0
-EXP3_DEADZONE = (4.0, 6.0, 3.0, 1.0, 0.5, 0.4)
-
-#: Standard deviation of the simulated current noise, A (a few percent of the
-#: rated current of a UR3e joint; with k_t = 18 Nm/A, 0.02 A is 0.36 Nm).
-DEFAULT_CURRENT_NOISE = 0.02
-
-EXPERIMENTS = ("exp1", "exp2", "exp3")
-
-
-@dataclasses.dataclass(frozen=True)
-class ExperimentConfig:
-    """Everything one experiment run depends on (units in the comments)."""
-
-    name: str
-    duration: float  # s
-    joints: tuple[int, ...]  # admittance-controlled joints
-    q0: tuple[float, ...]  # rad, initial pose of all six joints
-    deadzone: float | tuple[float, ...]  # Nm, F of (34) for all six joints
-    # Table 1
-    M: float = 0.0625  # kg m^2
-    B: float = 0.5  # Nm s/rad
-    K: float = 1.0  # Nm/rad
-    V: float = 1.5  # rad/s
-    A: float = 5.0  # rad/s^2
-    J: float = 300.0  # rad/s^3
-    P: float = 0.015  # s
-    H: float = 3000.0  # 1/s
-    Js: float = 500.0  # rad/s^3
-    Jy: float = 30.0  # rad/s^3
-    # robot and sensing
-    deadtime: float = 0.006  # s
-    speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
-    current_noise_std: float = DEFAULT_CURRENT_NOISE  # A
-    gravity_scale: float = 1.0  # gravity-model calibration factor
-    plant_kwargs: dict = dataclasses.field(default_factory=dict)  # URPlant keyword arguments
-    # exp1: the hand
-    t_push: float = 0.5  # s, start of Period A
-    t_grasp: float = 3.5  # s, start of Period B
-    t_release: float = 6.0  # s, end of Period B
-    push_angle: float = 0.6  # rad, hand travel about the base axis in Period A
-    push_time: float = 2.2  # s, duration of that travel; the robot then comes to rest before B
-    push_stiffness: float = 800.0  # N/m, a relaxed pushing arm
-    push_damping: float = 40.0  # N s/m
-    grasp_stiffness: float = 3000.0  # N/m, a firm grip
-    grasp_damping: float = 80.0  # N s/m
-    # exp2: the pole
-    pd0: float = EXP2_PD0  # rad
-    pd_rate: float = EXP2_PD_RATE  # rad/s
-    ramp_start: float = EXP2_RAMP_START  # s
-    contact_offset: float = EXP2_CONTACT_OFFSET  # rad
-    pole_stiffness_scale: float = 1.0  # contact stiffness / the scene's 5e4 N/m (damping ratio kept)
-    # exp3: the circle
-    circle_radius: float = 0.08  # m
-    circle_period: float = 4.0  # s
-    circle_ramp: float = 1.0  # s, time to reach full angular speed
-    hand_stiffness: float = 800.0  # N/m
-    hand_damping: float = 40.0  # N s/m
-    grip_stiffness: float = 150.0  # N/m of each grip spring: ~6 Nm/rad holding the tool's orientation
-    grip_damping: float = 5.0  # N s/m
-
-    def admittance(self) -> AdmittanceParams:
-        return AdmittanceParams(M=self.M, B=self.B, K=self.K)
-
-    def limiter(self) -> LimiterParams:
-        return LimiterParams(V=self.V, A=self.A, J=self.J, P=self.P, H=self.H, Js=self.Js, Jy=self.Jy)
-
-
-_DEFAULTS: dict[str, dict[str, Any]] = {
-    "exp1": dict(duration=9.0, joints=(0,), q0=HOME_POSE, deadzone=EXP1_DEADZONE),
-    "exp2": dict(
-        duration=4.0,
-        joints=(0,),
-        q0=(EXP2_PD0,) + HOME_POSE[1:],
-        deadzone=EXP2_DEADZONE,
-    ),
-    "exp3": dict(duration=9.0, joints=tuple(range(6)), q0=HOME_POSE, deadzone=EXP3_DEADZONE, K=0.0),
-}
-
-
-def experiment_config(name: str, **overrides: Any) -> ExperimentConfig:
-    """The configuration of experiment ``name`` with ``overrides`` applied.
-
-    Raises:
-        ValueError: for an unknown experiment or an unknown override.
-    """
-    if name not in _DEFAULTS:
-        raise ValueError(f"unknown experiment {name!r}; choose one of {EXPERIMENTS}")
-    valid = {f.name for f in dataclasses.fields(ExperimentConfig)} - {"name"}
-    unknown = sorted(set(overrides) - valid)
-    if unknown:
-        raise ValueError(f"unknown override(s) {unknown} for {name}; valid: {sorted(valid)}")
-    fields = {**_DEFAULTS[name], **overrides}
-    return ExperimentConfig(name=name, **fields)
+EXPERIMENT_SCENES = {"exp1": "hand", "exp2": "pole", "exp3": "hand"}
 
 
 @dataclasses.dataclass
@@ -196,11 +102,8 @@ class Trace:
     phase: np.ndarray
     stop_reason: str | None = None
     hand_force: np.ndarray | None = None  # N, world, exp1/exp3
-
-    @property
-    def dt(self) -> float:
-        """Control period T, s."""
-        return CONTROL_PERIOD
+    dt: float = 0.002  # s, the control period T (the plant's)
+    status: Status = Status.OK
 
     @property
     def joints(self) -> tuple[int, ...]:
@@ -209,17 +112,6 @@ class Trace:
     def mask(self, phase: str) -> np.ndarray:
         """Boolean mask of the ticks in ``phase``."""
         return self.phase == phase
-
-
-def _min_jerk(s: np.ndarray | float) -> np.ndarray | float:
-    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (clipped)."""
-    s = np.clip(s, 0.0, 1.0)
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
-def _rotate_z(p: np.ndarray, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]])
 
 
 def _ee_at(plant: URPlant, q: np.ndarray) -> np.ndarray:
@@ -245,141 +137,176 @@ def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
     return foot
 
 
-POLE_PAIR = "tool_pole"
-
 
 class Experiment:
     """One run of an experiment that can be advanced window by window.
 
-    ``run_experiment`` runs it to the end; the tuning environment runs it in
-    windows of ``ticks_per_step`` ticks and changes the limiter between them.
+    Joins a :class:`~jerkadm_env.tasks.Task` (what is asked), the MuJoCo
+    plant (the world it acts on) and the loop. ``run_experiment`` runs it to
+    the end; the tuning environment runs it in windows of ``ticks_per_step``
+    ticks and changes the limiter between them.
 
     Args:
         cfg: the experiment configuration (see :func:`experiment_config`).
         variant: controller variant.
         seed: seed of the current noise.
         limiter: initial limiter parameters (default: those in ``cfg``).
+        compiled: run windows as one compiled call per segment between
+            world events (:func:`jerkadm_env.kernels.run_window`); False runs
+            the reference: :meth:`AdmittanceLoop.tick` over the plant protocol,
+            tick by tick, with the numpy controller. Both give the same trace.
     """
 
-    def __init__(self, cfg: ExperimentConfig, variant: str, seed: int = 0, limiter: LimiterParams | None = None):
-        self.cfg, self.variant, self.seed = cfg, variant, seed
-        scene = "pole" if cfg.name == "exp2" else "hand"
-        plant = self.plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
+    def __init__(self, cfg: ExperimentConfig, variant: str, seed: int = 0, limiter: LimiterParams | None = None,
+                 *, compiled: bool = True):
+        self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
+        plant = self.plant = URPlant(EXPERIMENT_SCENES[cfg.name], deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        self.T = plant.control_period
+        self.task = Task(cfg, self.T)
         deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
-        estimator = ForceEstimator(
+        self.estimator = ForceEstimator(
             plant.torque_constants,
             deadzone,
-            plant.gravity_torque,
+            GravityModel(),
             current_noise_std=cfg.current_noise_std,
             gravity_scale=cfg.gravity_scale,
             rng=np.random.default_rng(seed),
         )
-        ctrl = JerkLimitedAdmittance(
-            cfg.admittance(), limiter or cfg.limiter(), plant.control_period, n_dof=len(cfg.joints), variant=variant
-        )
+        ctrl = JerkLimitedAdmittance(cfg.admittance(), limiter or cfg.limiter(), self.T, n_dof=len(cfg.joints),
+                                     variant=variant)
         self.controller = ctrl
-        self.loop = AdmittanceLoop(plant, ctrl, estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
-        self.T = plant.control_period
-        self.ticks = int(round(cfg.duration / self.T))
+        self.loop = AdmittanceLoop(plant, ctrl, self.estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
+        self.ticks = self.task.ticks
         self.k = 0  # ticks run so far
-        self.phase = np.empty(self.ticks, dtype=object)
+        self.phase = self.task.phase_names.copy()
         self.contact = np.zeros(self.ticks, dtype=bool)
         self.hand_force = np.zeros((self.ticks, 3))
         q0 = np.asarray(cfg.q0, dtype=float)
-        self._joints = list(cfg.joints)
+        self._joints = np.asarray(cfg.joints, dtype=np.intp)
         if cfg.name == "exp2":
-            self._setup_pole(q0)
-        else:
-            plant.reset(q0)
-            self.loop.reset(pd0=q0[self._joints])
-            self._pd_fixed = q0[self._joints]
-            self._hand_origin = plant.ee_position()
-            if cfg.name == "exp3":
-                plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
-                plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
-        self._touched = False
-
-    # ------------------------------------------------------------ setup
-    def _setup_pole(self, q0: np.ndarray) -> None:
-        cfg, plant = self.cfg, self.plant
-        import mujoco
-
-        pid = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_PAIR, POLE_PAIR)
-        scale = cfg.pole_stiffness_scale
-        if not (math.isfinite(scale) and scale > 0):
-            raise ValueError(f"pole_stiffness_scale must be positive, got {scale!r}")
-        # direct solref (-k, -b): K in N/m is proportional to k; b ~ sqrt(k) keeps the damping ratio
-        plant.model.pair_solref[pid, 0] *= scale
-        plant.model.pair_solref[pid, 1] *= math.sqrt(scale)
-        q_contact = q0.copy()
-        q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
-        place_pole_for_contact(plant, q_contact)
+            plant.set_pole_stiffness_scale(cfg.pole_stiffness_scale)
+            q_contact = q0.copy()
+            q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
+            place_pole_for_contact(plant, q_contact)
         plant.reset(q0)
-        self.loop.reset(pd0=cfg.pd0)
+        self.loop.reset(pd0=self.task.pd_at(0))
+        self._next_event = 0
+        self._touched = False
+        self._accel_step = np.full(6, cfg.speedj_acceleration * self.T)
+        m = plant.model
+        self._wcfg = np.array([
+            VARIANT_CODES[variant],
+            plant.hand_mocap_id,
+            plant.ee_site_id,
+            plant.hand_tendon_id,
+            plant.contact_sensor_index,
+        ], dtype=np.int64)
+        self._hand_kd = np.zeros(2)
+        self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
-    # ------------------------------------------------------------ per tick
-    def pd_at(self, k: int):
+    def pd_at(self, k: int) -> np.ndarray:
         """Desired position of the controlled joints at tick k, rad."""
-        cfg = self.cfg
-        if cfg.name == "exp2":
-            return cfg.pd0 + cfg.pd_rate * max(k * self.T - cfg.ramp_start, 0.0)
-        return self._pd_fixed
-
-    def before_tick(self, k: int) -> None:
-        """Move the hand (or read the contact) before tick k; label its phase."""
-        cfg, plant, t = self.cfg, self.plant, k * self.T
-        if cfg.name == "exp2":
-            self.contact[k] = touching = plant.ee_contact()
-            self._touched = self._touched or touching
-            self.phase[k] = "contact" if self._touched else "approach"
-            return
-        if cfg.name == "exp1":
-            if t < cfg.t_push:
-                self.phase[k] = "rest"
-                plant.set_hand_stiffness(0.0, 0.0)
-                plant.set_hand_target(plant.ee_position())
-            elif t < cfg.t_grasp:
-                if k == 0 or self.phase[k - 1] != "A":  # the hand arrives at the ee
-                    self._hand_origin = plant.ee_position()
-                self.phase[k] = "A"
-                s = _min_jerk((t - cfg.t_push) / cfg.push_time)
-                plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
-                plant.set_hand_target(_rotate_z(self._hand_origin, cfg.push_angle * float(s)))
-            elif t < cfg.t_release:
-                if k == 0 or self.phase[k - 1] != "B":
-                    # The hand grips the ee where it is and keeps pushing as
-                    # hard as it did: the stiffer spring is pre-stretched so
-                    # that the force stays continuous.
-                    plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
-                self.phase[k] = "B"
-                plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
-            else:
-                self.phase[k] = "release"
-                plant.set_hand_stiffness(0.0, 0.0)
-        else:  # exp3: angle with the angular speed ramped in smoothly over circle_ramp
-            omega = 2.0 * math.pi / cfg.circle_period
-            if t < cfg.circle_ramp:
-                angle = omega * t * t / (2.0 * cfg.circle_ramp)
-            else:
-                angle = omega * (t - cfg.circle_ramp / 2.0)
-            self.phase[k] = "circle"
-            center = self._hand_origin - np.array([cfg.circle_radius, 0.0, 0.0])
-            plant.set_hand_target(center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0]))
-        self.hand_force[k] = plant.hand_force()
+        return self.task.pd_at(k)
 
     # ------------------------------------------------------------ running
     @property
     def done(self) -> bool:
         """True once all ticks have run or the run stopped."""
-        return self.k >= self.ticks or self.loop.stop_reason is not None
+        return self.k >= self.ticks or self.loop.status != Status.OK
 
     def run(self, ticks: int | None = None) -> LoopLog:
-        """Run the next ``ticks`` ticks (default: to the end); return their log."""
+        """Run the next ``ticks`` ticks (default: to the end); return their log.
+
+        The log also holds ``contact`` (n,) and ``hand_force`` (n, 3), N.
+        """
         k0 = self.k
-        n = self.ticks - k0 if ticks is None else min(int(ticks), self.ticks - k0)
-        log = self.loop.run(n, lambda k: self.pd_at(k0 + k), before_tick=lambda k: self.before_tick(k0 + k))
-        self.k += log.ticks
-        return log
+        n = self.ticks - k0 if ticks is None else max(min(int(ticks), self.ticks - k0), 0)
+        log = self.loop.new_log(n)
+        v0, a0 = self.controller.velocity, self.controller.acceleration
+        events = self.task.events
+        done = 0
+        while done < n and self.loop.status == Status.OK:
+            k = self.k
+            if self._next_event < len(events) and events[self._next_event] == k:
+                self.task.apply_event(k, self.plant)
+                self._next_event += 1
+            nxt = events[self._next_event] if self._next_event < len(events) else self.ticks
+            m = min(k0 + n, nxt) - k
+            ran = (self._segment_compiled if self.compiled else self._segment_reference)(k, m, log, done)
+            done += ran
+            self.k += ran
+            if ran < m:
+                break
+        self.loop.classify_bounds(log, v0, a0, done)
+        if self.cfg.name == "exp2" and done:
+            touched = np.logical_or.accumulate(self.contact[k0: k0 + done]) | self._touched
+            self.phase[k0: k0 + done] = np.where(touched, "contact", "approach")
+            self._touched = bool(touched[-1])
+        return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
+
+    def _world_rows(self, k: int, m: int):
+        return self.task.hand_targets(k, m), np.ascontiguousarray(self.task.pd(k, m))
+
+    def _segment_reference(self, k: int, m: int, log: dict, row: int) -> int:
+        """Ticks k..k+m-1 through the plant protocol, tick by tick (the reference)."""
+        plant, loop = self.plant, self.loop
+        targets, pd = self._world_rows(k, m)
+        hand = plant.hand_tendon_id >= 0
+        for i in range(m):
+            if len(targets):
+                plant.set_hand_target(targets[i])
+            if hand:
+                self.hand_force[k + i] = plant.hand_force()
+            self.contact[k + i] = plant.ee_contact()
+            if not loop.tick(pd[i], 0.0, log, row + i):
+                return i
+            if loop.status == Status.DIVERGED:
+                return i + 1
+        return m
+
+    def _segment_compiled(self, k: int, m: int, log: dict, row: int) -> int:
+        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.kernels.run_window`."""
+        plant, est, ctrl = self.plant, self.estimator, self.controller
+        targets, pd = self._world_rows(k, m)
+        t = plant.hand_tendon_id
+        if t >= 0:
+            self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
+        d = plant.data
+        rows = slice(row, row + m)
+        logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (self.contact[k: k + m], self.hand_force[k: k + m])
+        counters = np.zeros(1, dtype=np.int64)
+        gm = est.gravity
+        ran, code = kernels.run_window(
+            m,
+            plant.kernel_arrays(),
+            (d.mocap_pos, d.site_xpos, d.ten_velocity, self._hand_kd),
+            (plant.motor_torque_view, est.torque_constants, est.deadzone, est.gravity_scale, gm.dh, gm.masses,
+             gm.coms, gm.g),
+            (ctrl.state, ctrl.coeffs, counters),
+            self._wcfg,
+            self._joints,
+            pd,
+            np.zeros(len(self._joints)),
+            self._accel_step,
+            est.noise_rows(m),
+            np.ascontiguousarray(targets),
+            logs,
+        )
+        ctrl.steps += ran + (code in (kernels.ST_PROTECTIVE_STOP,))
+        ctrl.empty_set_count += int(counters[0])
+        if code != kernels.ST_OK:
+            status = Status(code)
+            if status == Status.PROTECTIVE_STOP:
+                reason = f"protective stop: {plant.protective_stop_reason}"
+            elif status == Status.DIVERGED:
+                plant.diverged = True
+                reason = DIVERGED_REASON
+            elif status == Status.NONFINITE_READING:
+                reason = "diverged: non-finite robot readings"
+            else:
+                reason = "diverged: non-finite input or command in the controller"
+            self.loop.status, self.loop.stop_reason = status, reason
+        return int(ran)
 
     def trace(self, log: LoopLog) -> Trace:
         """The :class:`Trace` of a log that covers the run from tick 0."""
@@ -395,7 +322,13 @@ class Experiment:
             phase=self.phase[:n].astype(str),
             stop_reason=log.stop_reason,
             hand_force=self.hand_force[:n].copy() if self.cfg.name != "exp2" else None,
+            dt=self.T,
+            status=log.status,
         )
+
+
+#: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).
+KERNEL_LOG_FIELDS = ("pd", "q_cmd", "v_cmd", "a_cmd", "j_cmd", "j_star", "f", "q", "qd", "target_qd", "tau_motor")
 
 
 def run_experiment(name: str, variant: str, seed: int = 0, **overrides: Any) -> Trace:

@@ -38,8 +38,10 @@ class ForceEstimator:
         torque_constants: k_c per joint, Nm/A (the paper's estimates for UR3e
             are 18, 18, 9.5, 4, 4, 4).
         deadzone: F per joint, Nm (scalar or per joint).
-        gravity: callable q (rad) -> gravity torque f_g(q) (Nm), e.g.
-            :meth:`jerkadm_env.robot.URPlant.gravity_torque`.
+        gravity: callable q (rad) -> gravity torque f_g(q) (Nm): a
+            :class:`jerkadm_env.gravity.GravityModel` (the robot description,
+            for the simulator and a real robot alike; the compiled tick needs
+            one) or any other callable.
         current_noise_std: standard deviation of additive Gaussian current
             noise, A (scalar or per joint; 0 disables it).
         gravity_scale: multiplicative calibration error of the gravity model,
@@ -87,13 +89,26 @@ class ForceEstimator:
         """
         if not self._noisy:
             return np.asarray(current, dtype=np.float64)
-        if self._noise_next >= len(self._noise):
-            self._noise = self.rng.standard_normal((NOISE_BLOCK, self.current_noise_std.shape[0]))
-            self._noise *= self.current_noise_std
-            self._noise_next = 0
-        noise = self._noise[self._noise_next]
-        self._noise_next += 1
-        return current + noise
+        return current + self.noise_rows(1)[0]
+
+    def noise_rows(self, n: int) -> np.ndarray:
+        """The next ``n`` readings' current noise, A, shape (n, joints): the same
+        sequence whether taken one reading at a time or a window at once."""
+        width = self.current_noise_std.shape[0]
+        if not self._noisy:
+            return np.zeros((n, width))
+        out = np.empty((n, width))
+        done = 0
+        while done < n:
+            if self._noise_next >= len(self._noise):
+                self._noise = self.rng.standard_normal((NOISE_BLOCK, width))
+                self._noise *= self.current_noise_std
+                self._noise_next = 0
+            take = min(n - done, len(self._noise) - self._noise_next)
+            out[done: done + take] = self._noise[self._noise_next: self._noise_next + take]
+            self._noise_next += take
+            done += take
+        return out
 
     def estimate(self, current: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (f, f_hat_c): the admittance input f (Nm) and the motor torque estimate k_c c (Nm).

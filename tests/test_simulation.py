@@ -46,6 +46,9 @@ def test_deadzone_is_eq2():
 class FakeUR:
     """A pure-deadtime robot behind the ur_rtde-shaped calls; records the order of calls."""
 
+    control_period = T
+    protective_stop_reason = None
+
     def __init__(self, delay_ticks=3, stiffness=0.0):
         self.calls = []
         self.q = np.zeros(6)
@@ -76,6 +79,9 @@ class FakeUR:
 
     def isProtectiveStopped(self):
         return False
+
+    def speedStop(self, a=10.0):
+        self.speedJ(np.zeros(6), a)
 
     def advance(self):
         self.calls.append("advance")

@@ -415,7 +415,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if self.variant != "linear":
             self._set_limiter()
         exp = self._exp
-        q_cmd0, v0, _, _, _ = exp.controller.state_view()  # views of arrays the step replaces
+        q_cmd0, v0 = exp.controller.position, exp.controller.velocity  # copies: the step overwrites the state
         # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
         pd_prev = np.asarray(exp.pd_at(max(exp.k - 1, 0)), dtype=np.float64)
         pd_prev2 = np.asarray(exp.pd_at(max(exp.k - 2, 0)), dtype=np.float64)

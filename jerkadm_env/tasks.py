@@ -1,0 +1,278 @@
+"""Tasks: what an episode asks of the robot, shared by the simulator and a real arm.
+
+A task is the part of an experiment that does not depend on the plant:
+its duration, the desired position p_d(k) as an array, the phase labels,
+the schedule of events at which the world changes (the hand arrives,
+grasps, lets go), the hand's trajectory between them, and the randomised
+family an environment draws episodes from (:data:`RANDOMIZATION`,
+:func:`draw_config`). The world the task acts on (hand, pole, contact) is
+a set of named :class:`jerkadm_env.robot.URPlant` methods; Experiment
+(:mod:`jerkadm_env.scenarios`) joins the two with the loop.
+
+Units: s, rad, m, N/m, N s/m, Nm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from .controller import AdmittanceParams, LimiterParams
+from .loop import SPEEDJ_ACCELERATION
+
+__all__ = [
+    "EXPERIMENTS",
+    "ExperimentConfig",
+    "experiment_config",
+    "Task",
+    "RANDOMIZATION",
+    "DEADTIME_STEP",
+    "draw_config",
+    "HOME_POSE",
+]
+
+#: Pose of all experiments (rad; joint 0 replaced by pd0 in exp2): upper arm
+#: raised, forearm level, tool pointing radially outwards. A force on the tool
+#: tangent to joint 0's motion then loads joint 0 (lever ~0.49 m) and none of
+#: the 9 Nm wrist joints, which with the tool pointing down would see up to
+#: 0.16 Nm per N and stop the robot before joint 0 passes its 28 Nm deadzone.
+HOME_POSE = (0.0, -1.2, 1.2, -math.pi / 2, 0.0, 0.0)
+#: Experiment II's initial joint 0 angle (rad, paper Sec. 4.4).
+EXP2_PD0 = -2.67
+#: Paper Sec. 4.4: d(pd)/dt = -0.01 rad/s from t = 1 s.
+EXP2_PD_RATE = -0.01
+EXP2_RAMP_START = 1.0
+#: Joint 0 travel from pd0 to first contact (rad): 0.6 s at 0.01 rad/s.
+EXP2_CONTACT_OFFSET = 0.006
+
+#: Deadzones F (Nm) of the paper: Exp I 28 Nm, Exp II 6 Nm, Exp III per joint.
+EXP1_DEADZONE = 28.0
+EXP2_DEADZONE = 6.0
+EXP3_DEADZONE = (4.0, 6.0, 3.0, 1.0, 0.5, 0.4)
+
+#: Standard deviation of the simulated current noise, A (a few percent of the
+#: rated current of a UR3e joint; with k_t = 18 Nm/A, 0.02 A is 0.36 Nm).
+DEFAULT_CURRENT_NOISE = 0.02
+
+EXPERIMENTS = ("exp1", "exp2", "exp3")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything one experiment run depends on (units in the comments)."""
+
+    name: str
+    duration: float  # s
+    joints: tuple[int, ...]  # admittance-controlled joints
+    q0: tuple[float, ...]  # rad, initial pose of all six joints
+    deadzone: float | tuple[float, ...]  # Nm, F of (34) for all six joints
+    # Table 1
+    M: float = 0.0625  # kg m^2
+    B: float = 0.5  # Nm s/rad
+    K: float = 1.0  # Nm/rad
+    V: float = 1.5  # rad/s
+    A: float = 5.0  # rad/s^2
+    J: float = 300.0  # rad/s^3
+    P: float = 0.015  # s
+    H: float = 3000.0  # 1/s
+    Js: float = 500.0  # rad/s^3
+    Jy: float = 30.0  # rad/s^3
+    # robot and sensing
+    deadtime: float = 0.006  # s
+    speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
+    current_noise_std: float = DEFAULT_CURRENT_NOISE  # A
+    gravity_scale: float = 1.0  # gravity-model calibration factor
+    plant_kwargs: dict = dataclasses.field(default_factory=dict)  # URPlant keyword arguments
+    # exp1: the hand
+    t_push: float = 0.5  # s, start of Period A
+    t_grasp: float = 3.5  # s, start of Period B
+    t_release: float = 6.0  # s, end of Period B
+    push_angle: float = 0.6  # rad, hand travel about the base axis in Period A
+    push_time: float = 2.2  # s, duration of that travel; the robot then comes to rest before B
+    push_stiffness: float = 800.0  # N/m, a relaxed pushing arm
+    push_damping: float = 40.0  # N s/m
+    grasp_stiffness: float = 3000.0  # N/m, a firm grip
+    grasp_damping: float = 80.0  # N s/m
+    # exp2: the pole
+    pd0: float = EXP2_PD0  # rad
+    pd_rate: float = EXP2_PD_RATE  # rad/s
+    ramp_start: float = EXP2_RAMP_START  # s
+    contact_offset: float = EXP2_CONTACT_OFFSET  # rad
+    pole_stiffness_scale: float = 1.0  # contact stiffness / the scene's 5e4 N/m (damping ratio kept)
+    # exp3: the circle
+    circle_radius: float = 0.08  # m
+    circle_period: float = 4.0  # s
+    circle_ramp: float = 1.0  # s, time to reach full angular speed
+    hand_stiffness: float = 800.0  # N/m
+    hand_damping: float = 40.0  # N s/m
+    grip_stiffness: float = 150.0  # N/m of each grip spring: ~6 Nm/rad holding the tool's orientation
+    grip_damping: float = 5.0  # N s/m
+
+    def admittance(self) -> AdmittanceParams:
+        return AdmittanceParams(M=self.M, B=self.B, K=self.K)
+
+    def limiter(self) -> LimiterParams:
+        return LimiterParams(V=self.V, A=self.A, J=self.J, P=self.P, H=self.H, Js=self.Js, Jy=self.Jy)
+
+
+_DEFAULTS: dict[str, dict[str, Any]] = {
+    "exp1": dict(duration=9.0, joints=(0,), q0=HOME_POSE, deadzone=EXP1_DEADZONE),
+    "exp2": dict(
+        duration=4.0,
+        joints=(0,),
+        q0=(EXP2_PD0,) + HOME_POSE[1:],
+        deadzone=EXP2_DEADZONE,
+    ),
+    "exp3": dict(duration=9.0, joints=tuple(range(6)), q0=HOME_POSE, deadzone=EXP3_DEADZONE, K=0.0),
+}
+
+
+def experiment_config(name: str, **overrides: Any) -> ExperimentConfig:
+    """The configuration of experiment ``name`` with ``overrides`` applied.
+
+    Raises:
+        ValueError: for an unknown experiment or an unknown override.
+    """
+    if name not in _DEFAULTS:
+        raise ValueError(f"unknown experiment {name!r}; choose one of {EXPERIMENTS}")
+    valid = {f.name for f in dataclasses.fields(ExperimentConfig)} - {"name"}
+    unknown = sorted(set(overrides) - valid)
+    if unknown:
+        raise ValueError(f"unknown override(s) {unknown} for {name}; valid: {sorted(valid)}")
+    fields = {**_DEFAULTS[name], **overrides}
+    return ExperimentConfig(name=name, **fields)
+
+
+
+#: The randomised family of each experiment: field -> (low, high), drawn
+#: uniformly (deadtime on a DEADTIME_STEP grid, the pole stiffness
+#: log-uniformly) by :func:`draw_config`.
+RANDOMIZATION: dict[str, dict[str, tuple[float, float]]] = {
+    "common": {"deadtime": (0.004, 0.008), "current_noise_std": (0.01, 0.04)},
+    "exp1": {
+        "push_stiffness": (500.0, 1200.0),
+        "push_damping": (25.0, 60.0),
+        "grasp_stiffness": (2000.0, 4000.0),
+        "grasp_damping": (60.0, 120.0),
+        "push_angle": (0.4, 0.7),
+        "push_time": (1.8, 2.6),
+    },
+    "exp2": {"pole_stiffness_scale": (0.4, 2.0), "contact_offset": (0.003, 0.012)},
+    "exp3": {"hand_stiffness": (500.0, 1200.0), "circle_radius": (0.05, 0.1), "circle_period": (3.5, 5.0)},
+}
+#: The physics timestep (s): deadtimes are drawn as multiples of it.
+DEADTIME_STEP = 0.0005
+#: Fields drawn on a log scale.
+LOG_UNIFORM = ("pole_stiffness_scale",)
+
+
+def draw_config(name: str, rng: np.random.Generator, *, randomize: bool = True, **overrides: Any) -> ExperimentConfig:
+    """One episode of experiment ``name``: its randomised fields drawn from ``rng``
+    (when ``randomize``), then ``overrides`` applied (they win)."""
+    draws: dict[str, Any] = {}
+    if randomize:
+        for key, (lo, hi) in {**RANDOMIZATION["common"], **RANDOMIZATION[name]}.items():
+            if key == "deadtime":
+                steps = rng.integers(round(lo / DEADTIME_STEP), round(hi / DEADTIME_STEP) + 1)
+                draws[key] = float(steps) * DEADTIME_STEP
+            elif key in LOG_UNIFORM:
+                draws[key] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+            else:
+                draws[key] = float(rng.uniform(lo, hi))
+    return experiment_config(name, **{**draws, **overrides})
+
+
+def _min_jerk(s: np.ndarray | float) -> np.ndarray | float:
+    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (clipped)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def rotate_z(p: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
+    """Points p (m, (3,)) turned about the base z axis by ``angle`` (rad); (..., 3)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * p[0] - s * p[1], s * p[0] + c * p[1], np.broadcast_to(p[2], np.shape(c))], axis=-1)
+
+
+class Task:
+    """What experiment ``cfg.name`` asks, tick by tick (T = ``dt`` s).
+
+    Attributes:
+        ticks: episode length in control ticks (derived once from the duration).
+        phase_names: the phase label of every tick that does not depend on
+            the robot (exp2's approach/contact comes from the contact itself).
+        events: sorted ticks before which the world changes (see :meth:`apply_event`).
+    """
+
+    def __init__(self, cfg: ExperimentConfig, dt: float) -> None:
+        self.cfg, self.dt = cfg, float(dt)
+        self.ticks = int(round(cfg.duration / self.dt))
+        self.joints = tuple(cfg.joints)
+        t = np.arange(self.ticks) * self.dt
+        if cfg.name == "exp1":
+            self.phase_names = np.select(
+                [t < cfg.t_push, t < cfg.t_grasp, t < cfg.t_release], ["rest", "A", "B"], "release"
+            ).astype(object)
+        elif cfg.name == "exp3":
+            self.phase_names = np.full(self.ticks, "circle", dtype=object)
+        else:
+            self.phase_names = np.full(self.ticks, "approach", dtype=object)
+        changes = [0] + [k for k in range(1, self.ticks) if self.phase_names[k] != self.phase_names[k - 1]]
+        self.events = tuple(changes) if cfg.name == "exp1" else (0,)
+        self._origin = np.zeros(3)
+
+    def pd(self, k0: int, n: int) -> np.ndarray:
+        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c)."""
+        cfg, k = self.cfg, np.arange(k0, k0 + n)
+        if cfg.name == "exp2":
+            pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
+            return pd[:, None]
+        q0 = np.asarray(cfg.q0, dtype=float)[list(self.joints)]
+        return np.broadcast_to(q0, (n, len(self.joints)))
+
+    def pd_at(self, k: int) -> np.ndarray:
+        """p_d at tick k, rad, (n_c,)."""
+        return self.pd(k, 1)[0]
+
+    def apply_event(self, k: int, plant) -> None:
+        """Change the world before tick k, through named plant methods."""
+        cfg, phase = self.cfg, self.phase_names[k]
+        if cfg.name == "exp1":
+            if phase == "rest":
+                plant.set_hand_stiffness(0.0, 0.0)
+                plant.set_hand_target(plant.ee_position())
+            elif phase == "A":  # the hand arrives at the ee
+                self._origin = plant.ee_position()
+                plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
+            elif phase == "B":
+                # The hand grips the ee where it is and keeps pushing as hard as
+                # it did: the stiffer spring is pre-stretched so that the force
+                # stays continuous.
+                plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
+                plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
+            else:
+                plant.set_hand_stiffness(0.0, 0.0)
+        elif cfg.name == "exp3":
+            self._origin = plant.ee_position()
+            plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
+            plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
+
+    def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) where the hand stays put.
+        A segment never crosses an event."""
+        cfg = self.cfg
+        t = np.arange(k0, k0 + n) * self.dt
+        if cfg.name == "exp1" and n and self.phase_names[k0] == "A":
+            s = _min_jerk((t - cfg.t_push) / cfg.push_time)
+            return rotate_z(self._origin, cfg.push_angle * s)
+        if cfg.name == "exp3":
+            omega = 2.0 * math.pi / cfg.circle_period
+            angle = np.where(t < cfg.circle_ramp, omega * t * t / (2.0 * cfg.circle_ramp),
+                             omega * (t - cfg.circle_ramp / 2.0))
+            center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
+            ring = np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=-1)
+            return center + cfg.circle_radius * ring
+        return np.zeros((0, 3))
