@@ -1,0 +1,86 @@
+"""The compiled control window against the reference tick, and the gravity model against MuJoCo."""
+
+import numpy as np
+import pytest
+
+from jerkadm_env.gravity import GravityModel
+from jerkadm_env.kinematics import UR3E_DH_A, UR3E_LINK_COMS, UR3E_LINK_MASSES
+from jerkadm_env.robot import URPlant
+from jerkadm_env.scenarios import Experiment, experiment_config
+from jerkadm_env.status import Status
+
+#: Per-tick agreement required over the first second (rad, rad/s, Nm; see the issue's criterion).
+FIRST_SECOND_TOL = 1e-9
+FIELDS = ("q", "qd", "q_cmd", "v_cmd", "a_cmd", "j_cmd", "f", "tau_motor", "target_qd")
+
+
+def _both(name, variant="proposed", seed=0, windows=None, **overrides):
+    out = []
+    for compiled in (False, True):
+        exp = Experiment(experiment_config(name, **overrides), variant, seed=seed, compiled=compiled)
+        if windows:  # window by window, as the env runs it
+            logs = [exp.run(windows) for _ in range(-(-exp.ticks // windows))]
+            arrays = {k: np.concatenate([lg.arrays[k][: lg.ticks] for lg in logs]) for k in logs[0].arrays}
+            from jerkadm_env.loop import LoopLog
+
+            log = LoopLog(arrays, sum(lg.ticks for lg in logs), logs[-1].stop_reason, logs[-1].status)
+        else:
+            log = exp.run()
+        out.append((exp, exp.trace(log)))
+    return out
+
+
+@pytest.mark.parametrize(
+    "name,variant,windows",
+    [("exp2", "proposed", 50), ("exp2", "simple", None), ("exp1", "proposed", 50), ("exp3", "linear", 25)],
+)
+def test_compiled_window_equals_reference_tick(name, variant, windows):
+    (ref_exp, ref), (cmp_exp, cmp) = _both(name, variant, seed=3, windows=windows)
+    assert len(ref.t) == len(cmp.t) > 1000
+    assert ref.status == cmp.status and ref.stop_reason == cmp.stop_reason
+    first = int(round(1.0 / ref.dt))
+    for field in FIELDS:
+        a, b = getattr(ref, field), getattr(cmp, field)
+        assert np.max(np.abs(a[:first] - b[:first])) <= FIRST_SECOND_TOL, field
+        np.testing.assert_allclose(b, a, rtol=1e-6, atol=1e-9, err_msg=field)
+    np.testing.assert_array_equal(ref.bound, cmp.bound)
+    np.testing.assert_array_equal(ref.contact, cmp.contact)
+    np.testing.assert_array_equal(ref.phase, cmp.phase)
+    if ref.hand_force is not None:
+        np.testing.assert_allclose(cmp.hand_force, ref.hand_force, atol=1e-9)
+    assert ref_exp.controller.steps == cmp_exp.controller.steps
+    assert ref_exp.controller.empty_set_count == cmp_exp.controller.empty_set_count
+
+
+def test_compiled_window_stops_where_the_reference_stops():
+    """A stiff, lightly damped hand drives cP into joint 0's torque limit (README): same tick, same reason."""
+    (_, ref), (_, cmp) = _both("exp1", seed=1, push_stiffness=1500.0, push_damping=20.0)
+    assert ref.status == cmp.status == Status.PROTECTIVE_STOP
+    assert len(ref.t) == len(cmp.t) < 4500
+    assert ref.stop_reason == cmp.stop_reason and "torque limit" in cmp.stop_reason
+    np.testing.assert_array_equal(ref.q, cmp.q)
+
+
+def test_gravity_model_from_the_description_equals_mujoco_inverse_dynamics():
+    plant, model = URPlant("robot"), GravityModel()
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        np.testing.assert_allclose(model(q), plant.gravity_torque(q), atol=1e-9)
+
+
+def test_gravity_model_payload():
+    q = np.array([0.3, -1.2, 1.0, -1.5, 0.4, 0.0])
+    # a payload at link 6's centre of mass weighs like a heavier link 6
+    m6, c6 = UR3E_LINK_MASSES[5], UR3E_LINK_COMS[5]
+    heavier = UR3E_LINK_MASSES.copy()
+    heavier[5] += 0.5
+    np.testing.assert_allclose(GravityModel(0.5, c6)(q), GravityModel(link_masses=heavier)(q), atol=1e-12)
+    # joint 0 turns about the vertical: gravity never loads it
+    assert abs(GravityModel(2.0, (0.1, 0.0, 0.05))(q)[0]) < 1e-12
+    # arm stretched horizontally (q = 0): 1 kg at the flange loads the shoulder (joint 1)
+    # with m g times the horizontal reach a2 + a3 of upper arm and forearm
+    extra = GravityModel(1.0)(np.zeros(6)) - GravityModel()(np.zeros(6))
+    assert abs(extra[1]) == pytest.approx(9.81 * abs(UR3E_DH_A[1] + UR3E_DH_A[2]), rel=1e-9)
+    with pytest.raises(ValueError, match="payload_mass"):
+        GravityModel(-1.0)
