@@ -1,10 +1,12 @@
 """Gymnasium environments of jerkadm (registered on ``import jerkadm_env``)."""
 
 from .tuning_env import EVAL_SEEDS, SCENARIOS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS, JerkAdmittanceTuningEnv
+from .vector_env import JerkAdmittanceTuningVecEnv
 from .wrappers import SeedSequenceReset
 
 __all__ = [
     "JerkAdmittanceTuningEnv",
+    "JerkAdmittanceTuningVecEnv",
     "SCENARIOS",
     "EVAL_SEEDS",
     "VALIDATION_SEEDS",
@@ -13,12 +15,14 @@ __all__ = [
     "SeedSequenceReset",
 ]
 
-#: Registered ids -> (scenario, episode length in env steps of 0.1 s, default kwargs).
+#: Registered ids -> (scenario, default kwargs). The episode length is the
+#: task's own (derived once from its duration and ``ticks_per_step``), so no
+#: TimeLimit is registered: the env truncates when the experiment is over.
 ENV_IDS = {
-    "jerkadm/HandGuide-v0": ("hand_guide", 90, {}),
-    "jerkadm/PoleContact-v0": ("pole_contact", 40, {"responsiveness_weight": 0.2}),
-    "jerkadm/Circle6D-v0": ("circle6d", 90, {}),
-    "jerkadm/Mixed-v0": ("mixed", 90, {}),
+    "jerkadm/HandGuide-v0": ("hand_guide", {}),
+    "jerkadm/PoleContact-v0": ("pole_contact", {"responsiveness_weight": 0.2}),
+    "jerkadm/Circle6D-v0": ("circle6d", {}),
+    "jerkadm/Mixed-v0": ("mixed", {}),
 }
 
 
@@ -26,12 +30,12 @@ def register_envs() -> None:
     """Register the ids of ``ENV_IDS`` with Gymnasium (idempotent)."""
     import gymnasium as gym
 
-    for env_id, (scenario, steps, kwargs) in ENV_IDS.items():
+    for env_id, (scenario, kwargs) in ENV_IDS.items():
         if env_id in gym.registry:
             continue
         gym.register(
             id=env_id,
             entry_point="jerkadm_env.envs.tuning_env:JerkAdmittanceTuningEnv",
-            max_episode_steps=steps,
+            vector_entry_point="jerkadm_env.envs.vector_env:JerkAdmittanceTuningVecEnv",
             kwargs={"scenario": scenario, **kwargs},
         )

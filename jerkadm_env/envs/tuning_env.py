@@ -18,8 +18,10 @@ from gymnasium import spaces
 
 from ..controller import IdealAdmittance, LimiterParams
 from ..metrics import band_rms, spectral_centroid
-from ..robot import CONTROL_PERIOD, N_JOINTS
+from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
+from ..status import Status
+from ..tasks import RANDOMIZATION, draw_config
 
 __all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
 
@@ -36,20 +38,14 @@ EVAL_SEEDS = tuple(range(TRAIN_SEED_LIMIT, TRAIN_SEED_LIMIT + 20))
 #: during training (EvalCallback), so that the reported EVAL_SEEDS stay unseen.
 VALIDATION_SEEDS = tuple(range(TRAIN_SEED_LIMIT + 1000, TRAIN_SEED_LIMIT + 1020))
 
-# --- action ranges (physical units) ------------------------------------------
-J_MIN, J_MAX = 30.0, 3000.0  # rad/s^3
-JS_MIN, JS_MAX = 10.0, 10000.0  # rad/s^3
-JY_RATIO_MIN = 0.01  # Jy / J at the bottom of its range
-P_MAX = 0.25  # s; >= A/J_MIN - T + margin for A = 5 rad/s^2
-H_MAX = 20000.0  # 1/s; >= 1/P at the smallest P
-P_MARGIN = 1e-4  # s, P >= A/J - T + P_MARGIN keeps (28) strict
+# --- action ranges: see codec.py (re-exported here) ------------------------------
+from .codec import H_MAX, J_MAX, J_MIN, JS_MAX, JS_MIN, JY_RATIO_MIN, P_MARGIN, P_MAX, ActionCodec  # noqa: E402, F401
 
 # --- normalisation of observation and reward ---------------------------------
 TAU_SCALE = 10.0  # Nm
 TAU_VIB_SCALE = 1.0  # Nm of band RMS
 ACC_VIB_SCALE = 1.0  # rad/s^2 of band RMS
 RESP_SCALE = 0.01  # rad of RMS tracking error against the ideal proxy
-NYQUIST_HZ = 0.5 / CONTROL_PERIOD
 OBS_CLIP = 10.0
 N_FEATURES = 13  # per joint, see _features
 
@@ -224,7 +220,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             raise ValueError(f"max_param_rate must be positive, got {max_param_rate!r}")
         self.scenario = scenario
         self.ticks_per_step = int(ticks_per_step)
-        self.dt = self.ticks_per_step * CONTROL_PERIOD  # s per env step
+        self.control_period = CONTROL_PERIOD  # s; replaced by the plant's own when the first one exists
+        self.dt = self.ticks_per_step * self.control_period  # s per env step
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.per_joint = bool(per_joint)
         self.variant = variant
@@ -233,7 +230,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.stop_penalty = float(stop_penalty)
         self.max_param_rate = max_param_rate
         self.vibration_cutoff_hz = float(vibration_cutoff_hz)
-        self._vib_ticks = max(int(round(vibration_window / CONTROL_PERIOD)), self.ticks_per_step)
+        self._vibration_window = float(vibration_window)
         self.episode_seconds = float(episode_seconds or EPISODE_SECONDS[scenario])
         self.overrides = dict(overrides or {})
         if deadtime is not None:
@@ -262,31 +259,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._set_limiter()
 
     # ------------------------------------------------------------ mapping
-    def _a_limit(self, n: int) -> np.ndarray:
-        return np.full(n, self._A)
-
     def action_to_params(self, action: np.ndarray) -> LimiterParams:
-        """Map an action (clipped to [-1, 1]) to limiter parameters.
+        """Map an action (clipped to [-1, 1]) to limiter parameters (:class:`ActionCodec`).
 
         Returns scalars (or per-joint arrays of shape (6,) with ``per_joint``)
         that satisfy J_y <= J and condition (28) for T = 2 ms.
         """
-        a = self._check_action(action)
-        groups = a.reshape(-1, 5)
-        u = (groups + 1.0) / 2.0
-        J = J_MIN * (J_MAX / J_MIN) ** u[:, 0]
-        Jy = J * JY_RATIO_MIN ** (1.0 - u[:, 1])
-        Js = JS_MIN * (JS_MAX / JS_MIN) ** u[:, 2]
-        A = self._a_limit(len(J))
-        p_lo = np.maximum(A / J - CONTROL_PERIOD, 0.0) + P_MARGIN
-        P = p_lo * (P_MAX / p_lo) ** u[:, 3]
-        h_lo = 1.0 / P
-        H = h_lo * (H_MAX / h_lo) ** u[:, 4]
-        Jy = np.minimum(Jy, J)  # exact at u = 1 despite rounding
-        vals = dict(V=self._V, A=self._A, J=J, P=P, H=H, Js=Js, Jy=Jy)
-        if not self.per_joint:
-            vals = {k: (float(v[0]) if isinstance(v, np.ndarray) else v) for k, v in vals.items()}
-        return LimiterParams(**vals)
+        return self.codec.to_params(action)
 
     def params_to_action(self, limiter: LimiterParams) -> np.ndarray:
         """The action that :meth:`action_to_params` maps to ``limiter`` (float32).
@@ -294,89 +273,42 @@ class JerkAdmittanceTuningEnv(gym.Env):
         Raises:
             ValueError: if a parameter lies outside the action's ranges.
         """
-        groups = N_JOINTS if self.per_joint else 1
-        f = {k: np.broadcast_to(np.asarray(v, dtype=np.float64), (groups,)) for k, v in limiter.as_dict().items()}
-        J, Jy, Js, P, H = f["J"], f["Jy"], f["Js"], f["P"], f["H"]
-        p_lo = np.maximum(f["A"] / J - CONTROL_PERIOD, 0.0) + P_MARGIN
-        u = np.stack(
-            [
-                np.log(J / J_MIN) / math.log(J_MAX / J_MIN),
-                1.0 - np.log(Jy / J) / math.log(JY_RATIO_MIN),
-                np.log(Js / JS_MIN) / math.log(JS_MAX / JS_MIN),
-                np.log(P / p_lo) / np.log(P_MAX / p_lo),
-                np.log(H * P) / np.log(H_MAX * P),
-            ],
-            axis=1,
-        )
-        tol = 1e-9
-        if np.any(u < -tol) or np.any(u > 1 + tol) or not np.all(np.isfinite(u)):
-            raise ValueError(
-                "limiter parameters outside the action ranges "
-                f"(J {J_MIN}..{J_MAX}, Jy {JY_RATIO_MIN}J..J, Js {JS_MIN}..{JS_MAX}, "
-                f"P A/J-T+{P_MARGIN}..{P_MAX}, H 1/P..{H_MAX}): normalised {np.round(u, 4).tolist()}"
-            )
-        return (2.0 * np.clip(u, 0.0, 1.0) - 1.0).reshape(-1).astype(np.float32)
+        return self.codec.to_action(limiter)
 
     def _check_action(self, action: np.ndarray) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {action!r}")
-        return np.clip(a, -1.0, 1.0)
+        return self.codec.check(action)
 
     # ------------------------------------------------------------ episodes
-    RANDOMIZATION = {
-        "common": {"deadtime": (0.004, 0.008), "current_noise_std": (0.01, 0.04)},
-        "exp1": {
-            "push_stiffness": (500.0, 1200.0),
-            "push_damping": (25.0, 60.0),
-            "grasp_stiffness": (2000.0, 4000.0),
-            "grasp_damping": (60.0, 120.0),
-            "push_angle": (0.4, 0.7),
-            "push_time": (1.8, 2.6),
-        },
-        "exp2": {"pole_stiffness_scale": (0.4, 2.0), "contact_offset": (0.003, 0.012)},
-        "exp3": {"hand_stiffness": (500.0, 1200.0), "circle_radius": (0.05, 0.1), "circle_period": (3.5, 5.0)},
-    }
-    DEADTIME_STEP = 0.0005  # s, the physics timestep: deadtimes are multiples of it
+    #: The randomised families (:data:`jerkadm_env.tasks.RANDOMIZATION`).
+    RANDOMIZATION = RANDOMIZATION
 
     def _draw_config(self, rng: np.random.Generator) -> ExperimentConfig:
         scenario = self.scenario
         if scenario == "mixed":
             scenario = list(SCENARIOS)[int(rng.integers(len(SCENARIOS)))]
-        name = SCENARIOS[scenario]
-        draws: dict[str, Any] = {}
-        if self.randomize:
-            for key, (lo, hi) in {**self.RANDOMIZATION["common"], **self.RANDOMIZATION[name]}.items():
-                if key == "deadtime":
-                    steps = rng.integers(round(lo / self.DEADTIME_STEP), round(hi / self.DEADTIME_STEP) + 1)
-                    draws[key] = float(steps) * self.DEADTIME_STEP
-                elif key == "pole_stiffness_scale":
-                    draws[key] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
-                else:
-                    draws[key] = float(rng.uniform(lo, hi))
-        return experiment_config(name, **{**draws, "duration": self.episode_seconds, **self.overrides})
+        return draw_config(SCENARIOS[scenario], rng, randomize=self.randomize,
+                           **{"duration": self.episode_seconds, **self.overrides})
 
     def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
-        """V (rad/s) and A (rad/s^2) come from the configuration; the action ranges need A/J_MIN - T < P_MAX."""
-        p_lo = cfg.A / J_MIN - CONTROL_PERIOD + P_MARGIN
-        if p_lo >= P_MAX:
-            raise ValueError(
-                f"A = {cfg.A} rad/s^2 is too large for the action ranges: condition (28) needs "
-                f"P >= A/J_MIN - T = {p_lo - P_MARGIN:.4f} s, above P_MAX = {P_MAX} s"
-            )
+        """V (rad/s) and A (rad/s^2) come from the configuration; the codec checks
+        that the action ranges can keep (28) for that A."""
+        self.codec = ActionCodec(N_JOINTS if self.per_joint else 1, cfg.V, cfg.A, self.control_period)
         self._V, self._A = float(cfg.V), float(cfg.A)
 
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
-        self._set_safety_limits(cfg)
         self._exp = Experiment(cfg, self.variant, seed=seed)
+        # rates, derived once per episode from the plant: T, the env step and the episode length
+        self.control_period = T = self._exp.plant.control_period
+        self.dt = self.ticks_per_step * T
+        self._vib_ticks = max(int(round(self._vibration_window / T)), self.ticks_per_step)
+        self.max_episode_steps = math.ceil(self._exp.ticks / self.ticks_per_step)
+        self._set_safety_limits(cfg)
         self.model = self._exp.plant.model
         self.data = self._exp.plant.data
         n_c = len(cfg.joints)
         self._mask = np.zeros(N_JOINTS)
         self._mask[list(cfg.joints)] = 1.0
-        self._ideal = IdealAdmittance(cfg.admittance(), CONTROL_PERIOD, n_dof=n_c)
+        self._ideal = IdealAdmittance(cfg.admittance(), T, n_dof=n_c)
         self._logs = []
         self._tau_hist = np.zeros((0, n_c))
         self._acc_hist = np.zeros((0, n_c))
@@ -406,6 +338,15 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.limiter = lim
 
     def step(self, action):
+        self._begin_step(action)
+        log = self._exp.run(self.ticks_per_step)
+        out = self._finish_step(log)
+        if self.render_mode == "human":
+            self.render()
+        return out
+
+    def _begin_step(self, action) -> None:
+        """Apply the action; note what the window's metrics need from before it."""
         a = self._check_action(action)
         u = (a + 1.0) / 2.0
         if self.max_param_rate is not None:
@@ -417,15 +358,19 @@ class JerkAdmittanceTuningEnv(gym.Env):
         exp = self._exp
         q_cmd0, v0 = exp.controller.position, exp.controller.velocity  # copies: the step overwrites the state
         # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
-        pd_prev = np.asarray(exp.pd_at(max(exp.k - 1, 0)), dtype=np.float64)
-        pd_prev2 = np.asarray(exp.pd_at(max(exp.k - 2, 0)), dtype=np.float64)
-        log = exp.run(self.ticks_per_step)
+        pd_prev = exp.pd_at(max(exp.k - 1, 0))
+        pd_prev2 = exp.pd_at(max(exp.k - 2, 0))
+        self._before = (q_cmd0, v0, pd_prev, pd_prev2)
+
+    def _finish_step(self, log):
+        """Observation, reward terms, termination and info of the window ``log``."""
+        exp = self._exp
         if self.record_trace:
             self._logs.append(log)
-        metrics = self._window_metrics(log, q_cmd0, v0, pd_prev, pd_prev2)
+        metrics = self._window_metrics(log, *self._before)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
-        terminated = bool(reason)
+        terminated = log.status != Status.OK
         if terminated:
             # a stop costs stop_penalty for this step and each one the episode had left
             window_end = exp.k - log.ticks + self.ticks_per_step  # where this step would have ended
@@ -434,9 +379,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
         obs = self._observation(log)
-        info = self._info(terms, reason, metrics)
-        if self.render_mode == "human":
-            self.render()
+        info = self._info(terms, reason, metrics, log.status)
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------ measurement
@@ -450,8 +393,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._tau_hist = np.concatenate([self._tau_hist, log.tau_motor[:, j]])[-keep:]
         self._acc_hist = np.concatenate([self._acc_hist, log.a_cmd])[-keep:]
         cut = self.vibration_cutoff_hz
-        vib_tau = band_rms(self._tau_hist, CONTROL_PERIOD, cut, detrend="linear")
-        vib_acc = band_rms(self._acc_hist, CONTROL_PERIOD, cut, detrend="linear")
+        vib_tau = band_rms(self._tau_hist, self.control_period, cut, detrend="linear")
+        vib_acc = band_rms(self._acc_hist, self.control_period, cut, detrend="linear")
         # ideal admittance: (5) without limits or deadtime, the same measured f
         q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev, pd_prev2)
         err = np.sqrt(np.mean((log.q[:, j] - q_ideal) ** 2, axis=0))
@@ -470,14 +413,14 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if log is None or log.ticks < 2:
             return feats
         j = list(self._exp.cfg.joints)
-        T = CONTROL_PERIOD
+        T = self.control_period
         tau = log.tau_motor[:, j]
         bound = np.abs(log.bound.astype(np.int16))
         cols = [
             tau.mean(axis=0) / TAU_SCALE,
             tau.std(axis=0) / TAU_SCALE,
             band_rms(tau, T, detrend="linear") / TAU_VIB_SCALE,
-            spectral_centroid(tau, T) / NYQUIST_HZ,
+            spectral_centroid(tau, T) * 2.0 * T,  # / the Nyquist frequency
             np.sqrt(np.mean(log.v_cmd**2, axis=0)) / self._V,
             np.sqrt(np.mean(log.a_cmd**2, axis=0)) / self._A,
             band_rms(log.a_cmd, T, detrend="linear") / self._A,
@@ -497,7 +440,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             np.float32
         )
 
-    def _info(self, terms: dict[str, float], reason: str, metrics: dict | None) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float], reason: str, metrics: dict | None,
+              status: Status = Status.OK) -> dict[str, Any]:
         m = metrics or {}
         exp = self._exp
         return {
@@ -507,8 +451,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
             "resp_err_rad": float(m.get("resp_err_rad", 0.0)),
             "contact": bool(exp.contact[exp.k - 1]) if exp.k > 0 else False,
             "experiment": exp.cfg.name,
-            "time": float(exp.k * CONTROL_PERIOD),
+            "time": float(exp.k * self.control_period),
             "termination_reason": reason,
+            "status": int(status),
             "J": float(np.mean(self.limiter.J)),
             "Jy": float(np.mean(self.limiter.Jy)),
             "Js": float(np.mean(self.limiter.Js)),

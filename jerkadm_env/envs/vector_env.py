@@ -1,0 +1,186 @@
+"""A native vector env: N simulated UR3e stepped in lockstep, without a Python loop per tick.
+
+Each sub-env is a :class:`JerkAdmittanceTuningEnv` (its own MuJoCo model and
+data, its own randomised episode); one vector step applies the N actions,
+then runs every robot's whole window of control ticks as compiled calls
+(:func:`jerkadm_env.kernels.run_window`, which holds no GIL) on
+``num_threads`` threads, each thread taking its share of the robots through
+the whole env step, and joins once per env step; then it measures the N
+windows. Transitions equal those of N single envs seeded alike.
+
+Autoreset follows Gymnasium >= 1.1's default, NEXT_STEP: the step after a
+sub-env's episode ended resets it (reward 0, not terminated, not
+truncated) and ignores its action.
+
+    envs = gym.make_vec("jerkadm/PoleContact-v0", num_envs=16, vectorization_mode="vector_entry_point")
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .tuning_env import JerkAdmittanceTuningEnv
+
+__all__ = ["JerkAdmittanceTuningVecEnv", "DEFAULT_THREADS"]
+
+#: Threads stepping robots side by side (the machines this project runs on have 2 cores).
+DEFAULT_THREADS = 2
+
+
+class JerkAdmittanceTuningVecEnv(VectorEnv):
+    """N :class:`JerkAdmittanceTuningEnv` robots in lockstep.
+
+    Args:
+        num_envs: N >= 1.
+        num_threads: threads running the robots' windows (1: none).
+        render_mode: passed to the sub-envs (``render()`` returns a tuple of frames).
+        **kwargs: any keyword of :class:`JerkAdmittanceTuningEnv` (the same for every sub-env).
+
+    Observations (N, obs_dim) float32; rewards (N,) float64; ``terminated``
+    and ``truncated`` (N,) bool; ``info``: each key of the single env's info
+    as an array of N with its ``_key`` mask (Gymnasium's vector convention),
+    plus ``final_obs``/``final_info`` are not used (NEXT_STEP mode).
+
+    Raises:
+        ValueError: ``num_envs < 1``; in :meth:`step`, an action batch of the
+            wrong shape or with NaN/inf in any row (before any sub-env steps).
+    """
+
+    metadata = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(self, num_envs: int = 1, *, num_threads: int = DEFAULT_THREADS, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if int(num_threads) != num_threads or num_threads < 1:
+            raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+        self.num_envs = int(num_envs)
+        self.envs = [JerkAdmittanceTuningEnv(render_mode=render_mode, **kwargs) for _ in range(self.num_envs)]
+        first = self.envs[0]
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": first.metadata["render_fps"]}
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(first.observation_space, self.num_envs)
+        self.action_space = batch_space(first.action_space, self.num_envs)
+        self.num_threads = min(int(num_threads), self.num_envs)
+        self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+        self._chunks = [list(range(self.num_envs))[t:: self.num_threads] for t in range(self.num_threads)]
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        """Reset every sub-env. ``seed``: an int (sub-env i gets seed + i), a list of N, or None."""
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must list {self.num_envs} seeds, got {len(seeds)}")
+        self._autoreset[:] = False
+        results = [env.reset(seed=s, options=options) for env, s in zip(self.envs, seeds)]
+        obs = np.stack([o for o, _ in results])
+        return obs, self._batch_infos([i for _, i in results])
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.float64)
+        expected = (self.num_envs,) + self.single_action_space.shape
+        if actions.shape != expected:
+            raise ValueError(f"actions must have shape {expected}, got {actions.shape}")
+        if not np.all(np.isfinite(actions)):
+            bad = np.flatnonzero(~np.all(np.isfinite(actions.reshape(self.num_envs, -1)), axis=1))
+            raise ValueError(f"actions must be finite; rows {bad.tolist()} hold NaN or inf (nothing was applied)")
+        obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
+        rewards = np.zeros(self.num_envs)
+        terminated = np.zeros(self.num_envs, dtype=bool)
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        infos: list[dict] = [{}] * self.num_envs
+        stepping = []
+        for i, env in enumerate(self.envs):
+            if self._autoreset[i]:
+                obs[i], infos[i] = env.reset()
+            else:
+                env._begin_step(actions[i])
+                stepping.append(i)
+        logs = self._run_windows(stepping)
+        for i in stepping:
+            obs[i], rewards[i], terminated[i], truncated[i], infos[i] = self.envs[i]._finish_step(logs[i])
+        self._autoreset = terminated | truncated
+        return obs, rewards, terminated, truncated, self._batch_infos(infos)
+
+    def _run_windows(self, indices: list[int]) -> dict[int, Any]:
+        """Each listed robot's window; the threads split the robots, not the ticks."""
+        chosen = set(indices)
+
+        def run(chunk: list[int]) -> dict[int, Any]:
+            return {i: self.envs[i]._exp.run(self.envs[i].ticks_per_step) for i in chunk if i in chosen}
+
+        if self._pool is None:
+            return run(indices)
+        logs: dict[int, Any] = {}
+        for part in self._pool.map(run, self._chunks):
+            logs.update(part)
+        return logs
+
+    def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
+        """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
+        out: dict[str, Any] = {}
+        keys = dict.fromkeys(k for info in infos for k in info)
+        for key in keys:
+            present = np.array([key in info for info in infos])
+            values = [info.get(key) for info in infos]
+            sample = next(v for v in values if v is not None)
+            if isinstance(sample, (bool, np.bool_)):
+                arr = np.array([bool(v) if v is not None else False for v in values])
+            elif isinstance(sample, (int, np.integer)) and not isinstance(sample, bool):
+                arr = np.array([int(v) if v is not None else 0 for v in values])
+            elif isinstance(sample, (float, np.floating)):
+                arr = np.array([float(v) if v is not None else 0.0 for v in values])
+            else:
+                arr = np.array(values, dtype=object)
+            out[key] = arr
+            out["_" + key] = present
+        return out
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """Call a method of (or read an attribute of) every sub-env."""
+        results = []
+        for env in self.envs:
+            attr = getattr(env, name)
+            results.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(results)
+
+    def get_attr(self, name: str) -> tuple:
+        """An attribute of every sub-env."""
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def set_attr(self, name: str, values) -> None:
+        """Set an attribute on every sub-env (one value, or a list of N)."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"values must have length {self.num_envs}, got {len(values)}")
+        for env, value in zip(self.envs, values):
+            setattr(env, name, value)
+
+    def render(self):
+        """The sub-envs' frames (rgb_array), as a tuple."""
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
