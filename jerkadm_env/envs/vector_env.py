@@ -76,10 +76,21 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
         self._chunks = [list(range(self.num_envs))[t:: self.num_threads] for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        """Reset every sub-env. ``seed``: an int (sub-env i gets seed + i), a list of N, or None."""
+        """Reset every sub-env, or those of ``options["reset_mask"]`` (bool (N,); the others keep
+        their episode and their last observation). ``seed``: an int (sub-env i gets seed + i),
+        a list of N, or None."""
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
+        else:
+            mask = np.ones(self.num_envs, dtype=bool)
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -88,10 +99,11 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must list {self.num_envs} seeds, got {len(seeds)}")
-        self._autoreset[:] = False
-        results = [env.reset(seed=s, options=options) for env, s in zip(self.envs, seeds)]
-        obs = np.stack([o for o, _ in results])
-        return obs, self._batch_infos([i for _, i in results])
+        infos: list[dict] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(mask):
+            self._obs[i], infos[i] = self.envs[i].reset(seed=seeds[i], options=options or None)
+        self._autoreset[mask] = False
+        return self._obs.copy(), self._batch_infos(infos)
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float64)
@@ -117,7 +129,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         for i in stepping:
             obs[i], rewards[i], terminated[i], truncated[i], infos[i] = self.envs[i]._finish_step(logs[i])
         self._autoreset = terminated | truncated
-        return obs, rewards, terminated, truncated, self._batch_infos(infos)
+        self._obs = obs
+        return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
 
     def _run_windows(self, indices: list[int]) -> dict[int, Any]:
         """Each listed robot's window; the threads split the robots, not the ticks."""
@@ -140,7 +153,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         for key in keys:
             present = np.array([key in info for info in infos])
             values = [info.get(key) for info in infos]
-            sample = next(v for v in values if v is not None)
+            sample = next((v for v in values if v is not None), None)
             if isinstance(sample, (bool, np.bool_)):
                 arr = np.array([bool(v) if v is not None else False for v in values])
             elif isinstance(sample, (int, np.integer)) and not isinstance(sample, bool):

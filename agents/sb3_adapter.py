@@ -1,0 +1,119 @@
+"""stable-baselines3 on the native vector env: a thin ``VecEnv`` adapter.
+
+:class:`SB3VecEnv` gives SB3 a ``VecEnv`` over any Gymnasium ``VectorEnv``
+in NEXT_STEP autoreset mode, in particular
+:class:`jerkadm_env.envs.JerkAdmittanceTuningVecEnv` (one process, N robots).
+It turns Gymnasium's next-step autoreset into SB3's same-step reset: a
+sub-env whose episode ended is reset at once (``reset_mask``), the step
+returns its first observation, and ``infos[i]["terminal_observation"]``
+holds the last one; ``TimeLimit.truncated`` marks truncations for
+bootstrapping. Seeding (``seed()``, then the next ``reset``),
+``env_method``, ``get_attr``/``set_attr``, VecNormalize, VecMonitor and
+EvalCallback work as with SB3's own vector envs.
+
+    venv = make_sb3_vec_env("jerkadm/PoleContact-v0", n_envs=16)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+
+__all__ = ["SB3VecEnv", "make_sb3_vec_env", "MONITOR_KEYS"]
+
+#: Info keys VecMonitor copies into each finished episode's record.
+MONITOR_KEYS = ("reward_vibration", "reward_responsiveness", "termination_reason")
+
+
+class SB3VecEnv(VecEnv):
+    """SB3 ``VecEnv`` over a Gymnasium ``VectorEnv`` (NEXT_STEP autoreset, with ``reset_mask``)."""
+
+    def __init__(self, venv: gym.vector.VectorEnv) -> None:
+        mode = venv.metadata.get("autoreset_mode")
+        if mode is not None and mode != gym.vector.AutoresetMode.NEXT_STEP:
+            raise ValueError(f"SB3VecEnv needs a NEXT_STEP vector env, got {mode}")
+        self.venv = venv
+        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+        self._actions: np.ndarray | None = None
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        seeds = [None if s is None else int(s) for s in self._seeds]
+        obs, _ = self.venv.reset(seed=seeds if any(s is not None for s in seeds) else None, options=self._options[0] or None)
+        self._reset_seeds()
+        self._reset_options()
+        self._obs = obs
+        return obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        infos = self._split_infos(info)
+        done = terminated | truncated
+        for i in np.flatnonzero(done):
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        if done.any():
+            new_obs, _ = self.venv.reset(options={"reset_mask": done})
+            obs = np.where(done[:, None], new_obs, obs)
+        self._obs = obs
+        return obs.copy(), rewards.astype(np.float32), done, infos
+
+    def _split_infos(self, info: dict[str, Any]) -> list[dict[str, Any]]:
+        out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for key, values in info.items():
+            if key.startswith("_"):
+                continue
+            mask = info.get("_" + key, np.ones(self.num_envs, dtype=bool))
+            for i in np.flatnonzero(mask):
+                value = values[i]
+                out[i][key] = value.item() if isinstance(value, np.generic) else value
+        return out
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _indices(self, indices) -> list[int]:
+        if indices is None:
+            return list(range(self.num_envs))
+        if isinstance(indices, int):
+            return [indices]
+        return list(indices)
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        values = self.venv.get_attr(attr_name)
+        return [values[i] for i in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        current = list(self.venv.get_attr(attr_name))
+        for i in self._indices(indices):
+            current[i] = value
+        self.venv.set_attr(attr_name, current)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        subs = self.venv.unwrapped.envs  # the sub-envs themselves
+        return [getattr(subs[i], method_name)(*method_args, **method_kwargs) for i in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self):
+        return list(self.venv.render())
+
+
+def make_sb3_vec_env(env_id: str, n_envs: int, env_kwargs: dict | None = None, *, monitor: bool = True,
+                     num_threads: int | None = None) -> VecEnv:
+    """One process, ``n_envs`` robots: the native vector env of ``env_id`` under SB3 (and VecMonitor)."""
+    import jerkadm_env  # noqa: F401  (registers the ids)
+
+    kwargs = dict(env_kwargs or {})
+    if num_threads is not None:
+        kwargs["num_threads"] = num_threads
+    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs)
+    adapter = SB3VecEnv(venv)
+    return VecMonitor(adapter, info_keywords=MONITOR_KEYS) if monitor else adapter

@@ -1,0 +1,105 @@
+"""The native vector env against N single envs, seed for seed; its bad input; SB3 on it."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jerkadm_env  # noqa: F401
+from jerkadm_env.envs import JerkAdmittanceTuningEnv, JerkAdmittanceTuningVecEnv
+from jerkadm_env.status import Status
+
+#: A hand that drives cP into joint 0's torque limit about 2.5 s into Experiment I (README).
+STOPPING_HAND = {"push_stiffness": 1500.0, "push_damping": 20.0}
+
+
+def _play_both(kwargs, seeds, steps, actions):
+    n = len(seeds)
+    vec = JerkAdmittanceTuningVecEnv(n, **kwargs)
+    singles = [JerkAdmittanceTuningEnv(**kwargs) for _ in range(n)]
+    obs, _ = vec.reset(seed=list(seeds))
+    ref_obs = np.stack([e.reset(seed=s)[0] for e, s in zip(singles, seeds)])
+    np.testing.assert_array_equal(obs, ref_obs)
+    done = np.zeros(n, dtype=bool)
+    seen = {"stop": 0, "autoreset": 0}
+    for t in range(steps):
+        a = actions(t)
+        obs, rew, term, trunc, info = vec.step(a)
+        for i, env in enumerate(singles):
+            if done[i]:  # NEXT_STEP: this step resets sub-env i and ignores its action
+                o, _ = env.reset()
+                r, te, tr, inf = 0.0, False, False, None
+                seen["autoreset"] += 1
+            else:
+                o, r, te, tr, inf = env.step(a[i])
+            np.testing.assert_allclose(obs[i], o, rtol=0, atol=1e-9)
+            assert rew[i] == pytest.approx(r, rel=1e-9, abs=1e-12)
+            assert (term[i], trunc[i]) == (te, tr)
+            if inf is not None:
+                assert info["status"][i] == inf["status"]
+                assert info["termination_reason"][i] == inf["termination_reason"]
+                seen["stop"] += inf["status"] == Status.PROTECTIVE_STOP
+        done = term | trunc
+    vec.close()
+    return seen
+
+
+def test_vector_env_equals_single_envs_with_random_actions():
+    rng = np.random.default_rng(0)
+    acts = [rng.uniform(-1, 1, (3, 5)).astype(np.float32) for _ in range(45)]
+    seen = _play_both({"scenario": "pole_contact"}, [5, 6, 7], 45, lambda t: acts[t])
+    assert seen["autoreset"] == 3  # every sub-env ended its 40-step episode and was reset
+
+
+def test_vector_env_equals_single_envs_through_a_protective_stop_and_autoreset():
+    table1 = JerkAdmittanceTuningEnv("hand_guide").params_to_action(jerkadm_env.controller.LimiterParams.table1())
+    kwargs = {"scenario": "hand_guide", "randomize": False, "overrides": STOPPING_HAND}
+    seen = _play_both(kwargs, [0, 1], 30, lambda t: np.stack([table1, table1]))
+    assert seen["stop"] == 2 and seen["autoreset"] == 2
+
+
+def test_make_vec_returns_the_native_env_and_passes_checks():
+    env = gym.make_vec("jerkadm/PoleContact-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert isinstance(env.unwrapped, JerkAdmittanceTuningVecEnv)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    env.close()
+
+
+def test_vector_env_bad_input_is_rejected_before_anything_steps():
+    with pytest.raises(ValueError, match="num_envs"):
+        JerkAdmittanceTuningVecEnv(0)
+    vec = JerkAdmittanceTuningVecEnv(2, scenario="pole_contact", num_threads=1)
+    vec.reset(seed=0)
+    times = [e._exp.k for e in vec.envs]
+    with pytest.raises(ValueError, match=r"shape \(2, 5\)"):
+        vec.step(np.zeros((3, 5)))
+    bad = np.zeros((2, 5))
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"rows \[1\]"):
+        vec.step(bad)
+    assert [e._exp.k for e in vec.envs] == times  # nothing half applied
+    vec.close()
+
+
+def test_sb3_trains_on_the_native_vector_env_and_resets_same_step():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.sb3_adapter import make_sb3_vec_env
+
+    venv = make_sb3_vec_env("jerkadm/PoleContact-v0", 2, {"ticks_per_step": 100})
+    venv.seed(3)
+    obs = venv.reset()
+    assert obs.shape == (2, venv.observation_space.shape[0])
+    finals = 0
+    for _ in range(20):  # 20 steps of 0.2 s: each 4 s episode ends once
+        obs, _, dones, infos = venv.step(np.zeros((2, 5), dtype=np.float32))
+        for i in np.flatnonzero(dones):
+            finals += 1
+            assert "terminal_observation" in infos[i] and "episode" in infos[i]
+            assert not np.array_equal(infos[i]["terminal_observation"], obs[i])  # the new episode's first obs
+    assert finals == 2
+    assert venv.get_attr("ticks_per_step") == [100, 100]
+    model = PPO("MlpPolicy", VecNormalize(venv), n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(64)
+    assert model.num_timesteps >= 64
