@@ -7,7 +7,9 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     algo: ppo                   # ppo | sac
     env_id: jerkadm/PoleContact-v0
     env_kwargs: {}              # passed to gym.make
-    n_envs: 2                   # > 1: SubprocVecEnv
+    n_envs: 2                   # robots trained on side by side
+    vec_env: native             # native: one process, the batched JerkAdmittanceTuningVecEnv;
+                                # subproc: one process per env (SubprocVecEnv)
     total_timesteps: 20000
     seed: 0                     # training seeds lie below TRAIN_SEED_LIMIT
     policy: MlpPolicy
@@ -47,6 +49,7 @@ class TrainConfig:
     algo: str = "ppo"
     env_kwargs: dict = dataclasses.field(default_factory=dict)
     n_envs: int = 2
+    vec_env: str = "native"
     total_timesteps: int = 20000
     seed: int = 0
     policy: str = "MlpPolicy"
@@ -63,6 +66,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {self.algo!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         for key in ("n_envs", "total_timesteps", "n_eval_episodes"):
             if int(getattr(self, key)) < 1:
                 raise ValueError(f"{key} must be >= 1, got {getattr(self, key)!r}")
@@ -76,6 +81,7 @@ class TrainConfig:
 
 
 ALGOS = ("ppo", "sac")
+VEC_ENVS = ("native", "subproc")
 #: torch threads for the learner (the policies are small MLPs).
 TORCH_THREADS = 1
 
@@ -123,6 +129,21 @@ def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=
     return _thunk
 
 
+def make_train_env(cfg: TrainConfig):
+    """The training VecEnv: the native batched env in this process (default), or one process per env.
+    Sub-env i is seeded with cfg.seed + i either way."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if cfg.vec_env == "native":
+        from .sb3_adapter import make_sb3_vec_env
+
+        venv = make_sb3_vec_env(cfg.env_id, cfg.n_envs, cfg.env_kwargs)
+        venv.seed(cfg.seed)
+        return venv
+    fns = [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, i) for i in range(cfg.n_envs)]
+    return SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+
+
 def _git_commit() -> str:
     try:
         here = os.path.dirname(os.path.abspath(__file__))
@@ -136,7 +157,7 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from jerkadm_env.envs import VALIDATION_SEEDS
 
@@ -150,8 +171,7 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
 
     # Small MLPs: one torch thread, so the env workers keep the other cores.
     torch.set_num_threads(TORCH_THREADS)
-    fns = [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, i) for i in range(cfg.n_envs)]
-    venv = SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+    venv = make_train_env(cfg)
     eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS)])
     if cfg.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)

@@ -1,0 +1,144 @@
+"""Benchmark of the native vector env against raw MuJoCo physics; prints JSON.
+
+Raw physics here is ``mujoco.mj_step(m, d, nstep=n_substeps)`` on N MjData of
+the PoleContact model in one thread: the bare cost of the same physics. Each
+figure is env-ticks per second (one control tick of one robot = 4 substeps),
+all measured in the same run, best of ``--repeats``:
+
+- the single env (``gym.make``) against raw physics of one model;
+- the native vector env at N = 1, 4, 16, 64, one thread and two threads,
+  against raw physics of N models, one thread;
+- RSS memory per sub-env (MB), from the growth of the process between N = 0 and N = 64;
+- numba's compile time on first use: cold (an empty cache) and from the cache.
+
+    python scripts/bench_vec.py [--steps 60] [--repeats 2] [--sizes 1 4 16 64]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import mujoco
+import numpy as np
+
+TICKS_PER_STEP = 50
+ENV_ID = "jerkadm/PoleContact-v0"
+_COMPILE_PROBE = (
+    "import time; t=time.perf_counter(); import gymnasium as gym, jerkadm_env; "
+    "e=gym.make('jerkadm/HandGuide-v0'); e.reset(seed=0); e.step(e.action_space.sample()); "
+    "print(time.perf_counter()-t)"
+)
+
+
+def raw_ticks_per_s(model: mujoco.MjModel, n_models: int, n_sub: int, ticks: int) -> float:
+    datas = [mujoco.MjData(model) for _ in range(n_models)]
+    for d in datas:
+        mujoco.mj_forward(model, d)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        for d in datas:
+            mujoco.mj_step(model, d, n_sub)
+    return ticks * n_models / (time.perf_counter() - t0)
+
+
+def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
+    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv
+
+    vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=threads)
+    vec.reset(seed=0)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (steps, n, 5)).astype(np.float32)
+    t0 = time.perf_counter()
+    for a in acts:
+        vec.step(a)  # autoresets included, as in training
+    elapsed = time.perf_counter() - t0
+    vec.close()
+    return steps * n * TICKS_PER_STEP / elapsed
+
+
+def single_ticks_per_s(steps: int) -> float:
+    import gymnasium as gym
+
+    env = gym.make(ENV_ID, disable_env_checker=True)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    acts = [env.action_space.sample() for _ in range(steps)]
+    t0 = time.perf_counter()
+    for a in acts:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps * TICKS_PER_STEP / (time.perf_counter() - t0)
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS"):
+                return float(line.split()[1]) / 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def memory_per_subenv(n: int = 64) -> float:
+    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv
+
+    before = rss_mb()
+    vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact")
+    vec.reset(seed=0)
+    vec.step(np.zeros((n, 5)))
+    per = (rss_mb() - before) / n
+    vec.close()
+    return per
+
+
+def compile_seconds() -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        run = lambda: float(subprocess.run([sys.executable, "-c", _COMPILE_PROBE], env=env, capture_output=True,  # noqa: E731
+                                           text=True, check=True).stdout.strip().splitlines()[-1])
+        cold = run()
+        warm = run()
+    return {"first_use_cold_s": round(cold, 2), "first_use_cached_s": round(warm, 2)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 4, 16, 64])
+    args = parser.parse_args()
+
+    from jerkadm_env.robot import URPlant
+
+    plant = URPlant("pole")
+    model, n_sub = plant.model, plant.n_substeps
+    res: dict = {"env": ENV_ID, "ticks_per_step": TICKS_PER_STEP, "substeps_per_tick": n_sub}
+    best = lambda f: max(f() for _ in range(args.repeats))  # noqa: E731
+    raw1 = best(lambda: raw_ticks_per_s(model, 1, n_sub, args.steps * TICKS_PER_STEP * 2))
+    single = best(lambda: single_ticks_per_s(args.steps * 2))
+    res["single_env"] = {"ticks_per_s": round(single), "raw_ticks_per_s": round(raw1), "ratio": round(single / raw1, 3)}
+    res["vector_env"] = []
+    for n in args.sizes:
+        steps = max(args.steps * 16 // n, 8)
+        raw = best(lambda: raw_ticks_per_s(model, n, n_sub, steps * TICKS_PER_STEP))
+        one = best(lambda: vec_ticks_per_s(n, 1, steps))
+        two = best(lambda: vec_ticks_per_s(n, 2, steps))
+        res["vector_env"].append({"num_envs": n, "raw_ticks_per_s": round(raw), "one_thread_ticks_per_s": round(one),
+                                  "two_threads_ticks_per_s": round(two), "one_thread_ratio": round(one / raw, 3),
+                                  "two_threads_ratio": round(two / raw, 3)})
+    res["memory_mb_per_subenv"] = round(memory_per_subenv(), 2)
+    res.update(compile_seconds())
+    res["targets"] = {"single_env_ratio": 0.5, "vector_16_one_thread_ratio": 0.8, "vector_16_two_threads_ratio": 1.25,
+                      "memory_mb_per_subenv": 30}
+    print(json.dumps(res, indent=2))
+
+
+if __name__ == "__main__":
+    main()
