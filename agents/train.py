@@ -157,7 +157,7 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     from jerkadm_env.envs import VALIDATION_SEEDS
 
@@ -173,6 +173,8 @@ def train(cfg: TrainConfig, verbose: int = 1) -> str:
     torch.set_num_threads(TORCH_THREADS)
     venv = make_train_env(cfg)
     eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS)])
+    if cfg.vec_env == "native":  # the same wrapper stack as the training env, for VecNormalize's sync
+        eval_env = VecMonitor(eval_env)
     if cfg.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
