@@ -6,12 +6,20 @@
     jerkadm evaluate ...          evaluate tuners and baselines on held-out seeds
     jerkadm reproduce --out DIR   the paper's Fig. 6 and Experiments I-III in simulation
     jerkadm demo                  controller demo (pure numpy, no robot)
+    jerkadm video ...             render one episode offscreen to an mp4
+
+A user mistake (a missing file, an unknown env id or config key, env
+kwargs the env rejects, a storage without its driver) ends as one line on
+stderr, ``jerkadm <subcommand>: error: ...``, and exit code 2; ``--debug``,
+anywhere on the command line, shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+
+from .errors import DEBUG_FLAG, USAGE_EXIT, USER_OS_ERRORS, CliParser, UsageError, check_storage, one_line, positive_int
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -39,7 +47,10 @@ def _cmd_tune_fixed(args: argparse.Namespace) -> int:
     import json
 
     from .baselines import tune_fixed
+    from .validate import check_env_config
 
+    check_storage(args.storage)
+    check_env_config(args.env)
     res = tune_fixed(args.env, args.budget, episodes_per_trial=args.episodes_per_trial, seed=args.seed,
                      storage=args.storage, study_name=args.study_name, out=args.out, n_workers=args.workers)
     print(json.dumps({k: res[k] for k in ("action", "limiter", "train_return", "trials", "env_steps", "storage")}, indent=2))
@@ -48,27 +59,31 @@ def _cmd_tune_fixed(args: argparse.Namespace) -> int:
 
 #: Subcommands whose own argument parser takes the rest of the command line.
 PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate"}
+#: Every subcommand (the prefix of its error lines).
+COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="jerkadm", description="Jerk-limited admittance control on a simulated UR3e.")
+    parser = CliParser(prog="jerkadm", description="Jerk-limited admittance control on a simulated UR3e.",
+                       epilog=f"{DEBUG_FLAG}: show the traceback of an error (anywhere on the command line)")
+    parser.add_argument(DEBUG_FLAG, action="store_true", help="show the traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("quickstart", help="train a small tuner, evaluate it against every baseline (a few minutes)")
     p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
-    p.add_argument("--timesteps", type=int, default=None, help="env steps of training and of the BestFixed search (default 40000)")
-    p.add_argument("--episodes", type=int, default=20, help="held-out evaluation episodes (default 20)")
+    p.add_argument("--timesteps", type=positive_int, default=None, help="env steps of training and of the BestFixed search (default 40000)")
+    p.add_argument("--episodes", type=positive_int, default=20, help="held-out evaluation episodes (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_quickstart)
     sub.add_parser("train", help="train a tuning policy from a YAML config (jerkadm train --help)")
     sub.add_parser("evaluate", help="evaluate runs and baselines on the held-out seeds (jerkadm evaluate --help)")
     p = sub.add_parser("tune-fixed", help="search the best fixed limiter parameters with Optuna")
     p.add_argument("--env", default="jerkadm/PoleContact-v0")
-    p.add_argument("--budget", type=int, default=20000, help="env steps for the whole search (match the RL run)")
-    p.add_argument("--episodes-per-trial", type=int, default=2)
+    p.add_argument("--budget", type=positive_int, default=20000, help="env steps for the whole search (match the RL run)")
+    p.add_argument("--episodes-per-trial", type=positive_int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--storage", default=None, help="Optuna RDB URL (default: an SQLite file beside --out); an existing study of the same name is resumed and its env steps count against --budget")
     p.add_argument("--study-name", default=None)
-    p.add_argument("--workers", type=int, default=1, help="parallel search processes sharing the storage")
+    p.add_argument("--workers", type=positive_int, default=1, help="parallel search processes sharing the storage")
     p.add_argument("--out", default="runs/best_fixed.json")
     p.set_defaults(func=_cmd_tune_fixed)
     p = sub.add_parser("demo", help="compare cP, cN and plain admittance on a constant push (no robot)")
@@ -81,13 +96,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one subcommand; return its exit code (USAGE_EXIT for a user mistake)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv and argv[0] in PASSTHROUGH:
-        import importlib
+    debug = DEBUG_FLAG in argv
+    argv = [a for a in argv if a != DEBUG_FLAG]
+    command = argv[0] if argv and not argv[0].startswith("-") else None
+    try:
+        if command in PASSTHROUGH:
+            import importlib
 
-        return int(importlib.import_module(PASSTHROUGH[argv[0]]).main(argv[1:]) or 0)
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+            return int(importlib.import_module(PASSTHROUGH[command]).main(argv[1:]) or 0)
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except (UsageError, *USER_OS_ERRORS) as exc:
+        if debug:
+            raise
+        prog = f"jerkadm {command}" if command in COMMANDS else "jerkadm"
+        print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
+        return USAGE_EXIT
 
 
 if __name__ == "__main__":

@@ -307,32 +307,37 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
-
     from .baselines import BASELINES, BestFixed
+    from .errors import CliParser, UsageError, positive_int
+    from .validate import check_env_config, check_file, check_run_dir, json_dict
 
-    p = argparse.ArgumentParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
-    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable)")
+    p = CliParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
+    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable); it holds pickles: load only runs you trust")
     p.add_argument("--best-fixed", action="append", default=[], help="a tune-fixed result JSON (repeatable)")
     p.add_argument("--env", action="append", default=[], help="env id (repeatable; default: the runs' env)")
-    p.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
+    p.add_argument("--episodes", type=positive_int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
     p.add_argument("--no-baselines", action="store_true")
     p.add_argument("--env-kwargs", default=None, help="JSON dict for every env (default: the first run's env_kwargs)")
     p.add_argument("--out", default="out/evaluate")
     args = p.parse_args(argv)
+    if args.episodes > len(EVAL_SEEDS):
+        raise UsageError(f"--episodes must be in 1..{len(EVAL_SEEDS)}, got {args.episodes}")
+    common = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
+    for run in args.run:
+        check_run_dir(run)
+    for path in args.best_fixed:
+        check_file(path, "--best-fixed file")
     policies = [load_run(r) for r in args.run]
     policies += [BestFixed.load(f) for f in args.best_fixed]
     if not args.no_baselines:
         policies += [make() for make in BASELINES.values()]
+    if not policies:
+        raise UsageError("nothing to evaluate: give --run or --best-fixed, or leave out --no-baselines")
     envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
-    if not 1 <= args.episodes <= len(EVAL_SEEDS):
-        raise SystemExit(f"--episodes must be in 1..{len(EVAL_SEEDS)}")
-    import json
-
-    if args.env_kwargs is not None:
-        common = json.loads(args.env_kwargs)
-    else:
+    if common is None:
         common = next((pol.env_kwargs for pol in policies if isinstance(pol, TrainedPolicy)), {})
+    for env_id in envs:
+        check_env_config(env_id, common)
     episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes], env_kwargs=common)
     rows = write_outputs(episodes, args.out)
     print(markdown_table(rows))

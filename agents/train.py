@@ -211,16 +211,17 @@ def _seeded_eval_callback(eval_env, **kwargs):
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
+    from .errors import CliParser
+    from .validate import checked_train_config
 
-    p = argparse.ArgumentParser(prog="jerkadm train", description="Train a tuning policy (SB3) from a YAML config.")
+    p = CliParser(prog="jerkadm train", description="Train a tuning policy (SB3) from a YAML config.")
     p.add_argument("--config", help="YAML config (see agents/train.py)")
     p.add_argument("--name", help="run name (directory under runs_dir)")
     p.add_argument("--total-timesteps", type=int, dest="total_timesteps")
     p.add_argument("--seed", type=int)
     p.add_argument("--runs-dir", dest="runs_dir")
     args = p.parse_args(argv)
-    cfg = load_config(args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir)
+    cfg = checked_train_config(args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir)
     print(f"run: {train(cfg)}")
     return 0
 
