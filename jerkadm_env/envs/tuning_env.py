@@ -20,6 +20,7 @@ from ..controller import IdealAdmittance, LimiterParams
 from ..metrics import band_rms, spectral_centroid
 from ..robot import CONTROL_PERIOD, N_JOINTS
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
+from .rendering import check_human_display, check_offscreen_gl
 
 __all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
 
@@ -388,6 +389,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self._viewer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self.render_mode == "human":
+            check_human_display()  # raises where MuJoCo's viewer would end the process
         super().reset(seed=seed)
         cfg = self._draw_config(self.np_random)
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
@@ -534,6 +537,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             import mujoco
 
             if self._renderer is None:
+                check_offscreen_gl()
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             self._renderer.update_scene(self.data)
             return self._renderer.render()
@@ -541,6 +545,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             import mujoco.viewer
 
             if self._viewer is None:
+                check_human_display()
                 self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
