@@ -29,7 +29,7 @@ import csv
 import dataclasses
 import os
 import pickle
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -67,20 +67,33 @@ class TrainedPolicy:
         return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
 
 
-def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip") -> TrainedPolicy:
-    """Load ``runs/<name>/``: its model, VecNormalize statistics and config."""
+def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip",
+             sha256: Mapping[str, str] | None = None) -> TrainedPolicy:
+    """Load ``runs/<name>/``: its model, VecNormalize statistics and config.
+
+    The model (cloudpickle inside SB3's zip) and ``vecnormalize.pkl`` are
+    pickles: loading them runs code their author chose. Load only runs you
+    trust. With ``sha256`` ({file name: hex SHA-256}, e.g.
+    :func:`agents.integrity.read_manifest`), every file is checked before it
+    is unpickled, and a file without a record is refused.
+
+    Raises:
+        agents.integrity.IntegrityError: a file's hash does not match or is not recorded.
+    """
+    import io
+
     import yaml
     from stable_baselines3 import PPO, SAC
 
-    with open(os.path.join(run_dir, "config.yaml")) as fh:
-        cfg = yaml.safe_load(fh)
+    from .integrity import verified_reader
+
+    read = verified_reader(run_dir, sha256)
+    cfg = yaml.safe_load(read("config.yaml"))
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    model = algo.load(os.path.join(run_dir, model_file), device="cpu")
+    model = algo.load(io.BytesIO(read(model_file)), device="cpu")
     normalizer = None
-    vn_path = os.path.join(run_dir, "vecnormalize.pkl")
-    if os.path.exists(vn_path):
-        with open(vn_path, "rb") as fh:
-            normalizer = pickle.load(fh)
+    if os.path.exists(os.path.join(run_dir, "vecnormalize.pkl")):
+        normalizer = pickle.loads(read("vecnormalize.pkl"))
         normalizer.training = False
         normalizer.norm_reward = False
     return TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"], cfg.get("env_kwargs"))

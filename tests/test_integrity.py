@@ -1,0 +1,67 @@
+"""Model files load only when their SHA-256 matches the record."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from agents.evaluate import load_run
+from agents.integrity import MANIFEST_NAME, IntegrityError, load_verified, read_manifest, write_manifest
+
+PAYLOAD = b"jerkadm model bytes"
+
+
+@pytest.fixture()
+def payload(tmp_path):
+    path = tmp_path / "model.bin"
+    path.write_bytes(PAYLOAD)
+    return str(path)
+
+
+def sha256sum(path: str) -> str:
+    """The hash by coreutils' sha256sum, not by the code under test."""
+    return subprocess.run(["sha256sum", path], capture_output=True, text=True, check=True).stdout.split()[0]
+
+
+def test_match_returns_the_bytes(payload):
+    assert load_verified(payload, sha256sum(payload)) == PAYLOAD
+    assert load_verified(payload, sha256sum(payload).upper()) == PAYLOAD  # hex case does not matter
+
+
+def test_mismatch_raises_and_names_both_hashes(payload):
+    wrong = "0" * 64
+    with pytest.raises(IntegrityError, match=f"model.bin: SHA-256 {sha256sum(payload)} does not match the recorded {wrong}"):
+        load_verified(payload, wrong)
+
+
+def test_manifest_is_sha256sum_compatible(tmp_path, payload):
+    path = write_manifest(str(tmp_path), ["model.bin"])
+    assert os.path.basename(path) == MANIFEST_NAME
+    check = subprocess.run(["sha256sum", "-c", MANIFEST_NAME], cwd=tmp_path, capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+    assert read_manifest(path) == {"model.bin": sha256sum(payload)}
+    (tmp_path / "bad").write_text("not a hash line\n")
+    with pytest.raises(IntegrityError, match="bad:1: not a sha256sum line"):
+        read_manifest(str(tmp_path / "bad"))
+
+
+def test_a_recorded_run_loads_and_a_changed_one_does_not(tmp_path, tiny_run):
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    record = read_manifest(write_manifest(str(run)))
+    assert set(record) == {"config.yaml", "model.zip", "vecnormalize.pkl"}
+    policy = load_run(str(run), sha256=record)
+    obs = np.zeros(policy.model.observation_space.shape, dtype=np.float32)
+    assert policy.predict(obs)[0].shape == (5,)
+
+    with open(run / "vecnormalize.pkl", "ab") as fh:  # one byte appended to the pickle
+        fh.write(b"\0")
+    with pytest.raises(IntegrityError, match="vecnormalize.pkl: SHA-256 .* does not match"):
+        load_run(str(run), sha256=record)
+    del record["vecnormalize.pkl"]
+    with pytest.raises(IntegrityError, match="vecnormalize.pkl has no recorded SHA-256"):
+        load_run(str(run), sha256=record)
