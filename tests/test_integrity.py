@@ -65,3 +65,58 @@ def test_a_recorded_run_loads_and_a_changed_one_does_not(tmp_path, tiny_run):
     del record["vecnormalize.pkl"]
     with pytest.raises(IntegrityError, match="vecnormalize.pkl has no recorded SHA-256"):
         load_run(str(run), sha256=record)
+
+
+def _listening_inodes() -> set[str]:
+    """Socket inodes of TCP sockets in LISTEN state and bound UDP sockets, from /proc/net."""
+    found = set()
+    for table in ("tcp", "tcp6", "udp", "udp6"):
+        path = f"/proc/net/{table}"
+        if not os.path.exists(path):
+            continue
+        with open(path) as fh:
+            for line in fh.readlines()[1:]:
+                fields = line.split()
+                if table.startswith("udp") or fields[3] == "0A":  # 0A: TCP_LISTEN
+                    found.add(fields[9])
+    return found
+
+
+def _socket_inodes_of_tree(pid: int) -> set[str]:
+    """Socket inodes open in ``pid`` and its descendants."""
+    found, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            for fd in os.listdir(f"/proc/{p}/fd"):
+                link = os.readlink(f"/proc/{p}/fd/{fd}")
+                if link.startswith("socket:["):
+                    found.add(link[len("socket:["):-1])
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as fh:
+                    todo += [int(c) for c in fh.read().split()]
+        except (FileNotFoundError, ProcessLookupError, PermissionError):
+            continue  # a process that ended meanwhile
+    return found
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="needs Linux /proc")
+def test_training_with_worker_processes_opens_no_network_port(tmp_path):
+    """The README's claim: jerkadm opens no listening port (SubprocVecEnv workers included)."""
+    import threading
+    import time
+
+    from agents.train import TrainConfig, train
+
+    cfg = TrainConfig(n_envs=2, total_timesteps=256, algo_kwargs={"n_steps": 128, "batch_size": 64}, eval_freq=128,
+                      n_eval_episodes=1, progress_bar=False, runs_dir=str(tmp_path), name="ports")
+    worker = threading.Thread(target=train, args=(cfg,), kwargs={"verbose": 0})
+    worker.start()
+    seen, checks = set(), 0
+    while worker.is_alive():
+        seen |= _socket_inodes_of_tree(os.getpid()) & _listening_inodes()
+        checks += 1
+        time.sleep(0.05)
+    worker.join()
+    assert checks > 10 and (tmp_path / "ports" / "model.zip").exists()
+    assert not seen, f"listening sockets: {seen}"
