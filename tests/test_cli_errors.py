@@ -64,6 +64,11 @@ def test_evaluate_run_that_does_not_exist(capsys, tmp_path):
     assert_one_line_error(code, err, "jerkadm evaluate", "run directory not found", "missing")
 
 
+def test_evaluate_best_fixed_file_that_does_not_exist(capsys, tmp_path):
+    code, err = run_cli(capsys, "evaluate", "--best-fixed", str(tmp_path / "bf.json"))
+    assert_one_line_error(code, err, "jerkadm evaluate", "--best-fixed file not found", "bf.json")
+
+
 def test_evaluate_directory_that_is_not_a_run(capsys, tmp_path):
     code, err = run_cli(capsys, "evaluate", "--run", str(tmp_path))
     assert_one_line_error(code, err, "jerkadm evaluate", "is not a training run", "config.yaml", "model.zip")
