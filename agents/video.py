@@ -52,6 +52,12 @@ PANEL_DPI = 100
 MACRO_BLOCK = 16
 #: imageio-ffmpeg quality, 0 (worst) to 10 (best).
 VIDEO_QUALITY = 7
+#: The free camera looks at this mix of the tool's and the robot base's positions (tool weight) ...
+CAMERA_TOOL_WEIGHT = 0.7
+#: ... from this distance scale (MuJoCo's model.stat.extent, m), close enough to see a bounce.
+CAMERA_EXTENT = 0.7
+#: A point on the robot's base axis at shoulder height, m (world frame).
+BASE_POINT = (0.0, 0.0, 0.15)
 #: Baseline names ``--params`` accepts (else a tune-fixed result JSON).
 PARAM_SETS = ("table1", "simplejerk", "linear")
 
@@ -183,8 +189,21 @@ def _ffmpeg_writer():
     return imageio
 
 
+def _frame_the_tool(env) -> None:
+    """Point the default free camera at the tool (it is read when the renderer is made, after reset).
+
+    Changes only model.stat, which MuJoCo uses for visualisation, never for physics.
+    """
+    from jerkadm_env.robot import EE_SITE
+
+    tool = env.data.site(EE_SITE).xpos
+    env.model.stat.center[:] = CAMERA_TOOL_WEIGHT * tool + (1.0 - CAMERA_TOOL_WEIGHT) * np.asarray(BASE_POINT)
+    env.model.stat.extent = CAMERA_EXTENT
+
+
 def _play(env, pol, env_id: str, seed: int, out: str, imageio) -> VideoResult:
     obs, info = env.reset(seed=seed)
+    _frame_the_tool(env)
     fps = float(env.metadata["render_fps"])
     panel = _Panel(env, env_id, getattr(pol, "name", "policy"), seed)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
