@@ -29,7 +29,7 @@ import csv
 import dataclasses
 import os
 import pickle
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -67,20 +67,33 @@ class TrainedPolicy:
         return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
 
 
-def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip") -> TrainedPolicy:
-    """Load ``runs/<name>/``: its model, VecNormalize statistics and config."""
+def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip",
+             sha256: Mapping[str, str] | None = None) -> TrainedPolicy:
+    """Load ``runs/<name>/``: its model, VecNormalize statistics and config.
+
+    The model (cloudpickle inside SB3's zip) and ``vecnormalize.pkl`` are
+    pickles: loading them runs code their author chose. Load only runs you
+    trust. With ``sha256`` ({file name: hex SHA-256}, e.g.
+    :func:`agents.integrity.read_manifest`), every file is checked before it
+    is unpickled, and a file without a record is refused.
+
+    Raises:
+        agents.integrity.IntegrityError: a file's hash does not match or is not recorded.
+    """
+    import io
+
     import yaml
     from stable_baselines3 import PPO, SAC
 
-    with open(os.path.join(run_dir, "config.yaml")) as fh:
-        cfg = yaml.safe_load(fh)
+    from .integrity import verified_reader
+
+    read = verified_reader(run_dir, sha256)
+    cfg = yaml.safe_load(read("config.yaml"))
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
-    model = algo.load(os.path.join(run_dir, model_file), device="cpu")
+    model = algo.load(io.BytesIO(read(model_file)), device="cpu")
     normalizer = None
-    vn_path = os.path.join(run_dir, "vecnormalize.pkl")
-    if os.path.exists(vn_path):
-        with open(vn_path, "rb") as fh:
-            normalizer = pickle.load(fh)
+    if os.path.exists(os.path.join(run_dir, "vecnormalize.pkl")):
+        normalizer = pickle.loads(read("vecnormalize.pkl"))
         normalizer.training = False
         normalizer.norm_reward = False
     return TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"], cfg.get("env_kwargs"))
@@ -307,32 +320,37 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
-
     from .baselines import BASELINES, BestFixed
+    from .errors import CliParser, UsageError, positive_int
+    from .validate import check_env_config, check_file, check_run_dir, json_dict
 
-    p = argparse.ArgumentParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
-    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable)")
+    p = CliParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
+    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable); it holds pickles: load only runs you trust")
     p.add_argument("--best-fixed", action="append", default=[], help="a tune-fixed result JSON (repeatable)")
     p.add_argument("--env", action="append", default=[], help="env id (repeatable; default: the runs' env)")
-    p.add_argument("--episodes", type=int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
+    p.add_argument("--episodes", type=positive_int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
     p.add_argument("--no-baselines", action="store_true")
     p.add_argument("--env-kwargs", default=None, help="JSON dict for every env (default: the first run's env_kwargs)")
     p.add_argument("--out", default="out/evaluate")
     args = p.parse_args(argv)
+    if args.episodes > len(EVAL_SEEDS):
+        raise UsageError(f"--episodes must be in 1..{len(EVAL_SEEDS)}, got {args.episodes}")
+    common = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
+    for run in args.run:
+        check_run_dir(run)
+    for path in args.best_fixed:
+        check_file(path, "--best-fixed file")
     policies = [load_run(r) for r in args.run]
     policies += [BestFixed.load(f) for f in args.best_fixed]
     if not args.no_baselines:
         policies += [make() for make in BASELINES.values()]
+    if not policies:
+        raise UsageError("nothing to evaluate: give --run or --best-fixed, or leave out --no-baselines")
     envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
-    if not 1 <= args.episodes <= len(EVAL_SEEDS):
-        raise SystemExit(f"--episodes must be in 1..{len(EVAL_SEEDS)}")
-    import json
-
-    if args.env_kwargs is not None:
-        common = json.loads(args.env_kwargs)
-    else:
+    if common is None:
         common = next((pol.env_kwargs for pol in policies if isinstance(pol, TrainedPolicy)), {})
+    for env_id in envs:
+        check_env_config(env_id, common)
     episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes], env_kwargs=common)
     rows = write_outputs(episodes, args.out)
     print(markdown_table(rows))

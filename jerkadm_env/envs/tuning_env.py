@@ -22,12 +22,13 @@ from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
 from ..status import Status
 from ..tasks import RANDOMIZATION, draw_config
+from .rendering import check_human_display, check_offscreen_gl
 
 __all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
-#: Episode length (s) of each scenario; the registered TimeLimit is this / dt.
+#: Episode length (s) of each scenario (the task's duration; the env truncates at its end).
 EPISODE_SECONDS = {"hand_guide": 9.0, "pole_contact": 4.0, "circle6d": 9.0, "mixed": 9.0}
 
 #: Held-out evaluation seeds. Training runs seed their environments with
@@ -320,6 +321,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self._viewer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self.render_mode == "human":
+            check_human_display()  # raises where MuJoCo's viewer would end the process
         super().reset(seed=seed)
         cfg = self._draw_config(self.np_random)
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
@@ -479,6 +482,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             import mujoco
 
             if self._renderer is None:
+                check_offscreen_gl()
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             self._renderer.update_scene(self.data)
             return self._renderer.render()
@@ -486,6 +490,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             import mujoco.viewer
 
             if self._viewer is None:
+                check_human_display()
                 self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
