@@ -33,3 +33,33 @@ def _choose_gl_backend() -> None:
 
 
 _choose_gl_backend()
+
+
+# --------------------------------------------------------------- PostgreSQL
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def pg_server():
+    """A PostgreSQL server of the session's own on 127.0.0.1 (agents.pgserver).
+
+    Skipped where PostgreSQL or the psycopg driver is missing, except under CI=true, where
+    that is an error: the distributed tests must run there.
+    """
+    from agents.pgserver import PostgresServer, find_pg_bin
+
+    missing = None
+    if find_pg_bin() is None:
+        missing = "PostgreSQL is not installed (no initdb/pg_ctl); .ci/run installs it with apt-get"
+    else:
+        try:
+            import psycopg  # noqa: F401
+        except ImportError:
+            missing = 'no PostgreSQL driver: pip install -e ".[distributed]"'
+    if missing:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(missing)
+        pytest.skip(missing)
+    server = PostgresServer().start()
+    yield server
+    server.stop()

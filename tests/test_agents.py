@@ -17,6 +17,8 @@ from jerkadm_env.controller import LimiterParams
 from jerkadm_env.envs import EVAL_SEEDS
 
 ENV = "jerkadm/PoleContact-v0"
+#: Batches of 2 trials of 2 episodes (80 env steps a trial): a search that ends in seconds.
+SMALL_SEARCH = {"batch": 2, "episodes_per_trial": 2}
 
 
 def test_bad_configs_get_clear_errors(tmp_path):
@@ -95,7 +97,7 @@ def test_baselines_set_the_papers_parameters():
 def test_tune_fixed_with_sqlite_storage(tmp_path):
     out = tmp_path / "best.json"
     storage = f"sqlite:///{tmp_path / 'shared.db'}"
-    res = tune_fixed(ENV, 200, seed=1, storage=storage, out=str(out), verbose=False)
+    res = tune_fixed(ENV, 200, seed=1, storage=storage, out=str(out), verbose=False, **SMALL_SEARCH)
     assert res["env_steps"] >= 200 and res["trials"] >= 2 and res["storage"] == storage
     assert os.path.exists(tmp_path / "shared.db")
     doc = json.loads(out.read_text())
@@ -103,7 +105,7 @@ def test_tune_fixed_with_sqlite_storage(tmp_path):
     np.testing.assert_allclose(best.action, doc["action"])
     LimiterParams(**doc["limiter"])  # a valid limiter
     # a second process resuming the same study sees the first one's trials
-    again = tune_fixed(ENV, 280, seed=1, storage=storage, verbose=False)
+    again = tune_fixed(ENV, res["env_steps"] + 1, seed=1, storage=storage, verbose=False, **SMALL_SEARCH)
     assert again["trials"] > res["trials"]
 
 
@@ -128,8 +130,8 @@ def test_pareto_front():
 
 
 def test_tune_fixed_is_reproducible_in_one_process():
-    a = tune_fixed(ENV, 240, seed=3, verbose=False)
-    b = tune_fixed(ENV, 240, seed=3, verbose=False)
+    a = tune_fixed(ENV, 240, seed=3, verbose=False, **SMALL_SEARCH)
+    b = tune_fixed(ENV, 240, seed=3, verbose=False, **SMALL_SEARCH)
     assert a["action"] == b["action"] and a["storage"] is None
     assert a["train_return"] >= -1e9 and a["env_steps"] >= 240
 
@@ -137,9 +139,9 @@ def test_tune_fixed_is_reproducible_in_one_process():
 def test_tune_fixed_parallel_workers_share_one_study(tmp_path):
     import optuna
 
-    res = tune_fixed(ENV, 320, seed=2, out=str(tmp_path / "bf.json"), n_workers=2, verbose=False)
+    res = tune_fixed(ENV, 320, seed=2, out=str(tmp_path / "bf.json"), n_workers=2, verbose=False, **SMALL_SEARCH)
     assert res["n_workers"] == 2 and res["env_steps"] >= 320
-    assert res["env_steps"] <= 320 + 2 * 80  # at most one trial per worker past the budget
+    assert res["env_steps"] <= 320 + 2 * 2 * 80  # at most one batch (2 trials of 80 steps) per worker past the budget
     trials = optuna.load_study(study_name=res["study_name"], storage=res["storage"]).trials
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
     first = [trials[0].params[f"a{i}"] for i in range(5)]
