@@ -139,6 +139,8 @@ STORAGE_OUTAGE_SECONDS = 120.0
 #: Seconds between those retries, and between looks at other workers' trials
 #: while a finished worker waits for them.
 STORAGE_POLL_SECONDS = 1.0
+#: Attempts at opening a storage whose schema other workers are creating at the same time.
+SCHEMA_ATTEMPTS = 5
 #: Seconds a process waits for a locked SQLite study before it fails.
 SQLITE_TIMEOUT = 60.0
 #: Random stream of the trials' episode seeds (with the search seed and the trial number).
@@ -239,12 +241,22 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
     else:
         engine_kwargs = {"pool_pre_ping": True}
     retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None) or optuna.storages.RetryFailedTrialCallback
+    import sqlalchemy.exc
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         try:
-            return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=int(heartbeat_interval),
-                                              grace_period=int(grace_period),
-                                              heartbeat_stale_trial_callback=retry(max_retry=MAX_RETRY))
+            for attempt in range(SCHEMA_ATTEMPTS):
+                try:
+                    return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=int(heartbeat_interval),
+                                                      grace_period=int(grace_period),
+                                                      heartbeat_stale_trial_callback=retry(max_retry=MAX_RETRY))
+                except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError):
+                    # Workers that reach a fresh database together race to create Optuna's
+                    # tables and types; the losers find them made on the next attempt.
+                    if attempt == SCHEMA_ATTEMPTS - 1:
+                        raise
+                    time.sleep(STORAGE_POLL_SECONDS)
         except ImportError as exc:
             scheme = url.split(":", 1)[0]
             extra = next((e for prefix, e in DRIVER_EXTRAS.items() if scheme.startswith(prefix)), None)
@@ -446,7 +458,7 @@ class TrialBook:
 def _warn(msg: str) -> None:
     import sys
 
-    print(f"tune-fixed: {msg}", file=sys.stderr, flush=True)
+    print(f"jerkadm: {msg}", file=sys.stderr, flush=True)
 
 
 def _worker_id(pid: int | None = None) -> str:

@@ -1,7 +1,8 @@
 """The ``jerkadm`` command line.
 
     jerkadm quickstart            train a small tuner and compare it with every baseline
-    jerkadm train --config FILE   train a tuning policy (SB3) from a YAML config
+    jerkadm train --config FILE   train a tuning policy (SB3) from a YAML config (--resume runs/NAME continues one)
+    jerkadm sweep ...             train a config for many seeds, shared by several machines
     jerkadm tune-fixed ...        search the best fixed parameters (Optuna)
     jerkadm evaluate ...          evaluate tuners and baselines on held-out seeds
     jerkadm reproduce --out DIR   the paper's Fig. 6 and Experiments I-III in simulation
@@ -49,7 +50,7 @@ def _cmd_tune_fixed(args: argparse.Namespace) -> int:
 
 
 #: Subcommands whose own argument parser takes the rest of the command line.
-PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate"}
+PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_quickstart)
     sub.add_parser("train", help="train a tuning policy from a YAML config (jerkadm train --help)")
     sub.add_parser("evaluate", help="evaluate runs and baselines on the held-out seeds (jerkadm evaluate --help)")
+    sub.add_parser("sweep", help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)")
     from . import baselines
 
     p = sub.add_parser("tune-fixed", help="search the best fixed limiter parameters with Optuna")

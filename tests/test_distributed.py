@@ -217,3 +217,47 @@ def test_ctrl_c_leaves_no_running_trial_and_a_rerun_plays_the_interrupted_ones(p
     trials = _assert_finished(pg_server.url, name, budget)
     for t in interrupted:
         assert any(r.state == TrialState.COMPLETE and t.number in r.system_attrs.get("retry_history", []) for r in trials)
+
+
+# ------------------------------------------------------------------ training seeds and rl-zoo3 on the server
+def test_parse_seeds():
+    from agents.sweep import parse_seeds
+
+    assert parse_seeds("0-3") == [0, 1, 2, 3] and parse_seeds("5,1-2,5") == [1, 2, 5]
+    for bad in ("3-1", "a", "1-", ""):
+        with pytest.raises(ValueError):
+            parse_seeds(bad)
+
+
+def test_two_machines_share_the_training_seeds_of_one_sweep(pg_server, tmp_path):
+    import yaml
+
+    cfg = tmp_path / "tiny.yaml"
+    cfg.write_text(yaml.safe_dump({"algo": "ppo", "env_kwargs": SHORT, "n_envs": 1, "total_timesteps": 64,
+                                   "policy_kwargs": {"net_arch": [8]}, "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+                                   "eval_freq": 0, "n_eval_episodes": 1, "checkpoint_freq": 0, "progress_bar": False}))
+    cmd = [sys.executable, "-m", "agents.cli", "sweep", "--config", str(cfg), "--seeds", "0-3", "--storage", pg_server.url,
+           "--study-name", "seeds", "--runs-dir", str(tmp_path / "runs")]
+    procs = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=RUN_TIMEOUT) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [e[-2000:] for _, e in outs]
+    trials = _study(pg_server.url, "seeds").trials
+    assert sorted(t.params["seed"] for t in trials) == [0, 1, 2, 3]  # each seed once
+    assert all(t.state == TrialState.COMPLETE and np.isfinite(t.value) for t in trials)
+    trained = [json.loads(out[out.index("{"):])["trained"] for out, _ in outs]
+    assert sorted(trained[0] + trained[1]) == [0, 1, 2, 3]
+    for s in range(4):
+        assert (tmp_path / "runs" / f"seeds_seed{s}" / "model.zip").exists()
+
+
+def test_rl_zoo3_optimizes_hyperparameters_on_the_server(pg_server, tmp_path):
+    conf = os.path.join(os.path.dirname(__file__), "..", "configs", "rl_zoo3_ppo.yml")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV, "--gym-packages", "jerkadm_env",
+           "-conf", conf, "-optimize", "--storage", pg_server.url, "--study-name", "zoo", "--n-trials", "1",
+           "--sampler", "random", "--pruner", "none", "-n", "64", "--n-evaluations", "1", "--eval-episodes", "1",
+           "--env-kwargs", "episode_seconds:1.0", "ticks_per_step:2", "-params", "n_envs:1", "--no-optim-plots",
+           "--log-folder", str(tmp_path / "logs")]  # 2 ticks per env step: a trial in seconds
+    run = subprocess.run([*cmd, "--seed", "0"], cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
+    assert run.returncode == 0, run.stderr[-3000:]
+    trials = _study(pg_server.url, "zoo").trials  # what another machine reading the study sees
+    assert len(trials) == 1 and trials[0].state == TrialState.COMPLETE and "n_steps_pow" in trials[0].params
