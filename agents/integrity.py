@@ -10,10 +10,9 @@ The record is a ``SHA256SUMS`` file in the format of ``sha256sum`` (one
 ``<64 hex digits>  <path>`` a line, paths relative to the file's
 directory), so ``sha256sum -c SHA256SUMS`` checks it too::
 
-    from agents.integrity import read_manifest
-    from agents.evaluate import load_run
+    from agents.integrity import load_shipped
 
-    policy = load_run("models/ppo_pole", sha256=read_manifest("models/ppo_pole/SHA256SUMS"))
+    policy = load_shipped("models/ppo_pole")  # load_run with models/ppo_pole/SHA256SUMS checked
 
 A manifest that travels with the files it describes protects against a
 damaged or swapped file, not against its author: for a run from someone
@@ -30,12 +29,14 @@ from collections.abc import Iterable, Mapping
 from .errors import UsageError
 
 __all__ = ["IntegrityError", "sha256_hex", "file_sha256", "load_verified", "read_manifest", "write_manifest",
-           "MANIFEST_NAME", "RUN_MODEL_FILES"]
+           "load_shipped", "MANIFEST_NAME", "RUN_MODEL_FILES", "MODEL_SUFFIXES"]
 
 #: File name of a directory's hash record.
 MANIFEST_NAME = "SHA256SUMS"
 #: The files of a training run that are loaded (and so must be recorded).
 RUN_MODEL_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
+#: Endings of files that are unpickled when loaded (a shipped one needs a record).
+MODEL_SUFFIXES = (".zip", ".pkl", ".pickle", ".pt", ".pth")
 #: Bytes read at a time while hashing a file.
 CHUNK = 1 << 20
 _LINE = re.compile(r"^([0-9a-fA-F]{64}) [ *](.+)$")
@@ -126,3 +127,17 @@ def verified_reader(directory: str, sha256: Mapping[str, str] | None):
         return load_verified(path, sha256[key])
 
     return read
+
+
+def load_shipped(run_dir: str, name: str | None = None):
+    """A run shipped in the repository, loaded with every file checked against ``run_dir/SHA256SUMS``.
+
+    Raises:
+        IntegrityError: no record, or a file that does not match it or is not in it.
+    """
+    from .evaluate import load_run
+
+    manifest = os.path.join(run_dir, MANIFEST_NAME)
+    if not os.path.isfile(manifest):
+        raise IntegrityError(f"{run_dir} has no {MANIFEST_NAME}: a shipped run must record its SHA-256 hashes")
+    return load_run(run_dir, name=name, sha256=read_manifest(manifest))

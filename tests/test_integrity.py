@@ -10,7 +10,18 @@ import numpy as np
 import pytest
 
 from agents.evaluate import load_run
-from agents.integrity import MANIFEST_NAME, IntegrityError, load_verified, read_manifest, write_manifest
+from agents.integrity import (
+    MANIFEST_NAME,
+    MODEL_SUFFIXES,
+    IntegrityError,
+    file_sha256,
+    load_shipped,
+    load_verified,
+    read_manifest,
+    write_manifest,
+)
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 PAYLOAD = b"jerkadm model bytes"
 
@@ -65,6 +76,29 @@ def test_a_recorded_run_loads_and_a_changed_one_does_not(tmp_path, tiny_run):
     del record["vecnormalize.pkl"]
     with pytest.raises(IntegrityError, match="vecnormalize.pkl has no recorded SHA-256"):
         load_run(str(run), sha256=record)
+
+
+def test_load_shipped_needs_a_record(tmp_path, tiny_run):
+    run = tmp_path / "shipped"
+    shutil.copytree(tiny_run, run)
+    with pytest.raises(IntegrityError, match="has no SHA256SUMS"):
+        load_shipped(str(run))
+    write_manifest(str(run))
+    assert load_shipped(str(run), name="shipped").name == "shipped"
+
+
+def test_every_model_file_in_the_repository_has_a_matching_record():
+    """A pickle committed to the repository is loadable only through its recorded SHA-256."""
+    listed = subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True, text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout")
+    for rel in listed.stdout.splitlines():
+        if not rel.endswith(MODEL_SUFFIXES):
+            continue
+        manifest = os.path.join(REPO, os.path.dirname(rel), MANIFEST_NAME)
+        assert os.path.isfile(manifest), f"{rel} is shipped without a {MANIFEST_NAME} beside it"
+        record = read_manifest(manifest)
+        assert record.get(os.path.basename(rel)) == file_sha256(os.path.join(REPO, rel)), f"{rel}: hash not recorded or stale"
 
 
 def _listening_inodes() -> set[str]:
