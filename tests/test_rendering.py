@@ -16,7 +16,6 @@ import jerkadm_env  # noqa: F401  (registers the ids)
 from jerkadm_env.envs import JerkAdmittanceTuningEnv
 from jerkadm_env.envs.rendering import RenderUnavailable
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 #: Exit code the child scripts use for "the check raised" (neither 0 nor MuJoCo's exit code 1).
 RAISED = 3
 linux_only = pytest.mark.skipif(platform.system() != "Linux", reason="DISPLAY/WAYLAND_DISPLAY decide only on Linux")
@@ -29,8 +28,8 @@ def headless_env(**overrides: str) -> dict[str, str]:
     return {**env, **overrides}
 
 
-def run_child(script: str, env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(script)], cwd=REPO, env=env,
+def run_child(script: str, env: dict[str, str], cwd) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(script)], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=300)
 
 
@@ -59,7 +58,7 @@ def test_human_mode_where_glfw_cannot_initialise_raises(monkeypatch):
 
 
 @linux_only
-def test_full_gymnasium_check_env_ends_in_an_exception_not_a_dead_process():
+def test_full_gymnasium_check_env_ends_in_an_exception_not_a_dead_process(tmp_path):
     """The issue's report: ``check_env`` with its render check used to end the process inside GLFW."""
     out = run_child(
         f"""
@@ -75,14 +74,16 @@ def test_full_gymnasium_check_env_ends_in_an_exception_not_a_dead_process():
         print("PASSED")
         """,
         headless_env(),
+        tmp_path,
     )
     assert out.returncode == RAISED, out.stdout + out.stderr[-3000:]
     assert "RAISED RenderUnavailable" in out.stdout and "render_mode='human'" in out.stdout
     assert "could not initialize GLFW" not in out.stderr
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # the probe's MuJoCo log stays out of the user's folder
 
 
 @linux_only
-def test_rgb_array_with_a_backend_that_cannot_work_names_mujoco_gl():
+def test_rgb_array_with_a_backend_that_cannot_work_names_mujoco_gl(tmp_path):
     out = run_child(
         f"""
         import sys
@@ -98,6 +99,7 @@ def test_rgb_array_with_a_backend_that_cannot_work_names_mujoco_gl():
         print("RENDERED")
         """,
         headless_env(MUJOCO_GL="glfw"),  # GLFW needs a display
+        tmp_path,
     )
     assert out.returncode == RAISED, out.stdout + out.stderr[-3000:]
     assert "RAISED RenderUnavailable" in out.stdout

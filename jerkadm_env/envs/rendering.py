@@ -21,6 +21,7 @@ import os
 import platform
 import subprocess
 import sys
+import tempfile
 
 from gymnasium.error import DependencyNotInstalled
 
@@ -110,7 +111,10 @@ def _probe(code: str, key: tuple[tuple[str, str], ...]) -> tuple[bool, str]:
     env = {**os.environ, **dict(key)}
     env = {k: v for k, v in env.items() if v != "" or k not in (*DISPLAY_VARS, GL_VAR)}
     try:
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=PROBE_TIMEOUT)
+        # in a scratch folder: a failing MuJoCo writes MUJOCO_LOG.TXT into its working directory
+        with tempfile.TemporaryDirectory(prefix="jerkadm-gl-probe-") as scratch:
+            out = subprocess.run([sys.executable, "-c", code], env=env, cwd=scratch, capture_output=True, text=True,
+                                 timeout=PROBE_TIMEOUT)
     except subprocess.TimeoutExpired:
         return False, f"no answer within {PROBE_TIMEOUT:.0f} s"
     except OSError as exc:
