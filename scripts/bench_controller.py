@@ -36,8 +36,8 @@ def _best_of(repeats: int, fn) -> float:
     return min(fn() for _ in range(repeats))
 
 
-def bench_single(steps: int, variant: str = "proposed"):
-    ctrl = JerkLimitedAdmittance(AdmittanceParams.table1(), LimiterParams.table1(), DT, N_DOF, variant)
+def bench_single(steps: int, variant: str = "proposed", backend: str = "numpy"):
+    ctrl = JerkLimitedAdmittance(AdmittanceParams.table1(), LimiterParams.table1(), DT, N_DOF, variant, backend=backend)
     forces = np.random.default_rng(0).normal(0.0, FORCE_STD, (steps, N_DOF))
     pd = np.zeros(N_DOF)
 
@@ -102,7 +102,11 @@ def main() -> None:
     res: dict[str, object] = {"python": platform.python_version(), "numpy": np.__version__}
     for variant in ("proposed", "simple", "linear"):
         res[f"single_6dof_us_{variant}"] = round(_best_of(args.repeats, bench_single(args.steps, variant)), 3)
-    res["single_6dof_us"] = res["single_6dof_us_proposed"]
+    for variant in ("proposed", "simple", "linear"):
+        res[f"single_6dof_us_{variant}_compiled"] = round(
+            _best_of(args.repeats, bench_single(args.steps, variant, "compiled")), 3)
+    res["single_6dof_us_numpy"] = res["single_6dof_us_proposed"]
+    res["single_6dof_us"] = res["single_6dof_us_proposed_compiled"]  # the compiled step is the one targeted
     res["batch_us_per_env_step"] = round(_best_of(args.repeats, bench_batch(max(args.steps // 20, 200))), 4)
     res["batch_target_us"] = 0.2
     ruckig_fn = bench_ruckig(args.steps)

@@ -1,0 +1,83 @@
+"""Run the benchmarks and keep their figures as JSON under results/, with the command and commit.
+
+    python scripts/write_results.py bench     # runs bench_controller.py and bench_vec.py, writes results/
+    python scripts/write_results.py table     # the README's speed table, from results/ (markdown)
+
+Long runs are not tests: their output files are the record the README's tables are built from.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+RESULTS = os.path.join(ROOT, "results")
+BENCHES = {
+    "bench_controller": [sys.executable, os.path.join(HERE, "bench_controller.py")],
+    "bench_vec": [sys.executable, os.path.join(HERE, "bench_vec.py")],
+}
+
+
+def _commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
+                           text=True).stdout.strip()
+    return out.stdout.strip() + ("+uncommitted" if dirty else "")
+
+
+def bench() -> None:
+    os.makedirs(RESULTS, exist_ok=True)
+    for name, cmd in BENCHES.items():
+        t0 = time.time()
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=ROOT).stdout
+        doc = {
+            "command": " ".join(["python", os.path.relpath(cmd[1], ROOT)] + cmd[2:]),
+            "commit": _commit(),
+            "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+            "wall_seconds": round(time.time() - t0, 1),
+            "figures": json.loads(out),
+        }
+        with open(os.path.join(RESULTS, f"{name}.json"), "w") as fh:
+            json.dump(doc, fh, indent=2)
+        print(f"wrote results/{name}.json")
+
+
+def table() -> str:
+    with open(os.path.join(RESULTS, "bench_controller.json")) as fh:
+        ctrl = json.load(fh)
+    with open(os.path.join(RESULTS, "bench_vec.json")) as fh:
+        vec = json.load(fh)
+    c, v = ctrl["figures"], vec["figures"]
+    rows = [
+        "| figure | measured | target |",
+        "|---|---|---|",
+        f"| one 6-DOF controller step, compiled / ruckig update, same run | {c['single_6dof_us']} µs / "
+        f"{c['ruckig_update_us']} µs = {c['single_over_ruckig']} | <= 1 |",
+        f"| the same step, numpy reference | {c['single_6dof_us_numpy']} µs | |",
+        f"| single env / raw `mj_step` of one model | {v['single_env']['ratio']} | >= 0.5 |",
+    ]
+    for r in v["vector_env"]:
+        rows.append(f"| vector env, N = {r['num_envs']}: 1 thread / 2 threads, against raw physics of N models "
+                    f"in 1 thread | {r['one_thread_ratio']} / {r['two_threads_ratio']} "
+                    f"({r['one_thread_ticks_per_s']:,} / {r['two_threads_ticks_per_s']:,} env-ticks/s) | "
+                    + (">= 0.8 / >= 1.25 |" if r["num_envs"] == 16 else "|"))
+    rows.append(f"| memory per sub-env | {v['memory_mb_per_subenv']} MB | <= 30 MB |")
+    rows.append(f"| numba compile on first use: cold / from the cache | {v['first_use_cold_s']} s / "
+                f"{v['first_use_cached_s']} s | |")
+    rows.append("")
+    rows.append(f"Commit {vec['commit'][:12]}, {vec['machine']}, {vec['date']}.")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    what = sys.argv[1] if len(sys.argv) > 1 else "table"
+    if what == "bench":
+        bench()
+    print(table())
