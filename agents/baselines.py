@@ -412,6 +412,25 @@ class TrialBook:
             out.append(trial)
         return out
 
+    def claim_waiting(self):
+        """Take up one WAITING (enqueued or retried) trial, or return None; never samples a new one."""
+        import optuna
+        from optuna.trial import TrialState
+
+        for frozen in self.trials((TrialState.WAITING,)):
+            try:
+                if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
+                                  "claiming a trial"):
+                    continue  # another worker took it
+            except optuna.exceptions.UpdateFinishedTrialError:
+                continue
+            trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
+            with self._lock:
+                self.held[trial.number] = trial
+            self._call(lambda: self._take_up(trial), "taking up a trial")
+            return trial
+        return None
+
     def _take_up(self, trial) -> None:
         if self.heartbeat_interval:
             self.storage.record_heartbeat(trial._trial_id)  # noqa: SLF001

@@ -56,25 +56,6 @@ def validation_return(run_dir: str, env_id: str, env_kwargs: dict, episodes: int
                           for s in VALIDATION_SEEDS[:episodes]]))
 
 
-def _claim(book: TrialBook):
-    """Take up one WAITING trial (a seed), or None; never makes a trial of its own."""
-    import optuna
-    from optuna.trial import TrialState
-
-    for frozen in book.trials((TrialState.WAITING,)):
-        try:
-            if not book.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING):  # noqa: SLF001
-                continue  # another worker took it
-        except optuna.exceptions.UpdateFinishedTrialError:
-            continue
-        trial = optuna.trial.Trial(book.study, frozen._trial_id)  # noqa: SLF001
-        with book._lock:  # noqa: SLF001
-            book.held[trial.number] = trial
-        book._call(lambda: book._take_up(trial), "taking up a seed")  # noqa: SLF001
-        return trial
-    return None
-
-
 def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None = None, runs_dir: str | None = None,
           heartbeat_interval: int = HEARTBEAT_INTERVAL, grace_period: int = GRACE_PERIOD, verbose: bool = True) -> dict[str, Any]:
     """Train ``config`` once per seed, the seeds shared through ``storage`` by every worker.
@@ -107,7 +88,7 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
     try:
         while True:
             book.fail_abandoned()
-            trial = _claim(book)
+            trial = book.claim_waiting()
             if trial is None:
                 waiting, running = book.pending()
                 if waiting == running == 0:
