@@ -17,11 +17,11 @@ import numpy as np
 from gymnasium import spaces
 
 from ..controller import IdealAdmittance, LimiterParams
-from ..metrics import band_rms, spectral_centroid
 from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
 from ..status import Status
 from ..tasks import RANDOMIZATION, draw_config
+from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
 __all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
@@ -43,12 +43,8 @@ VALIDATION_SEEDS = tuple(range(TRAIN_SEED_LIMIT + 1000, TRAIN_SEED_LIMIT + 1020)
 from .codec import H_MAX, J_MAX, J_MIN, JS_MAX, JS_MIN, JY_RATIO_MIN, P_MARGIN, P_MAX, ActionCodec  # noqa: E402, F401
 
 # --- normalisation of observation and reward ---------------------------------
-TAU_SCALE = 10.0  # Nm
-TAU_VIB_SCALE = 1.0  # Nm of band RMS
-ACC_VIB_SCALE = 1.0  # rad/s^2 of band RMS
 RESP_SCALE = 0.01  # rad of RMS tracking error against the ideal proxy
 OBS_CLIP = 10.0
-N_FEATURES = 13  # per joint, see _features
 
 DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
 #: Reward lost per env step that a protective stop or divergence cuts off
@@ -307,8 +303,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.model = self._exp.plant.model
         self.data = self._exp.plant.data
         n_c = len(cfg.joints)
+        self._joints = np.asarray(cfg.joints, dtype=np.intp)
         self._mask = np.zeros(N_JOINTS)
-        self._mask[list(cfg.joints)] = 1.0
+        self._mask[self._joints] = 1.0
         self._ideal = IdealAdmittance(cfg.admittance(), T, n_dof=n_c)
         self._logs = []
         self._tau_hist = np.zeros((0, n_c))
@@ -367,10 +364,36 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _finish_step(self, log):
         """Observation, reward terms, termination and info of the window ``log``."""
-        exp = self._exp
+        measured = self._measure_inputs(log)
+        if measured is None:
+            return self._finish_from(log, None, None, None)
+        feats = window_features(*(x[None] for x in measured["window"]), V=self._V, A=self._A, dt=self.control_period)
+        vib = vibration_band_rms(measured["tau_hist"][None], measured["acc_hist"][None], self.control_period,
+                                 self.vibration_cutoff_hz)
+        return self._finish_from(log, feats[0], vib[0][0], vib[1][0])
+
+    def _measure_inputs(self, log) -> dict | None:
+        """The window's arrays for :mod:`.measure` (controlled joints only); None for a window under 2 ticks.
+        Also keeps the trailing vibration history."""
         if self.record_trace:
             self._logs.append(log)
-        metrics = self._window_metrics(log, *self._before)
+        if log.ticks < 2:
+            return None
+        j = self._joints
+        tau = log.tau_motor[:, j]
+        keep = self._vib_ticks
+        self._tau_hist = np.concatenate([self._tau_hist, tau])[-keep:]
+        self._acc_hist = np.concatenate([self._acc_hist, log.a_cmd])[-keep:]
+        return {
+            "window": (tau, log.v_cmd, log.a_cmd, log.j_cmd, log.qd[:, j], log.bound, log.f),
+            "tau_hist": self._tau_hist,
+            "acc_hist": self._acc_hist,
+        }
+
+    def _finish_from(self, log, feats, vib_tau, vib_acc):
+        """The step's result from the measured features (c, N_FEATURES) and vibration band RMS (c,)."""
+        exp = self._exp
+        metrics = self._window_metrics(log, *self._before, vib_tau, vib_acc)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
         terminated = log.status != Status.OK
@@ -381,26 +404,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
             terms["stop"] = -self.stop_penalty * (1 + steps_left)
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
-        obs = self._observation(log)
+        obs = self._observation(feats)
         info = self._info(terms, reason, metrics, log.status)
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------ measurement
-    def _window_metrics(self, log, q0, v0, pd_prev, pd_prev2) -> dict[str, float]:
-        n = log.ticks
-        j = list(self._exp.cfg.joints)
-        if n < 2:
+    def _window_metrics(self, log, q0, v0, pd_prev, pd_prev2, vib_tau, vib_acc) -> dict[str, float]:
+        if log.ticks < 2:
             return {"vibration": 0.0, "responsiveness": 0.0, "vib_tau_Nm": 0.0, "vib_acc_rad_s2": 0.0, "resp_err_rad": 0.0}
-        # vibration over a trailing window, so that low-frequency bouncing counts too
-        keep = self._vib_ticks
-        self._tau_hist = np.concatenate([self._tau_hist, log.tau_motor[:, j]])[-keep:]
-        self._acc_hist = np.concatenate([self._acc_hist, log.a_cmd])[-keep:]
-        cut = self.vibration_cutoff_hz
-        vib_tau = band_rms(self._tau_hist, self.control_period, cut, detrend="linear")
-        vib_acc = band_rms(self._acc_hist, self.control_period, cut, detrend="linear")
         # ideal admittance: (5) without limits or deadtime, the same measured f
         q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev, pd_prev2)
-        err = np.sqrt(np.mean((log.q[:, j] - q_ideal) ** 2, axis=0))
+        err = np.sqrt(np.mean((log.q[:, self._joints] - q_ideal) ** 2, axis=0))
         vib = float(np.mean(vib_tau / TAU_VIB_SCALE + vib_acc / ACC_VIB_SCALE) / 2.0)
         return {
             "vibration": -vib,
@@ -410,35 +424,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
             "resp_err_rad": float(np.mean(err)),
         }
 
-    def _features(self, log) -> np.ndarray:
-        """Per-joint window features (6, N_FEATURES); see the class doc."""
-        feats = np.zeros((N_JOINTS, N_FEATURES))
-        if log is None or log.ticks < 2:
-            return feats
-        j = list(self._exp.cfg.joints)
-        T = self.control_period
-        tau = log.tau_motor[:, j]
-        bound = np.abs(log.bound.astype(np.int16))
-        cols = [
-            tau.mean(axis=0) / TAU_SCALE,
-            tau.std(axis=0) / TAU_SCALE,
-            band_rms(tau, T, detrend="linear") / TAU_VIB_SCALE,
-            spectral_centroid(tau, T) * 2.0 * T,  # / the Nyquist frequency
-            np.sqrt(np.mean(log.v_cmd**2, axis=0)) / self._V,
-            np.sqrt(np.mean(log.a_cmd**2, axis=0)) / self._A,
-            band_rms(log.a_cmd, T, detrend="linear") / self._A,
-            np.sqrt(np.mean(log.j_cmd**2, axis=0)) / J_MAX,
-            np.sqrt(np.mean(log.qd[:, j] ** 2, axis=0)) / self._V,
-            np.mean(bound == 1, axis=0),
-            np.mean(bound == 2, axis=0),
-            np.mean(bound == 3, axis=0),
-            log.f.mean(axis=0) / TAU_SCALE,
-        ]
-        feats[j] = np.stack(cols, axis=1)
-        return feats
-
-    def _observation(self, log) -> np.ndarray:
-        obs = np.concatenate([self._features(log).ravel(), self._mask, 2.0 * self._u - 1.0])
+    def _observation(self, feats: np.ndarray | None) -> np.ndarray:
+        """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the parameters."""
+        full = np.zeros((N_JOINTS, N_FEATURES))
+        if feats is not None:
+            full[self._joints] = feats
+        obs = np.concatenate([full.ravel(), self._mask, 2.0 * self._u - 1.0])
         return np.clip(np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP), -OBS_CLIP, OBS_CLIP).astype(
             np.float32
         )

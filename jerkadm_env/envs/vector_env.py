@@ -24,6 +24,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .measure import vibration_band_rms, window_features
 from .tuning_env import JerkAdmittanceTuningEnv
 
 __all__ = ["JerkAdmittanceTuningVecEnv", "DEFAULT_THREADS"]
@@ -126,8 +127,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 env._begin_step(actions[i])
                 stepping.append(i)
         logs = self._run_windows(stepping)
-        for i in stepping:
-            obs[i], rewards[i], terminated[i], truncated[i], infos[i] = self.envs[i]._finish_step(logs[i])
+        for i, result in self._measure(stepping, logs).items():
+            obs[i], rewards[i], terminated[i], truncated[i], infos[i] = result
         self._autoreset = terminated | truncated
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
@@ -145,6 +146,31 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         for part in self._pool.map(run, self._chunks):
             logs.update(part)
         return logs
+
+    def _measure(self, indices: list[int], logs: dict[int, Any]) -> dict[int, tuple]:
+        """Each robot's step result, the window measurements computed once per group of
+        robots whose windows have the same shape (one numpy call serves the group)."""
+        measured = {i: self.envs[i]._measure_inputs(logs[i]) for i in indices}
+        groups: dict[tuple, list[int]] = {}
+        for i, m in measured.items():
+            if m is not None:
+                key = (m["window"][0].shape, m["tau_hist"].shape)
+                groups.setdefault(key, []).append(i)
+        results: dict[int, tuple] = {}
+        for members in groups.values():
+            envs = [self.envs[i] for i in members]
+            stack = lambda get: np.stack([get(measured[i]) for i in members])  # noqa: E731
+            window = [stack(lambda m, k=k: m["window"][k]) for k in range(len(measured[members[0]]["window"]))]
+            T = envs[0].control_period
+            feats = window_features(*window, V=[e._V for e in envs], A=[e._A for e in envs], dt=T)
+            vib_tau, vib_acc = vibration_band_rms(stack(lambda m: m["tau_hist"]), stack(lambda m: m["acc_hist"]), T,
+                                                  envs[0].vibration_cutoff_hz)
+            for b, i in enumerate(members):
+                results[i] = self.envs[i]._finish_from(logs[i], feats[b], vib_tau[b], vib_acc[b])
+        for i, m in measured.items():
+            if m is None:
+                results[i] = self.envs[i]._finish_from(logs[i], None, None, None)
+        return results
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
