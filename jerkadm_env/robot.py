@@ -59,6 +59,8 @@ Everything is deterministic.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 
@@ -135,11 +137,20 @@ HAND_BODY = "hand"
 HAND_TENDON = "hand_spring"
 HAND_GRIP_TENDONS = ("hand_grip_x", "hand_grip_y")
 POLE_PAIR = "tool_pole"
+#: Model fields the world (hand, pole, contact) changes during an episode; restore_world resets them.
+WORLD_MODEL_FIELDS = ("tendon_stiffness", "tendon_damping", "body_pos", "pair_solref")
 CONTACT_SENSOR = "tool_pole_contact"
 
 #: Pose used by :func:`measure_pole_stiffness` (rad): an Experiment II-like
 #: posture with the tool pointing down, next to a vertical pole.
 POLE_TEST_POSE = np.array([-2.67, -1.2, 1.2, -1.5708, -1.5708, 0.0])
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_scene(path: str) -> mujoco.MjModel:
+    """The scene's model as compiled from its MJCF, once per process; plants take copies
+    (they edit gains, friction and contact parameters in their own)."""
+    return mujoco.MjModel.from_xml_path(path)
 
 
 def _integer_ratio(numerator: float, denominator: float, what: str) -> int:
@@ -219,9 +230,9 @@ class URPlant:
         if not os.path.isfile(path):
             raise ValueError(f"unknown scene {scene!r}: not one of {sorted(SCENES)} nor an MJCF file")
         self.scene = scene
-        self.model = mujoco.MjModel.from_xml_path(path)
+        self.model = copy.deepcopy(_compiled_scene(os.path.abspath(path)))  # parsed once per process
         self.data = mujoco.MjData(self.model)
-        self._scratch = mujoco.MjData(self.model)
+        self._scratch: mujoco.MjData | None = None  # for gravity_torque, made on first use
         m = self.model
 
         # --- rates (derived once) ---
@@ -306,16 +317,37 @@ class URPlant:
         self._limits = np.concatenate([self.max_speeds, self.torque_limits - SATURATION_MARGIN])
         self._ki_T = self.servo_ki * self.control_period
         self._icfg = np.array([self.n_substeps, self._deadtime_steps], dtype=np.int64)
+        # what the world may change in the model, as compiled (see restore_world)
+        self._world_defaults = {name: getattr(m, name).copy() for name in WORLD_MODEL_FIELDS}
         self._pcfg = np.array([self.control_period, self.torque_overload_time,
                                self.stop_deceleration * self.control_period, RATIO_TOLERANCE, dt])
-        capacity = self._deadtime_steps // self.n_substeps + 4   # commands in flight at most, plus room
-        self._line_due = np.zeros(capacity, dtype=np.int64)      # due substep of each pending v_r
-        self._line_vr = np.zeros((capacity, N_JOINTS))           # the pending v_r (rad/s)
+        self._make_line()
         self._istate = np.zeros(kernels.N_ISTATE, dtype=np.int64)
         self._fstate = np.zeros((kernels.N_FSTATE, N_JOINTS))
         self._warnings = d.warning.number                  # MuJoCo's warning counters (a view)
         self._step_buf = np.empty(N_JOINTS)
         self.reset(np.zeros(N_JOINTS) if q0 is None else q0)
+
+    def _make_line(self) -> None:
+        """The deadtime ring buffer, sized for the commands in flight at most, plus room."""
+        capacity = self._deadtime_steps // self.n_substeps + 4
+        self._line_due = np.zeros(capacity, dtype=np.int64)      # due substep of each pending v_r
+        self._line_vr = np.zeros((capacity, N_JOINTS))           # the pending v_r (rad/s)
+
+    def set_deadtime(self, deadtime: float) -> None:
+        """A new deadtime D (s, an integer multiple of the timestep); takes effect at the next :meth:`reset`."""
+        if not (deadtime >= 0.0 and math.isfinite(deadtime)):
+            raise ValueError(f"deadtime must be finite and >= 0 s, got {deadtime!r}")
+        self._deadtime_steps = _integer_ratio(float(deadtime), self.timestep, "deadtime")
+        self.deadtime = float(deadtime)
+        self._icfg[kernels.IC_DEADTIME] = self._deadtime_steps
+        self._make_line()
+
+    def restore_world(self) -> None:
+        """Put the world (hand springs, pole position and contact) back as compiled, so that
+        a plant can serve another episode as if it were new (after :meth:`reset`)."""
+        for name, value in self._world_defaults.items():
+            getattr(self.model, name)[:] = value
 
     def _find(self, objtype, name: str) -> int:
         return mujoco.mj_name2id(self.model, objtype, name)
@@ -550,6 +582,8 @@ class URPlant:
         q = np.asarray(q, dtype=float)
         if q.shape != (N_JOINTS,):
             raise ValueError(f"q must have shape ({N_JOINTS},)")
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self.model)
         s = self._scratch
         s.qpos[:] = self.data.qpos
         s.qpos[:N_JOINTS] = q
@@ -574,16 +608,15 @@ class URPlant:
     def set_pole_stiffness_scale(self, scale: float) -> None:
         """Scale the tool-pole contact stiffness (the scene's 5e4 N/m) by ``scale`` > 0,
         keeping its damping ratio: direct solref (-k, -b), K in N/m is proportional
-        to k and b ~ sqrt(k). Relative to the scene as loaded."""
+        to k and b ~ sqrt(k). Relative to the scene as compiled."""
         if not (math.isfinite(scale) and scale > 0):
             raise ValueError(f"pole_stiffness_scale must be positive, got {scale!r}")
         pid = self._find(mujoco.mjtObj.mjOBJ_PAIR, POLE_PAIR)
         if pid < 0:
             raise RuntimeError("set_pole_stiffness_scale needs the pole scene")
-        if not hasattr(self, "_pole_solref0"):
-            self._pole_solref0 = self.model.pair_solref[pid].copy()
-        self.model.pair_solref[pid, 0] = self._pole_solref0[0] * scale
-        self.model.pair_solref[pid, 1] = self._pole_solref0[1] * math.sqrt(scale)
+        solref0 = self._world_defaults["pair_solref"][pid]
+        self.model.pair_solref[pid, 0] = solref0[0] * scale
+        self.model.pair_solref[pid, 1] = solref0[1] * math.sqrt(scale)
 
     def pole_position(self) -> np.ndarray:
         """Foot of the pole's axis (m), shape (3,)."""

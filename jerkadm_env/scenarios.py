@@ -151,6 +151,9 @@ class Experiment:
         variant: controller variant.
         seed: seed of the current noise.
         limiter: initial limiter parameters (default: those in ``cfg``).
+        plant: a plant of the same scene to reuse (an env's previous episode's): its world is
+            restored and its deadtime set; a new one is built when None or of another scene
+            or when ``cfg.plant_kwargs`` are given.
         compiled: run windows as one compiled call per segment between
             world events (:func:`jerkadm_env.kernels.run_window`); False runs
             the reference: :meth:`AdmittanceLoop.tick` over the plant protocol,
@@ -158,9 +161,15 @@ class Experiment:
     """
 
     def __init__(self, cfg: ExperimentConfig, variant: str, seed: int = 0, limiter: LimiterParams | None = None,
-                 *, compiled: bool = True):
+                 *, compiled: bool = True, plant: URPlant | None = None):
         self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
-        plant = self.plant = URPlant(EXPERIMENT_SCENES[cfg.name], deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        scene = EXPERIMENT_SCENES[cfg.name]
+        if plant is not None and plant.scene == scene and not cfg.plant_kwargs:
+            plant.restore_world()  # the previous episode's plant, as good as new after reset
+            plant.set_deadtime(cfg.deadtime)
+        else:
+            plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        self.plant = plant
         self.T = plant.control_period
         self.task = Task(cfg, self.T)
         deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))

@@ -220,7 +220,7 @@ class Task:
             self.phase_names = np.full(self.ticks, "circle", dtype=object)
         else:
             self.phase_names = np.full(self.ticks, "approach", dtype=object)
-        changes = [0] + [k for k in range(1, self.ticks) if self.phase_names[k] != self.phase_names[k - 1]]
+        changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
         self.events = tuple(changes) if cfg.name == "exp1" else (0,)
         self._origin = np.zeros(3)
 

@@ -84,3 +84,28 @@ def test_gravity_model_payload():
     assert abs(extra[1]) == pytest.approx(9.81 * abs(UR3E_DH_A[1] + UR3E_DH_A[2]), rel=1e-9)
     with pytest.raises(ValueError, match="payload_mass"):
         GravityModel(-1.0)
+
+
+def test_a_reused_plant_plays_an_episode_exactly_as_a_new_one():
+    """The env keeps its plant across resets (restore_world); the episode of a seed must not
+    depend on which episodes came before it (Mixed: hand scenes with and without grip springs)."""
+    from jerkadm_env.envs import JerkAdmittanceTuningEnv
+
+    def episode(env, seed):
+        obs, _ = env.reset(seed=seed)
+        rows = [obs]
+        for _ in range(15):
+            obs, r, term, trunc, _ = env.step(np.full(5, 0.3, np.float32))
+            rows.append(np.append(obs, r))
+            if term or trunc:
+                break
+        return rows
+
+    fresh = episode(JerkAdmittanceTuningEnv("mixed"), 11)
+    used = JerkAdmittanceTuningEnv("mixed")
+    for s in (1, 2, 3, 4):  # other experiments, other deadtimes, other pole stiffnesses
+        episode(used, s)
+    again = episode(used, 11)
+    assert len(fresh) == len(again)
+    for a, b in zip(fresh, again):
+        np.testing.assert_array_equal(a, b)

@@ -55,6 +55,9 @@
 <mujoco model="ur3e">
   <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
   <option timestep="0.0005" integrator="implicitfast" cone="pyramidal"/>
+  <!-- Arena for the solver's stack: the scenes use under 6 KB (d.maxuse_arena over Exps I-III);
+       MuJoCo's default of 13 MB made each new MjData cost 3 ms of zeroing at every env reset. -->
+  <size memory="256K"/>
 
   <default>
     <joint range="-6.28318530718 6.28318530718" actuatorgravcomp="true"/>

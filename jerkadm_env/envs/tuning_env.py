@@ -293,7 +293,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._V, self._A = float(cfg.V), float(cfg.A)
 
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
-        self._exp = Experiment(cfg, self.variant, seed=seed)
+        previous = self._exp.plant if self._exp is not None else None
+        self._exp = Experiment(cfg, self.variant, seed=seed, plant=previous)
         # rates, derived once per episode from the plant: T, the env step and the episode length
         self.control_period = T = self._exp.plant.control_period
         self.dt = self.ticks_per_step * T
