@@ -82,11 +82,15 @@ def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip
     """
     import io
 
+    import torch
     import yaml
     from stable_baselines3 import PPO, SAC
 
     from .integrity import verified_reader
+    from .train import TORCH_THREADS
 
+    # a small MLP: one torch thread (more only spin against the simulator on a small machine)
+    torch.set_num_threads(TORCH_THREADS)
     read = verified_reader(run_dir, sha256)
     cfg = yaml.safe_load(read("config.yaml"))
     algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
