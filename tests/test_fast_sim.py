@@ -109,3 +109,29 @@ def test_a_reused_plant_plays_an_episode_exactly_as_a_new_one():
     assert len(fresh) == len(again)
     for a, b in zip(fresh, again):
         np.testing.assert_array_equal(a, b)
+
+
+def test_window_features_are_the_metrics_of_each_window():
+    """The batched, compiled features equal the metrics module's definitions, window by window."""
+    from jerkadm_env.envs.measure import vibration_band_rms, window_features
+    from jerkadm_env.metrics import band_rms, spectral_centroid
+
+    rng = np.random.default_rng(0)
+    B, n, c, T = 3, 50, 2, 0.002
+    tau, v, a, j, qd, f = (rng.normal(size=(B, n, c)) for _ in range(6))
+    bound = rng.integers(-3, 4, (B, n, c)).astype(np.int8)
+    V = np.array([1.5, 1.0, 2.0])
+    out = window_features(tau, v, a, j, qd, bound, f, V=V, A=5.0, dt=T)
+    rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
+    for b in range(B):
+        code = np.abs(bound[b].astype(int))
+        ref = np.stack([tau[b].mean(0) / 10, tau[b].std(0) / 10, band_rms(tau[b], T, detrend="linear"),
+                        spectral_centroid(tau[b], T) * 2 * T, rms(v[b]) / V[b], rms(a[b]) / 5.0,
+                        band_rms(a[b], T, detrend="linear") / 5.0, rms(j[b]) / 3000.0, rms(qd[b]) / V[b],
+                        (code == 1).mean(0), (code == 2).mean(0), (code == 3).mean(0), f[b].mean(0) / 10], axis=1)
+        np.testing.assert_allclose(out[b], ref, rtol=1e-12, atol=1e-15)
+    hist_tau, hist_a = rng.normal(size=(B, 250, c)), rng.normal(size=(B, 250, c))
+    vib_tau, vib_a = vibration_band_rms(hist_tau, hist_a, T, 2.0)
+    for b in range(B):
+        np.testing.assert_allclose(vib_tau[b], band_rms(hist_tau[b], T, 2.0, detrend="linear"), rtol=1e-12)
+        np.testing.assert_allclose(vib_a[b], band_rms(hist_a[b], T, 2.0, detrend="linear"), rtol=1e-12)

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import band_rms, spectral_centroid
+import numba
+
+from ..metrics import VIBRATION_CUTOFF_HZ, detrend_linear
 from .codec import J_MAX
 
 __all__ = ["window_features", "vibration_band_rms", "N_FEATURES", "TAU_SCALE", "TAU_VIB_SCALE", "ACC_VIB_SCALE"]
@@ -28,6 +30,57 @@ N_FEATURES = 13
 
 def _time_first(x: np.ndarray) -> np.ndarray:
     return np.moveaxis(x, 1, 0)  # (n, B, c): the metrics' time axis first
+
+
+@numba.njit(nogil=True, cache=True)
+def _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, V, A, out):
+    """The time-domain features (all but 2, 3 and 6) of (B, n, c) windows into out (B, c, N_FEATURES)."""
+    nb, n, nc = tau.shape
+    for b in range(nb):
+        for c in range(nc):
+            s_tau = 0.0
+            s_f = 0.0
+            for k in range(n):
+                s_tau += tau[b, k, c]
+                s_f += f[b, k, c]
+            m_tau = s_tau / n
+            ss_tau = ss_v = ss_a = ss_j = ss_qd = 0.0
+            at_v = at_a = at_j = 0
+            for k in range(n):
+                d = tau[b, k, c] - m_tau
+                ss_tau += d * d
+                ss_v += v_cmd[b, k, c] * v_cmd[b, k, c]
+                ss_a += a_cmd[b, k, c] * a_cmd[b, k, c]
+                ss_j += j_cmd[b, k, c] * j_cmd[b, k, c]
+                ss_qd += qd[b, k, c] * qd[b, k, c]
+                code = abs(bound[b, k, c])
+                at_v += code == 1
+                at_a += code == 2
+                at_j += code == 3
+            out[b, c, 0] = m_tau / TAU_SCALE
+            out[b, c, 1] = np.sqrt(ss_tau / n) / TAU_SCALE
+            out[b, c, 4] = np.sqrt(ss_v / n) / V[b]
+            out[b, c, 5] = np.sqrt(ss_a / n) / A[b]
+            out[b, c, 7] = np.sqrt(ss_j / n) / J_MAX
+            out[b, c, 8] = np.sqrt(ss_qd / n) / V[b]
+            out[b, c, 9] = at_v / n
+            out[b, c, 10] = at_a / n
+            out[b, c, 11] = at_j / n
+            out[b, c, 12] = s_f / n / TAU_SCALE
+
+
+def _band_power(x: np.ndarray, dt: float, f_lo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One-sided power spectrum of x (n, ...) along axis 0, its frequencies (Hz) and the
+    band mask f >= f_lo, with the weights of :func:`jerkadm_env.metrics.band_rms`."""
+    n = x.shape[0]
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    freqs = np.fft.rfftfreq(n, dt)
+    weight = np.full(freqs.shape, 2.0)
+    weight[0] = 1.0
+    if n % 2 == 0:
+        weight[-1] = 1.0
+    shape = (-1,) + (1,) * (x.ndim - 1)
+    return power, freqs.reshape(shape), (weight * (freqs >= f_lo)).reshape(shape)
 
 
 def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) -> np.ndarray:
@@ -47,36 +100,45 @@ def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) 
     | 9-11 | fraction of ticks at the velocity, acceleration, jerk bound | 1 |
     | 12 | mean admittance input f (after the deadzone) | / 10 Nm |
 
+    The band RMS (linear trend removed) and the centroid (mean removed) are those of
+    :func:`jerkadm_env.metrics.band_rms` and :func:`~jerkadm_env.metrics.spectral_centroid`,
+    from one FFT of the three signals; the rest is one compiled pass.
+
     Args:
         tau, v_cmd, a_cmd, j_cmd, qd, f: (B, n, c) windows (Nm, rad/s, rad/s^2, rad/s^3, rad/s, Nm).
         bound: (B, n, c) Bound codes.
         V, A: velocity (rad/s) and acceleration (rad/s^2) limits, scalars or (B,).
         dt: control period T, s.
     """
-    V = np.reshape(np.asarray(V, dtype=np.float64), (-1, 1))
-    A = np.reshape(np.asarray(A, dtype=np.float64), (-1, 1))
-    code = np.abs(bound.astype(np.int16))
-    rms = lambda x: np.sqrt(np.mean(x * x, axis=1))  # noqa: E731
-    cols = [
-        tau.mean(axis=1) / TAU_SCALE,
-        tau.std(axis=1) / TAU_SCALE,
-        band_rms(_time_first(tau), dt, detrend="linear") / TAU_VIB_SCALE,
-        spectral_centroid(_time_first(tau), dt) * 2.0 * dt,  # / the Nyquist frequency 1/(2T)
-        rms(v_cmd) / V,
-        rms(a_cmd) / A,
-        band_rms(_time_first(a_cmd), dt, detrend="linear") / A,
-        rms(j_cmd) / J_MAX,
-        rms(qd) / V,
-        np.mean(code == 1, axis=1),
-        np.mean(code == 2, axis=1),
-        np.mean(code == 3, axis=1),
-        f.mean(axis=1) / TAU_SCALE,
-    ]
-    return np.stack(cols, axis=-1)
+    nb, n, nc = tau.shape
+    V = np.broadcast_to(np.asarray(V, dtype=np.float64), (nb,))
+    A = np.broadcast_to(np.asarray(A, dtype=np.float64), (nb,))
+    out = np.zeros((nb, nc, N_FEATURES))
+    _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound.astype(np.int64), f, np.ascontiguousarray(V),
+                  np.ascontiguousarray(A), out)
+    signals = np.stack([detrend_linear(_time_first(tau)), detrend_linear(_time_first(a_cmd)),
+                        _time_first(tau) - tau.mean(axis=1)], axis=1)  # (n, 3, B, c)
+    power, freqs, band = _band_power(signals, dt, VIBRATION_CUTOFF_HZ)
+    band_rms = np.sqrt((band * power[:, :2]).sum(axis=0)) / n  # (2, B, c)
+    centroid_power = power[:, 2] * (freqs[:, 0] >= VIBRATION_CUTOFF_HZ)
+    total = centroid_power.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        centroid = np.where(total > 0, (centroid_power * freqs[:, 0]).sum(axis=0) / np.where(total > 0, total, 1.0), 0.0)
+    out[:, :, 2] = band_rms[0] / TAU_VIB_SCALE
+    out[:, :, 3] = centroid * 2.0 * dt  # / the Nyquist frequency 1/(2T)
+    out[:, :, 6] = band_rms[1] / A[:, None]
+    return out
 
 
 def vibration_band_rms(tau_hist, acc_hist, dt: float, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Band RMS above ``cutoff_hz`` (linear trend removed) of f_hat_c (Nm) and of a (rad/s^2)
-    over the trailing windows ``tau_hist``, ``acc_hist`` of shape (B, n, c); each (B, c)."""
-    return (band_rms(_time_first(tau_hist), dt, cutoff_hz, detrend="linear"),
-            band_rms(_time_first(acc_hist), dt, cutoff_hz, detrend="linear"))
+    over the trailing windows ``tau_hist``, ``acc_hist`` of shape (B, n, c); each (B, c).
+    Those of :func:`jerkadm_env.metrics.band_rms`, from one FFT of both."""
+    n = tau_hist.shape[1]
+    if n < 2:
+        zero = np.zeros((tau_hist.shape[0], tau_hist.shape[2]))
+        return zero, zero.copy()
+    signals = detrend_linear(np.stack([_time_first(tau_hist), _time_first(acc_hist)], axis=1))  # (n, 2, B, c)
+    power, _, band = _band_power(signals, dt, cutoff_hz)
+    rms = np.sqrt((band * power).sum(axis=0)) / n
+    return rms[0], rms[1]
