@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from typing import Literal
 
 import numpy as np
@@ -74,6 +75,15 @@ def _as_param(name: str, value: ArrayLike, *, allow_zero: bool = False) -> np.nd
     Raises ValueError when any element is not finite, or is not positive
     (not non-negative where ``allow_zero``).
     """
+    if isinstance(value, float):  # the common scalar case, without array reductions
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+        if value < 0.0 if allow_zero else value <= 0.0:
+            kind = "non-negative" if allow_zero else "positive"
+            raise ValueError(f"{name} must be {kind}, got {value!r}")
+        arr = np.array(value)
+        arr.setflags(write=False)
+        return arr
     arr = np.array(value, dtype=np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {arr!r}")
@@ -317,7 +327,10 @@ def limiter_coefficients(limiter: LimiterParams, dt: float, shape: tuple[int, ..
         limiter.J,
         limiter.Jy,
     )
-    return np.stack([np.broadcast_to(r, shape) for r in rows]).astype(np.float64)
+    out = np.empty((len(rows),) + tuple(shape))
+    for i, row in enumerate(rows):
+        out[i] = row  # broadcasts a scalar or per-joint row
+    return out
 
 
 def step_reference(state: np.ndarray, coeffs: np.ndarray, variant: int, f, pd, fd, out: np.ndarray) -> int:
