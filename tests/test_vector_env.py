@@ -103,3 +103,25 @@ def test_sb3_trains_on_the_native_vector_env_and_resets_same_step():
     model = PPO("MlpPolicy", VecNormalize(venv), n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(64)
     assert model.num_timesteps >= 64
+
+
+def test_a_diverging_sub_env_ends_its_episode_with_a_reason_and_its_sibling_goes_on():
+    vec = JerkAdmittanceTuningVecEnv(2, scenario="pole_contact", num_threads=2)
+    single = JerkAdmittanceTuningEnv("pole_contact")
+    vec.reset(seed=[3, 4])
+    single.reset(seed=3)
+    model = vec.envs[1]._exp.plant.model  # sub-env 1's velocity loop turned into huge positive feedback
+    model.actuator_gainprm[6:12, 0] *= -1e6
+    model.actuator_biasprm[6:12, 2] *= -1e6
+    for t in range(3):
+        obs, rew, term, trunc, info = vec.step(np.zeros((2, 5)))
+        o, r, te, tr, _ = single.step(np.zeros(5))
+        np.testing.assert_array_equal(obs[0], o)  # the sibling is untouched
+        assert rew[0] == r and not term[0]
+        assert np.all(np.isfinite(obs)) and np.isfinite(rew).all()
+        if t == 0:
+            assert term[1] and info["status"][1] == Status.DIVERGED
+            assert "diverged" in info["termination_reason"][1]
+        if t == 1:  # NEXT_STEP autoreset of the diverged sub-env
+            assert not term[1] and rew[1] == 0.0
+    vec.close()
