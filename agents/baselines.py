@@ -405,10 +405,11 @@ class TrialBook:
         """Ask for ``n`` trials (enqueued ones first, then the sampler's) and take them up."""
         out = []
         for _ in range(n):
-            trial = self._call(lambda: self.study.ask(self.distributions), "ask")
-            with self._lock:
-                self.held[trial.number] = trial
-            self._call(lambda: self._take_up(trial), "taking up a trial")
+            with _sigint_deferred():  # between ask and take-up a Ctrl-C would orphan the trial
+                trial = self._call(lambda: self.study.ask(self.distributions), "ask")
+                with self._lock:
+                    self.held[trial.number] = trial
+                self._call(lambda: self._take_up(trial), "taking up a trial")
             out.append(trial)
         return out
 
@@ -418,16 +419,17 @@ class TrialBook:
         from optuna.trial import TrialState
 
         for frozen in self.trials((TrialState.WAITING,)):
-            try:
-                if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
-                                  "claiming a trial"):
-                    continue  # another worker took it
-            except optuna.exceptions.UpdateFinishedTrialError:
-                continue
-            trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
-            with self._lock:
-                self.held[trial.number] = trial
-            self._call(lambda: self._take_up(trial), "taking up a trial")
+            with _sigint_deferred():
+                try:
+                    if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
+                                      "claiming a trial"):
+                        continue  # another worker took it
+                except optuna.exceptions.UpdateFinishedTrialError:
+                    continue
+                trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
+                with self._lock:
+                    self.held[trial.number] = trial
+                self._call(lambda: self._take_up(trial), "taking up a trial")
             return trial
         return None
 
@@ -602,6 +604,26 @@ def _sigint_ignored():
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a Ctrl-C that arrives inside the block until its end (main thread only), so that a
+    trial created in the storage is always one this worker knows it holds."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def study_progress(study) -> dict[str, int]:

@@ -200,7 +200,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             policy_kwargs=cfg.policy_kwargs or None,
             tensorboard_log=tb_dir,
             device="cpu",
-            **cfg.algo_kwargs,
+            **_algo_kwargs(cfg),
         )
     eval_cb = None
     if cfg.eval_freq:
@@ -239,6 +239,24 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     venv.close()
     eval_env.close()
     return run_dir
+
+
+#: SB3's default SAC replay buffer (transitions).
+SAC_BUFFER_SIZE = 1_000_000
+
+
+def _algo_kwargs(cfg: TrainConfig) -> dict:
+    """The config's algorithm keywords; SAC's replay buffer, unless set, no larger than the run.
+
+    SB3 allocates and checkpoints the whole buffer: 1e6 transitions of the 89-number
+    observation are about 0.7 GB a checkpoint. A buffer that holds the whole run never drops a
+    transition, so training is the same; a run resumed with a larger ``total_timesteps`` keeps
+    the buffer it was made with (oldest transitions dropped first).
+    """
+    kwargs = dict(cfg.algo_kwargs)
+    if cfg.algo == "sac":
+        kwargs.setdefault("buffer_size", min(SAC_BUFFER_SIZE, cfg.total_timesteps))
+    return kwargs
 
 
 def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
@@ -389,7 +407,8 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
             return write_checkpoint(run_dir, model, state, _eval_history(eval_cb))
 
         def save_interrupted(self, model) -> str:
-            """On Ctrl-C: an on-policy algorithm drops its unfinished rollout (count back to its start)."""
+            """On Ctrl-C: an on-policy algorithm drops its unfinished rollout (count back to its start;
+            gradient steps already taken on it, if the Ctrl-C came during its update, stay in the weights)."""
             from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
             if isinstance(model, OnPolicyAlgorithm) and self.rollout_start is not None:

@@ -257,7 +257,8 @@ def test_rl_zoo3_optimizes_hyperparameters_on_the_server(pg_server, tmp_path):
            "--sampler", "random", "--pruner", "none", "-n", "64", "--n-evaluations", "1", "--eval-episodes", "1",
            "--env-kwargs", "episode_seconds:1.0", "ticks_per_step:2", "-params", "n_envs:1", "--no-optim-plots",
            "--log-folder", str(tmp_path / "logs")]  # 2 ticks per env step: a trial in seconds
-    run = subprocess.run([*cmd, "--seed", "0"], cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
+    # with seed 2 rl-zoo3's random sampler draws PPO's smallest settings (32 steps, 1 epoch): seconds, not a minute
+    run = subprocess.run([*cmd, "--seed", "2"], cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
     assert run.returncode == 0, run.stderr[-3000:]
     trials = _study(pg_server.url, "zoo").trials  # what another machine reading the study sees
     assert len(trials) == 1 and trials[0].state == TrialState.COMPLETE and "n_steps_pow" in trials[0].params

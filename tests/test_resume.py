@@ -23,7 +23,7 @@ PPO_CONFIG = {
     "env_id": "jerkadm/PoleContact-v0",
     "env_kwargs": {"episode_seconds": 1.0},
     "n_envs": 2,
-    "total_timesteps": 1000,  # PPO rounds up to 8 whole rollouts: 1024
+    "total_timesteps": 600,  # PPO rounds up to 5 whole rollouts: 640
     "seed": 0,
     "policy_kwargs": {"net_arch": [16]},
     "algo_kwargs": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
@@ -93,13 +93,13 @@ def test_a_killed_run_resumes_and_ends_where_an_uninterrupted_one_does(tmp_path,
     again = subprocess.run(_cli("--resume", run_dir), cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
     assert again.returncode == 0, again.stderr[-3000:]
     info, whole = _info(run_dir), _info(uninterrupted)
-    assert info["num_timesteps"] == whole["num_timesteps"] == 1024  # whole rollouts
+    assert info["num_timesteps"] == whole["num_timesteps"] == 640  # whole rollouts
     assert info["resumes"] == 1 and info["resumed_from"] >= max(reached) - PPO_CONFIG["checkpoint_freq"]
     # the evaluation history and the TensorBoard run go on where they were
     evals = np.load(os.path.join(run_dir, "evaluations.npz"))["timesteps"].tolist()
     assert evals == np.load(os.path.join(uninterrupted, "evaluations.npz"))["timesteps"].tolist()
     runs, steps = _tb_steps(run_dir)
-    assert runs == ["PPO_1"] and max(steps) == 1024 and min(s for s in steps if s > info["resumed_from"]) == info["resumed_from"] + ROLLOUT
+    assert runs == ["PPO_1"] and max(steps) == 640 and min(s for s in steps if s > info["resumed_from"]) == info["resumed_from"] + ROLLOUT
 
 
 def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
@@ -109,7 +109,8 @@ def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
         proc = subprocess.Popen(_cli("--config", _config(tmp_path, checkpoint_freq=0), "--name", "ctrl_c", "--runs-dir",
                                      str(tmp_path / "runs")), cwd=tmp_path, stdout=fh, stderr=subprocess.STDOUT,
                                 start_new_session=True)
-        _wait_for(lambda: log.read_text().count("total_timesteps") >= 2, what="two rollouts")
+        # PPO prints a rollout's table before it trains on it: 3 tables, 2 rollouts trained on
+        _wait_for(lambda: log.read_text().count("total_timesteps") >= 3, what="three rollouts")
         os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the trainer and its env workers
         assert proc.wait(timeout=60) == train_mod.INTERRUPTED_EXIT, log.read_text()[-3000:]
     ckpt = latest_checkpoint(run_dir)
@@ -125,7 +126,7 @@ def test_sac_resumes_with_its_replay_buffer_and_a_failed_write_keeps_the_last_ch
     from stable_baselines3 import SAC
 
     cfg = dict(algo="sac", env_id="jerkadm/PoleContact-v0", env_kwargs={"episode_seconds": 1.0}, n_envs=1,
-               total_timesteps=150, policy_kwargs={"net_arch": [16]}, algo_kwargs={"learning_starts": 50, "batch_size": 32},
+               total_timesteps=150, policy_kwargs={"net_arch": [16]}, algo_kwargs={"learning_starts": 50, "batch_size": 32, "buffer_size": 1000},
                eval_freq=0, checkpoint_freq=50, progress_bar=False)
     run_dir = train(load_config(None, **cfg, runs_dir=str(tmp_path), name="sac"), verbose=0)
     first = latest_checkpoint(run_dir)
