@@ -184,6 +184,24 @@ def test_a_killed_worker_s_trials_are_failed_by_heartbeat_and_retried(pg_server,
     assert time.monotonic() - t_kill < RUN_TIMEOUT
 
 
+def test_a_rerun_cleans_up_after_a_search_killed_whole(pg_server, tmp_path):
+    name, budget = "killed_whole", 240
+    cmd = _tune_cmd(pg_server.url, name, tmp_path / "bf.json", budget, workers=1)
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_for(lambda: [t for t in _trials(pg_server.url, name, TrialState.RUNNING) if "worker" in t.user_attrs],
+              what="a RUNNING trial")
+    proc.kill()  # the only worker: its trials stay RUNNING, with no heartbeat any more
+    proc.wait(timeout=30)
+    orphans = {t.number for t in _trials(pg_server.url, name, TrialState.RUNNING)}
+    assert orphans
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
+    assert again.returncode == 0, again.stderr
+    trials = _assert_finished(pg_server.url, name, budget)
+    for n in orphans:
+        assert trials[n].state == TrialState.FAIL
+        assert any(r.state == TrialState.COMPLETE and n in r.system_attrs.get("retry_history", []) for r in trials)
+
+
 def test_search_survives_a_server_restart_and_a_rerun_loses_nothing(pg_server, tmp_path):
     name, budget = "restart", 480
     cmd = _tune_cmd(pg_server.url, name, tmp_path / "bf.json", budget)
