@@ -458,6 +458,19 @@ class TrialBook:
             with self._lock:
                 self.held.pop(trial.number, None)
 
+    def drop(self, trial, reason: str) -> None:
+        """End a held trial as FAIL with no retry (a duplicate of another one), noting ``reason``."""
+        import optuna
+        from optuna.trial import TrialState
+
+        with self._lock:
+            self.held.pop(trial.number, None)
+        try:
+            self._call(lambda: self.storage.set_trial_user_attr(trial._trial_id, "fail_reason", reason), "dropping a trial")  # noqa: SLF001
+            self._call(lambda: self.storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL), "dropping a trial")  # noqa: SLF001
+        except optuna.exceptions.UpdateFinishedTrialError:
+            pass
+
     def fail_held(self, reason: str) -> None:
         """Fail every trial this worker holds (each one is retried); one attempt each, for a quick exit."""
         with self._lock:

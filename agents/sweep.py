@@ -56,6 +56,23 @@ def validation_return(run_dir: str, env_id: str, env_kwargs: dict, episodes: int
                           for s in VALIDATION_SEEDS[:episodes]]))
 
 
+def _seed_of(trial) -> int | None:
+    """A trial's seed: its parameter, or for an enqueued trial not yet taken up its fixed one."""
+    return trial.params.get("seed", trial.system_attrs.get("fixed_params", {}).get("seed"))
+
+
+def _first_of_seed(book: TrialBook, seed: int) -> int:
+    """The lowest-numbered live (WAITING, RUNNING, COMPLETE) trial of ``seed``: the one that trains it.
+
+    Every worker applies the same rule, so when two machines enqueued one seed twice, exactly
+    one of its trials is trained and the others are dropped, whoever claims them.
+    """
+    from optuna.trial import TrialState
+
+    live = book.trials((TrialState.WAITING, TrialState.RUNNING, TrialState.COMPLETE))
+    return min(t.number for t in live if _seed_of(t) == seed)
+
+
 def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None = None, runs_dir: str | None = None,
           heartbeat_interval: int = HEARTBEAT_INTERVAL, grace_period: int = GRACE_PERIOD, verbose: bool = True) -> dict[str, Any]:
     """Train ``config`` once per seed, the seeds shared through ``storage`` by every worker.
@@ -80,9 +97,11 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
     _quiet_optuna()
     study = optuna.create_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period),
                                 direction="maximize", load_if_exists=True)
-    for s in seeds:
-        study.enqueue_trial({"seed": s}, skip_if_exists=True)
     book = TrialBook(study, _worker_id(), {}, grace_period=grace_period)
+    have = {_seed_of(t) for t in book.trials()}
+    for s in seeds:
+        if s not in have:  # machines starting together may still both enqueue a seed: see _is_duplicate
+            study.enqueue_trial({"seed": s}, skip_if_exists=True)
     space = IntDistribution(min(seeds), max(seeds))
     trained = []
     try:
@@ -96,6 +115,10 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
                 time.sleep(STORAGE_POLL_SECONDS)  # seeds others hold: they finish, or come back when their worker is gone
                 continue
             seed = trial.suggest_int("seed", space.low, space.high)
+            first = _first_of_seed(book, seed)
+            if first != trial.number:
+                book.drop(trial, f"duplicate of trial {first} (seed {seed})")
+                continue
             name = f"{study_name}_seed{seed}"
             run_dir = os.path.join(runs_dir, name)
             again = latest_checkpoint(run_dir) is not None

@@ -174,7 +174,9 @@ def test_a_killed_worker_s_trials_are_failed_by_heartbeat_and_retried(pg_server,
     assert proc.returncode == 0, err
     trials = _assert_finished(pg_server.url, name, budget)
     failed = [t for t in trials if t.state == TrialState.FAIL]
-    assert failed and all(t.user_attrs["worker"] == victim for t in failed)
+    # the victim's: taken up (worker recorded), or asked for just before the kill and never taken up
+    assert any(t.user_attrs.get("worker") == victim for t in failed)
+    assert all(t.user_attrs.get("worker", victim) == victim for t in failed)
     by_number = {t.number: t for t in trials}
     for t in failed:  # each killed trial was played again, with its parameters and its episodes
         retries = [r for r in trials if t.number in r.system_attrs.get("retry_history", [])]
@@ -256,12 +258,18 @@ def test_two_machines_share_the_training_seeds_of_one_sweep(pg_server, tmp_path)
                                    "eval_freq": 0, "n_eval_episodes": 1, "checkpoint_freq": 0, "progress_bar": False}))
     cmd = [sys.executable, "-m", "agents.cli", "sweep", "--config", str(cfg), "--seeds", "0-3", "--storage", pg_server.url,
            "--study-name", "seeds", "--runs-dir", str(tmp_path / "runs")]
+    study = optuna.create_study(study_name="seeds", storage=pg_server.url, direction="maximize")
+    for _ in range(2):  # what two machines that start at the same moment can do
+        study.add_trial(optuna.trial.create_trial(state=TrialState.WAITING, system_attrs={"fixed_params": {"seed": 1}}))
     procs = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate(timeout=RUN_TIMEOUT) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [e[-2000:] for _, e in outs]
     trials = _study(pg_server.url, "seeds").trials
-    assert sorted(t.params["seed"] for t in trials) == [0, 1, 2, 3]  # each seed once
-    assert all(t.state == TrialState.COMPLETE and np.isfinite(t.value) for t in trials)
+    done = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert sorted(t.params["seed"] for t in done) == [0, 1, 2, 3] and all(np.isfinite(t.value) for t in done)  # each seed once
+    # a seed both machines enqueued at once is trained once; its other trial is dropped, not retried
+    dropped = [t for t in trials if t not in done]
+    assert dropped and all(t.state == TrialState.FAIL and t.user_attrs["fail_reason"].startswith("duplicate") for t in dropped)
     trained = [json.loads(out[out.index("{"):])["trained"] for out, _ in outs]
     assert sorted(trained[0] + trained[1]) == [0, 1, 2, 3]
     for s in range(4):
