@@ -265,6 +265,15 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
             raise ImportError(f"no database driver for the storage URL scheme {scheme!r}: {hint}") from exc
 
 
+def shown_url(url: str | None) -> str | None:
+    """``url`` with its password masked, for results and logs."""
+    if url is None:
+        return None
+    from sqlalchemy.engine import make_url
+
+    return make_url(url).render_as_string(hide_password=True)
+
+
 def _storage_errors() -> tuple[type[BaseException], ...]:
     import optuna
     import sqlalchemy.exc
@@ -816,7 +825,7 @@ def tune_fixed(
         "budget_steps": int(budget_steps),
         "episodes_per_trial": int(episodes_per_trial),
         "batch": int(batch),
-        "storage": storage,
+        "storage": shown_url(storage),
         "study_name": study_name,
         "n_workers": int(n_workers),
         "seconds": time.time() - t0,

@@ -18,7 +18,8 @@ import os
 import time
 from typing import Any
 
-from .baselines import GRACE_PERIOD, HEARTBEAT_INTERVAL, STORAGE_POLL_SECONDS, TrialBook, _quiet_optuna, _worker_id, open_storage
+from .baselines import (GRACE_PERIOD, HEARTBEAT_INTERVAL, STORAGE_POLL_SECONDS, TrialBook, _quiet_optuna, _worker_id,
+                        open_storage, shown_url)
 
 __all__ = ["parse_seeds", "sweep", "main"]
 
@@ -137,7 +138,7 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
         book.close()
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     return {"seeds": {int(t.params["seed"]): float(t.value) for t in done}, "trained": trained,
-            "study_name": study_name, "storage": storage}
+            "study_name": study_name, "storage": shown_url(storage)}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -96,6 +96,7 @@ def test_search_is_reproducible_with_one_worker_and_never_plays_evaluation_seeds
 def test_postgresql_url_without_its_driver_names_the_extra():
     with pytest.raises(ImportError, match=r"\[distributed\]"):
         open_storage("postgresql+psycopg2://postgres@127.0.0.1:1/none")
+    assert baselines.shown_url("postgresql://lab:secret@db:5432/x") == "postgresql://lab:***@db:5432/x"
 
 
 # ------------------------------------------------------------------ two workers, one study
