@@ -263,6 +263,15 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
             raise ImportError(f"no database driver for the storage URL scheme {scheme!r}: {hint}") from exc
 
 
+def shown_url(url: str | None) -> str | None:
+    """``url`` with its password masked, for results and logs."""
+    if url is None:
+        return None
+    from sqlalchemy.engine import make_url
+
+    return make_url(url).render_as_string(hide_password=True)
+
+
 def _storage_errors() -> tuple[type[BaseException], ...]:
     import optuna
     import sqlalchemy.exc
@@ -403,10 +412,11 @@ class TrialBook:
         """Ask for ``n`` trials (enqueued ones first, then the sampler's) and take them up."""
         out = []
         for _ in range(n):
-            trial = self._call(lambda: self.study.ask(self.distributions), "ask")
-            with self._lock:
-                self.held[trial.number] = trial
-            self._call(lambda: self._take_up(trial), "taking up a trial")
+            with _sigint_deferred():  # between ask and take-up a Ctrl-C would orphan the trial
+                trial = self._call(lambda: self.study.ask(self.distributions), "ask")
+                with self._lock:
+                    self.held[trial.number] = trial
+                self._call(lambda: self._take_up(trial), "taking up a trial")
             out.append(trial)
         return out
 
@@ -416,16 +426,17 @@ class TrialBook:
         from optuna.trial import TrialState
 
         for frozen in self.trials((TrialState.WAITING,)):
-            try:
-                if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
-                                  "claiming a trial"):
-                    continue  # another worker took it
-            except optuna.exceptions.UpdateFinishedTrialError:
-                continue
-            trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
-            with self._lock:
-                self.held[trial.number] = trial
-            self._call(lambda: self._take_up(trial), "taking up a trial")
+            with _sigint_deferred():
+                try:
+                    if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
+                                      "claiming a trial"):
+                        continue  # another worker took it
+                except optuna.exceptions.UpdateFinishedTrialError:
+                    continue
+                trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
+                with self._lock:
+                    self.held[trial.number] = trial
+                self._call(lambda: self._take_up(trial), "taking up a trial")
             return trial
         return None
 
@@ -453,6 +464,19 @@ class TrialBook:
         finally:
             with self._lock:
                 self.held.pop(trial.number, None)
+
+    def drop(self, trial, reason: str) -> None:
+        """End a held trial as FAIL with no retry (a duplicate of another one), noting ``reason``."""
+        import optuna
+        from optuna.trial import TrialState
+
+        with self._lock:
+            self.held.pop(trial.number, None)
+        try:
+            self._call(lambda: self.storage.set_trial_user_attr(trial._trial_id, "fail_reason", reason), "dropping a trial")  # noqa: SLF001
+            self._call(lambda: self.storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL), "dropping a trial")  # noqa: SLF001
+        except optuna.exceptions.UpdateFinishedTrialError:
+            pass
 
     def fail_held(self, reason: str) -> None:
         """Fail every trial this worker holds (each one is retried); one attempt each, for a quick exit."""
@@ -600,6 +624,26 @@ def _sigint_ignored():
         yield
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a Ctrl-C that arrives inside the block until its end (main thread only), so that a
+    trial created in the storage is always one this worker knows it holds."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def study_progress(study) -> dict[str, int]:
@@ -779,7 +823,7 @@ def tune_fixed(
         "budget_steps": int(budget_steps),
         "episodes_per_trial": int(episodes_per_trial),
         "batch": int(batch),
-        "storage": storage,
+        "storage": shown_url(storage),
         "study_name": study_name,
         "n_workers": int(n_workers),
         "seconds": time.time() - t0,

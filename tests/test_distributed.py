@@ -96,6 +96,7 @@ def test_search_is_reproducible_with_one_worker_and_never_plays_evaluation_seeds
 def test_postgresql_url_without_its_driver_names_the_extra():
     with pytest.raises(ImportError, match=r"\[distributed\]"):
         open_storage("postgresql+psycopg2://postgres@127.0.0.1:1/none")
+    assert baselines.shown_url("postgresql://lab:secret@db:5432/x") == "postgresql://lab:***@db:5432/x"
 
 
 # ------------------------------------------------------------------ two workers, one study
@@ -174,7 +175,9 @@ def test_a_killed_worker_s_trials_are_failed_by_heartbeat_and_retried(pg_server,
     assert proc.returncode == 0, err
     trials = _assert_finished(pg_server.url, name, budget)
     failed = [t for t in trials if t.state == TrialState.FAIL]
-    assert failed and all(t.user_attrs["worker"] == victim for t in failed)
+    # the victim's: taken up (worker recorded), or asked for just before the kill and never taken up
+    assert any(t.user_attrs.get("worker") == victim for t in failed)
+    assert all(t.user_attrs.get("worker", victim) == victim for t in failed)
     by_number = {t.number: t for t in trials}
     for t in failed:  # each killed trial was played again, with its parameters and its episodes
         retries = [r for r in trials if t.number in r.system_attrs.get("retry_history", [])]
@@ -182,6 +185,24 @@ def test_a_killed_worker_s_trials_are_failed_by_heartbeat_and_retried(pg_server,
         assert all(r.user_attrs["episodes_of"] == by_number[t.number].user_attrs["episodes_of"] for r in retries)
     assert json.loads((tmp_path / "bf.json").read_text())["env_steps"] >= budget
     assert time.monotonic() - t_kill < RUN_TIMEOUT
+
+
+def test_a_rerun_cleans_up_after_a_search_killed_whole(pg_server, tmp_path):
+    name, budget = "killed_whole", 240
+    cmd = _tune_cmd(pg_server.url, name, tmp_path / "bf.json", budget, workers=1)
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_for(lambda: [t for t in _trials(pg_server.url, name, TrialState.RUNNING) if "worker" in t.user_attrs],
+              what="a RUNNING trial")
+    proc.kill()  # the only worker: its trials stay RUNNING, with no heartbeat any more
+    proc.wait(timeout=30)
+    orphans = {t.number for t in _trials(pg_server.url, name, TrialState.RUNNING)}
+    assert orphans
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
+    assert again.returncode == 0, again.stderr
+    trials = _assert_finished(pg_server.url, name, budget)
+    for n in orphans:
+        assert trials[n].state == TrialState.FAIL
+        assert any(r.state == TrialState.COMPLETE and n in r.system_attrs.get("retry_history", []) for r in trials)
 
 
 def test_search_survives_a_server_restart_and_a_rerun_loses_nothing(pg_server, tmp_path):
@@ -238,12 +259,18 @@ def test_two_machines_share_the_training_seeds_of_one_sweep(pg_server, tmp_path)
                                    "eval_freq": 0, "n_eval_episodes": 1, "checkpoint_freq": 0, "progress_bar": False}))
     cmd = [sys.executable, "-m", "agents.cli", "sweep", "--config", str(cfg), "--seeds", "0-3", "--storage", pg_server.url,
            "--study-name", "seeds", "--runs-dir", str(tmp_path / "runs")]
+    study = optuna.create_study(study_name="seeds", storage=pg_server.url, direction="maximize")
+    for _ in range(2):  # what two machines that start at the same moment can do
+        study.add_trial(optuna.trial.create_trial(state=TrialState.WAITING, system_attrs={"fixed_params": {"seed": 1}}))
     procs = [subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate(timeout=RUN_TIMEOUT) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [e[-2000:] for _, e in outs]
     trials = _study(pg_server.url, "seeds").trials
-    assert sorted(t.params["seed"] for t in trials) == [0, 1, 2, 3]  # each seed once
-    assert all(t.state == TrialState.COMPLETE and np.isfinite(t.value) for t in trials)
+    done = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert sorted(t.params["seed"] for t in done) == [0, 1, 2, 3] and all(np.isfinite(t.value) for t in done)  # each seed once
+    # a seed both machines enqueued at once is trained once; its other trial is dropped, not retried
+    dropped = [t for t in trials if t not in done]
+    assert dropped and all(t.state == TrialState.FAIL and t.user_attrs["fail_reason"].startswith("duplicate") for t in dropped)
     trained = [json.loads(out[out.index("{"):])["trained"] for out, _ in outs]
     assert sorted(trained[0] + trained[1]) == [0, 1, 2, 3]
     for s in range(4):
@@ -257,10 +284,11 @@ def test_rl_zoo3_optimizes_hyperparameters_on_the_server(pg_server, tmp_path):
            "--sampler", "random", "--pruner", "none", "-n", "64", "--n-evaluations", "1", "--eval-episodes", "1",
            "--env-kwargs", "episode_seconds:1.0", "ticks_per_step:2", "-params", "n_envs:1", "--no-optim-plots",
            "--log-folder", str(tmp_path / "logs")]  # 2 ticks per env step: a trial in seconds
-    # one OpenMP thread for torch: rl-zoo3 does not set it, and on a loaded 2-core machine torch's
-    # spinning worker threads made each forward pass of the tiny MLP take milliseconds
+    # with seed 2 rl-zoo3's random sampler draws PPO's smallest settings (32 steps, 1 epoch): seconds, not a
+    # minute; and one OpenMP thread for torch: rl-zoo3 does not set it, and on a loaded 2-core machine
+    # torch's spinning worker threads made each forward pass of the tiny MLP take milliseconds
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    run = subprocess.run([*cmd, "--seed", "0"], cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT,
+    run = subprocess.run([*cmd, "--seed", "2"], cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT,
                          env=env)
     assert run.returncode == 0, run.stderr[-3000:]
     trials = _study(pg_server.url, "zoo").trials  # what another machine reading the study sees
