@@ -122,11 +122,11 @@ class AdmittanceParams:
         object.__setattr__(self, "K", _as_param("K", self.K, allow_zero=True))
 
     @classmethod
-    def table1(cls) -> "AdmittanceParams":
+    def table1(cls) -> AdmittanceParams:
         """The paper's Table 1: M = 0.0625 kg m^2 (= B^2/4K), B = 0.5 Nm s/rad, K = 1 Nm/rad."""
         return cls(M=TABLE1_M, B=TABLE1_B, K=TABLE1_K)
 
-    def replace(self, **changes: ArrayLike) -> "AdmittanceParams":
+    def replace(self, **changes: ArrayLike) -> AdmittanceParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
@@ -164,12 +164,12 @@ class LimiterParams:
             )
 
     @classmethod
-    def table1(cls) -> "LimiterParams":
+    def table1(cls) -> LimiterParams:
         """The paper's Table 1: V 1.5 rad/s, A 5 rad/s^2, J 300 rad/s^3, P 0.015 s,
         H 3000 1/s, Js 500 rad/s^3, Jy 30 rad/s^3."""
         return cls(V=TABLE1_V, A=TABLE1_A, J=TABLE1_J, P=TABLE1_P, H=TABLE1_H, Js=TABLE1_JS, Jy=TABLE1_JY)
 
-    def replace(self, **changes: ArrayLike) -> "LimiterParams":
+    def replace(self, **changes: ArrayLike) -> LimiterParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
@@ -203,7 +203,7 @@ def check_condition_28(limiter: LimiterParams, dt: float, *, check_h: bool = Tru
         ValueError: naming condition (28) and the offending numbers.
     """
     p_min = limiter.A / limiter.J - dt
-    bad_p = limiter.P < p_min
+    bad_p = p_min > limiter.P
     if np.any(bad_p):
         raise ValueError(
             "condition (28) violated: P >= A/J - T requires "
@@ -212,7 +212,7 @@ def check_condition_28(limiter: LimiterParams, dt: float, *, check_h: bool = Tru
         )
     if check_h:
         h_min = 1.0 / limiter.P
-        if np.any(limiter.H < h_min):
+        if np.any(h_min > limiter.H):
             raise ValueError(
                 "condition (28) violated: H >= 1/P requires "
                 f"H={_fmt(limiter.H)} 1/s >= 1/P = {_fmt(h_min)} 1/s (P={_fmt(limiter.P)} s)"
@@ -650,7 +650,7 @@ class JerkLimitedAdmittance:
         """The compiled kernel, with scalars and matching arrays passed without copies."""
         shape, size = self.shape, self.state[0].size
         args = []
-        for x, buf in zip((f, pd, fd), self._scalar_buffers):
+        for x, buf in zip((f, pd, fd), self._scalar_buffers, strict=True):
             if isinstance(x, (float, int)):
                 buf[0] = x
                 args.append(buf)

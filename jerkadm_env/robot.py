@@ -146,7 +146,7 @@ CONTACT_SENSOR = "tool_pole_contact"
 POLE_TEST_POSE = np.array([-2.67, -1.2, 1.2, -1.5708, -1.5708, 0.0])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _compiled_scene(path: str) -> mujoco.MjModel:
     """The scene's model as compiled from its MJCF, once per process; plants take copies
     (they edit gains, friction and contact parameters in their own)."""
@@ -723,7 +723,7 @@ def measure_pole_stiffness(
     slope = (out_f[-1] - out_f[0]) / (out_x[-1] - out_x[0])
     return {
         "stiffness": float(slope),
-        "secant": [f / x for f, x in zip(out_f, out_x)],
+        "secant": [f / x for f, x in zip(out_f, out_x, strict=True)],
         "forces": out_f,
         "depths": out_x,
         "stopped": plant.isProtectiveStopped(),

@@ -127,9 +127,9 @@ def main() -> None:
     res["vector_env"] = []
     for n in args.sizes:
         steps = max(args.steps * 16 // n, 8)
-        raw = best(lambda: raw_ticks_per_s(model, n, n_sub, steps * TICKS_PER_STEP))
-        one = best(lambda: vec_ticks_per_s(n, 1, steps))
-        two = best(lambda: vec_ticks_per_s(n, 2, steps))
+        raw = best(lambda n=n, steps=steps: raw_ticks_per_s(model, n, n_sub, steps * TICKS_PER_STEP))
+        one = best(lambda n=n, steps=steps: vec_ticks_per_s(n, 1, steps))
+        two = best(lambda n=n, steps=steps: vec_ticks_per_s(n, 2, steps))
         res["vector_env"].append({"num_envs": n, "raw_ticks_per_s": round(raw), "one_thread_ticks_per_s": round(one),
                                   "two_threads_ticks_per_s": round(two), "one_thread_ratio": round(one / raw, 3),
                                   "two_threads_ratio": round(two / raw, 3)})

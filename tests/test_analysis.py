@@ -168,7 +168,7 @@ def test_harmonic_balance_predicts_the_closed_loop_limit_cycle():
     # The cycle is a velocity-limited one (q ~ 0.35 rad, |v| reaching V), the
     # force nearly sinusoidal, so the describing function is accurate here;
     # 10 % and 5 % leave room for the method's approximation elsewhere.
-    assert lc.U == pytest.approx(amp_sim, rel=0.10)
+    assert pytest.approx(amp_sim, rel=0.10) == lc.U
     assert lc.frequency_hz == pytest.approx(freq_sim, rel=0.05)
 
 

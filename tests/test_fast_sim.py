@@ -72,7 +72,7 @@ def test_gravity_model_from_the_description_equals_mujoco_inverse_dynamics():
 def test_gravity_model_payload():
     q = np.array([0.3, -1.2, 1.0, -1.5, 0.4, 0.0])
     # a payload at link 6's centre of mass weighs like a heavier link 6
-    m6, c6 = UR3E_LINK_MASSES[5], UR3E_LINK_COMS[5]
+    c6 = UR3E_LINK_COMS[5]
     heavier = UR3E_LINK_MASSES.copy()
     heavier[5] += 0.5
     np.testing.assert_allclose(GravityModel(0.5, c6)(q), GravityModel(link_masses=heavier)(q), atol=1e-12)
@@ -107,7 +107,7 @@ def test_a_reused_plant_plays_an_episode_exactly_as_a_new_one():
         episode(used, s)
     again = episode(used, 11)
     assert len(fresh) == len(again)
-    for a, b in zip(fresh, again):
+    for a, b in zip(fresh, again, strict=True):
         np.testing.assert_array_equal(a, b)
 
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_controller import admittance, force_sequences, limiter_28
 
 from jerkadm_env.controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
-from test_controller import admittance, force_sequences, limiter_28
 
 T = 0.002
 TOL = 1e-12

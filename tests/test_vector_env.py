@@ -17,7 +17,7 @@ def _play_both(kwargs, seeds, steps, actions):
     vec = JerkAdmittanceTuningVecEnv(n, **kwargs)
     singles = [JerkAdmittanceTuningEnv(**kwargs) for _ in range(n)]
     obs, _ = vec.reset(seed=list(seeds))
-    ref_obs = np.stack([e.reset(seed=s)[0] for e, s in zip(singles, seeds)])
+    ref_obs = np.stack([e.reset(seed=s)[0] for e, s in zip(singles, seeds, strict=True)])
     np.testing.assert_array_equal(obs, ref_obs)
     done = np.zeros(n, dtype=bool)
     seen = {"stop": 0, "autoreset": 0}

@@ -12,9 +12,8 @@ rad/s^3, s.
 
 from __future__ import annotations
 
-import numpy as np
-
 import numba
+import numpy as np
 
 from ..metrics import VIBRATION_CUTOFF_HZ, detrend_linear
 from .codec import J_MAX

@@ -159,12 +159,12 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         results: dict[int, tuple] = {}
         for members in groups.values():
             envs = [self.envs[i] for i in members]
-            stack = lambda get: np.stack([get(measured[i]) for i in members])  # noqa: E731
-            window = [stack(lambda m, k=k: m["window"][k]) for k in range(len(measured[members[0]]["window"]))]
+            parts = [measured[i] for i in members]
+            window = [np.stack([m["window"][k] for m in parts]) for k in range(len(parts[0]["window"]))]
             T = envs[0].control_period
             feats = window_features(*window, V=[e._V for e in envs], A=[e._A for e in envs], dt=T)
-            vib_tau, vib_acc = vibration_band_rms(stack(lambda m: m["tau_hist"]), stack(lambda m: m["acc_hist"]), T,
-                                                  envs[0].vibration_cutoff_hz)
+            vib_tau, vib_acc = vibration_band_rms(np.stack([m["tau_hist"] for m in parts]),
+                                                  np.stack([m["acc_hist"] for m in parts]), T, envs[0].vibration_cutoff_hz)
             for b, i in enumerate(members):
                 results[i] = self.envs[i]._finish_from(logs[i], feats[b], vib_tau[b], vib_acc[b])
         for i, m in measured.items():
@@ -210,7 +210,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             values = [values] * self.num_envs
         if len(values) != self.num_envs:
             raise ValueError(f"values must have length {self.num_envs}, got {len(values)}")
-        for env, value in zip(self.envs, values):
+        for env, value in zip(self.envs, values, strict=True):
             setattr(env, name, value)
 
     def render(self):
