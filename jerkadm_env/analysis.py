@@ -36,6 +36,8 @@ P = exp(-j omega tau) and a phase lag is a negative argument.
 
 from __future__ import annotations
 
+from typing import Any
+
 import dataclasses
 from collections.abc import Callable
 
@@ -439,7 +441,7 @@ def limit_cycles(
     if w_grid.ndim != 1 or u_grid.ndim != 1 or w_grid.size < 2 or u_grid.size < 2:
         raise ValueError("omega_grid and U_grid must be 1-D with at least two points")
     w_grid = w_grid[w_grid < np.pi / dt]
-    kw = dict(admittance=admittance, limiter=limiter, dt=dt, variant=variant,
+    kw: dict[str, Any] = dict(admittance=admittance, limiter=limiter, dt=dt, variant=variant,
               settle_time=settle_time, periods=periods)
 
     # 1. Grid: h = -Ke P Psi on (U, omega); (33) is h = 1, i.e. r = (log|h|, arg h) = 0.

@@ -42,6 +42,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from collections.abc import Mapping
 from typing import Literal
 
 import numpy as np
@@ -63,8 +64,8 @@ __all__ = [
 ]
 
 #: The controller variants: the paper's cP, cN, and plain admittance.
-VARIANTS = ("proposed", "simple", "linear")
 Variant = Literal["proposed", "simple", "linear"]
+VARIANTS: tuple[Variant, ...] = ("proposed", "simple", "linear")
 
 ArrayLike = float | np.ndarray
 
@@ -95,7 +96,7 @@ def _as_param(name: str, value: ArrayLike, *, allow_zero: bool = False) -> np.nd
     return arr
 
 
-def _fmt(x: np.ndarray) -> str:
+def _fmt(x: ArrayLike) -> str:
     return np.array2string(np.asarray(x), precision=6, separator=", ")
 
 
@@ -451,6 +452,11 @@ class JerkLimitedAdmittance:
         >>> q = ctrl.step(f=2.0, pd=0.0)   # Nm in, rad out
     """
 
+    #: the kernel's state, (N_STATE, ..., n_dof)
+    state: np.ndarray
+    #: the kernel's coefficients, (N_COEFFS, ..., n_dof) (set by the first reset)
+    coeffs: np.ndarray = np.empty((0,))
+
     def __init__(
         self,
         admittance: AdmittanceParams,
@@ -539,7 +545,7 @@ class JerkLimitedAdmittance:
         state[S_PD] = pd0
         state[S_LO], state[S_HI] = -np.inf, np.inf
         self.state = state
-        if getattr(self, "coeffs", None) is None or self.coeffs.shape[1:] != shape:
+        if self.coeffs.shape[1:] != shape:  # the first reset, or a new batch shape
             self.coeffs = np.concatenate(
                 [admittance_coefficients(adm, self.dt, shape), limiter_coefficients(self.limiter, self.dt, shape)]
             )
@@ -749,16 +755,16 @@ def _bound_codes(jstar: np.ndarray, jerk: np.ndarray, bounds: tuple[np.ndarray, 
     return code
 
 
-def _check_broadcast(what: str, values: dict[str, np.ndarray], shape: tuple[int, ...]) -> None:
+def _check_broadcast(what: str, values: Mapping[str, ArrayLike], shape: tuple[int, ...]) -> None:
     """Raise ValueError unless every parameter broadcasts to the state ``shape``."""
     for name, value in values.items():
         try:
-            ok = np.broadcast_shapes(value.shape, shape) == shape
+            ok = np.broadcast_shapes(np.shape(value), shape) == shape
         except ValueError:
             ok = False
         if not ok:
             raise ValueError(
-                f"{what} parameter {name} of shape {value.shape} does not broadcast "
+                f"{what} parameter {name} of shape {np.shape(value)} does not broadcast "
                 f"to the state shape {shape}"
             )
 

@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from .controller import VARIANTS, AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from .controller import Variant, VARIANTS, AdmittanceParams, JerkLimitedAdmittance, LimiterParams
 
 DEMO_DT = 0.002  # s, control period (UR e-series RTDE)
 DEMO_PUSH = 20.0  # Nm, constant push
@@ -32,7 +32,7 @@ class DemoResult:
     bound_fraction: dict[str, float]
 
 
-def run_push(variant: str, push: float = DEMO_PUSH, duration: float = DEMO_DURATION) -> DemoResult:
+def run_push(variant: Variant, push: float = DEMO_PUSH, duration: float = DEMO_DURATION) -> DemoResult:
     """Apply ``push`` Nm for ``duration`` s from rest at 0 rad with Table 1 parameters."""
     ctrl = JerkLimitedAdmittance(AdmittanceParams.table1(), LimiterParams.table1(), DEMO_DT, variant=variant)
     n = int(round(duration / DEMO_DT))

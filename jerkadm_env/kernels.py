@@ -51,12 +51,11 @@ from .controller import (
 
 __all__ = ["controller_step", "controller_step_batch"]
 
-_JIT = dict(nogil=True, cache=True)
 _LINEAR = 2
 _PROPOSED = 0
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def _jstar(state, c, i, f, pd, fd):
     """j*_k of (24a)-(24b) for element i, rad/s^3 (the reference's order of operations)."""
     q1 = state[S_Q, i]
@@ -74,7 +73,7 @@ def _jstar(state, c, i, f, pd, fd):
     return js, dpd, neg_a1_t
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def controller_step(state, coeffs, variant, f, pd, fd):
     """Eq. (24) on flat arrays: the compiled twin of ``step_reference``.
 
@@ -147,7 +146,7 @@ def controller_step(state, coeffs, variant, f, pd, fd):
     return n_empty
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def _narrow(lo, hi, lo_n, hi_n):
     """One step of the priority intersection (controller._intersect_by_priority)."""
     new_lo = max(lo, lo_n)
@@ -264,7 +263,7 @@ STOP_SPEED = 1
 STOP_TORQUE = 2
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def plant_schedule(istate, fstate, icfg, line_due, line_vr, v, step):
     """One internal-controller tick for the current period's command v (rad/s)
     with |dv_r| <= step (A* T, rad/s): URPlant._schedule."""
@@ -292,7 +291,7 @@ def plant_schedule(istate, fstate, icfg, line_due, line_vr, v, step):
     istate[I_SCHED_TICK] = tick
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def plant_advance(m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, qpos, qvel, qref, ctrl,
                   sensordata, limits, ki_t, actuator_force, gravcomp, warnings):
     """Advance the physics by one control period T: URPlant.advance.
@@ -343,7 +342,7 @@ def plant_advance(m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, q
     return ST_OK
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def _check_limits(istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensordata, limits,
                   actuator_force, gravcomp, time_now):
     """The slow path of the limit check: speed limits, overload timers, protective stops."""
@@ -375,7 +374,7 @@ def _check_limits(istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensor
     return ST_OK
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def _protective_stop(istate, fstate, pcfg, qpos, qvel, qref, ctrl, kind, joint, time_now):
     """Stop as a UR does: brake v_r from the actual motion at the stop deceleration, hold."""
     istate[I_STOPPED] = 1
@@ -413,7 +412,7 @@ W_CONTACT_SENSOR = 4  # sensordata index of the tool-pole contact (-1: none)
 N_WCFG = 5
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, cache=True)
 def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step, noise, hand_target, log):
     """``n_ticks`` control ticks of the admittance loop on the MuJoCo plant.
 

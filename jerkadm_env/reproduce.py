@@ -24,6 +24,7 @@ import numpy as np
 
 from .metrics import VIBRATION_CUTOFF_HZ, band_rms, contact_losses
 from .robot import CONTROL_PERIOD, URPlant
+from .controller import Variant
 from .scenarios import HOME_POSE, Trace, run_experiment
 
 __all__ = ["reproduce", "measure_fig6", "experiment_metrics", "MUCH_LESS_RATIO"]
@@ -286,7 +287,7 @@ def _plot_experiment(traces: dict[str, Trace], path: str, title: str) -> None:
     plt.close(fig)
 
 
-def reproduce(out_dir: str, seed: int = 0, variants: tuple[str, ...] = ("simple", "proposed", "linear"), verbose: bool = True) -> dict:
+def reproduce(out_dir: str, seed: int = 0, variants: tuple[Variant, ...] = ("simple", "proposed", "linear"), verbose: bool = True) -> dict:
     """Run everything, write the figures and claims.json into ``out_dir``; return the claims document."""
     import matplotlib
 

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from . import kernels
-from .controller import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams
+from .controller import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
 from .gravity import GravityModel
 from .loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
 from .robot import URPlant
@@ -160,7 +160,7 @@ class Experiment:
             tick by tick, with the numpy controller. Both give the same trace.
     """
 
-    def __init__(self, cfg: ExperimentConfig, variant: str, seed: int = 0, limiter: LimiterParams | None = None,
+    def __init__(self, cfg: ExperimentConfig, variant: Variant, seed: int = 0, limiter: LimiterParams | None = None,
                  *, compiled: bool = True, plant: URPlant | None = None):
         self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
         scene = EXPERIMENT_SCENES[cfg.name]
@@ -285,6 +285,8 @@ class Experiment:
         logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (self.contact[k: k + m], self.hand_force[k: k + m])
         counters = np.zeros(1, dtype=np.int64)
         gm = est.gravity
+        if not isinstance(gm, GravityModel):
+            raise TypeError("the compiled tick needs a GravityModel as the estimator's gravity model")
         ran, code = kernels.run_window(
             m,
             plant.kernel_arrays(),
@@ -340,7 +342,7 @@ class Experiment:
 KERNEL_LOG_FIELDS = ("pd", "q_cmd", "v_cmd", "a_cmd", "j_cmd", "j_star", "f", "q", "qd", "target_qd", "tau_motor")
 
 
-def run_experiment(name: str, variant: str, seed: int = 0, **overrides: Any) -> Trace:
+def run_experiment(name: str, variant: Variant, seed: int = 0, **overrides: Any) -> Trace:
     """Run experiment ``name`` ("exp1", "exp2", "exp3") with ``variant``
     ("proposed", "simple", "linear"); see the module doc and :class:`Trace`."""
     exp = Experiment(experiment_config(name, **overrides), variant, seed)

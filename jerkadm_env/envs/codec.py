@@ -20,6 +20,7 @@ H >= 1/P. V and A are the codec's (Table 1: 1.5 rad/s, 5 rad/s^2).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -88,7 +89,7 @@ class ActionCodec:
         h_lo = 1.0 / P
         H = h_lo * (H_MAX / h_lo) ** u[:, 4]
         Jy = np.minimum(Jy, J)  # exact at u = 1 despite rounding
-        vals = dict(V=self.V, A=self.A, J=J, P=P, H=H, Js=Js, Jy=Jy)
+        vals: dict[str, Any] = dict(V=self.V, A=self.A, J=J, P=P, H=H, Js=Js, Jy=Jy)
         if self.groups == 1:
             vals = {k: (float(v[0]) if isinstance(v, np.ndarray) else v) for k, v in vals.items()}
         return LimiterParams(**vals)

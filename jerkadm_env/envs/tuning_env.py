@@ -255,6 +255,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
         self._set_limiter()
 
+    @property
+    def experiment(self) -> Experiment:
+        """The episode's :class:`~jerkadm_env.scenarios.Experiment` (task, plant and loop)."""
+        if self._exp is None:  # only while __init__ runs
+            raise RuntimeError("the env has no experiment yet")
+        return self._exp
+
     # ------------------------------------------------------------ mapping
     def action_to_params(self, action: np.ndarray) -> LimiterParams:
         """Map an action (clipped to [-1, 1]) to limiter parameters (:class:`ActionCodec`).

@@ -77,7 +77,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
         self._chunks = [list(range(self.num_envs))[t:: self.num_threads] for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
-        self._obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
+        self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -92,6 +92,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 raise ValueError(f"reset_mask must have shape ({self.num_envs},), got {mask.shape}")
         else:
             mask = np.ones(self.num_envs, dtype=bool)
+        seeds: list[int | None]
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):
@@ -114,7 +115,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         if not np.all(np.isfinite(actions)):
             bad = np.flatnonzero(~np.all(np.isfinite(actions.reshape(self.num_envs, -1)), axis=1))
             raise ValueError(f"actions must be finite; rows {bad.tolist()} hold NaN or inf (nothing was applied)")
-        obs = np.zeros((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
+        obs = np.zeros_like(self._obs)
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
@@ -138,7 +139,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         chosen = set(indices)
 
         def run(chunk: list[int]) -> dict[int, Any]:
-            return {i: self.envs[i]._exp.run(self.envs[i].ticks_per_step) for i in chunk if i in chosen}
+            return {i: self.envs[i].experiment.run(self.envs[i].ticks_per_step) for i in chunk if i in chosen}
 
         if self._pool is None:
             return run(indices)
@@ -152,14 +153,14 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         robots whose windows have the same shape (one numpy call serves the group)."""
         measured = {i: self.envs[i]._measure_inputs(logs[i]) for i in indices}
         groups: dict[tuple, list[int]] = {}
-        for i, m in measured.items():
-            if m is not None:
-                key = (m["window"][0].shape, m["tau_hist"].shape)
-                groups.setdefault(key, []).append(i)
+        ready = {i: m for i, m in measured.items() if m is not None}
+        for i, m in ready.items():
+            key = (m["window"][0].shape, m["tau_hist"].shape)
+            groups.setdefault(key, []).append(i)
         results: dict[int, tuple] = {}
         for members in groups.values():
             envs = [self.envs[i] for i in members]
-            parts = [measured[i] for i in members]
+            parts = [ready[i] for i in members]
             window = [np.stack([m["window"][k] for m in parts]) for k in range(len(parts[0]["window"]))]
             T = envs[0].control_period
             feats = window_features(*window, V=[e._V for e in envs], A=[e._A for e in envs], dt=T)
@@ -167,8 +168,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                                                   np.stack([m["acc_hist"] for m in parts]), T, envs[0].vibration_cutoff_hz)
             for b, i in enumerate(members):
                 results[i] = self.envs[i]._finish_from(logs[i], feats[b], vib_tau[b], vib_acc[b])
-        for i, m in measured.items():
-            if m is None:
+        for i, inputs in measured.items():
+            if inputs is None:
                 results[i] = self.envs[i]._finish_from(logs[i], None, None, None)
         return results
 
