@@ -300,7 +300,7 @@ def reproduce(out_dir: str, seed: int = 0, variants: tuple[Variant, ...] = ("sim
     results: dict[str, dict[str, dict]] = {}
     figure_names = {"exp1": ("fig8_exp1.png", "Exp I"), "exp2": ("fig9_exp2.png", "Exp II"), "exp3": ("fig10_exp3.png", "Exp III")}
     for name, (fname, title) in figure_names.items():
-        traces = {}
+        traces: dict[str, Trace] = {}
         for variant in variants:
             log(f"{title} with {VARIANT_STYLE[variant][0]} ...")
             traces[variant] = run_experiment(name, variant, seed=seed)
