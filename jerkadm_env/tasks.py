@@ -191,10 +191,15 @@ def _min_jerk(s: np.ndarray | float) -> np.ndarray | float:
     return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
-def rotate_z(p: np.ndarray, angle: np.ndarray | float) -> np.ndarray:
-    """Points p (m, (3,)) turned about the base z axis by ``angle`` (rad); (..., 3)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * p[0] - s * p[1], s * p[0] + c * p[1], np.broadcast_to(p[2], np.shape(c))], axis=-1)
+def rotate_z(p: np.ndarray, angles) -> np.ndarray:
+    """Point p (m, (3,)) turned about the base z axis by each of ``angles`` (rad); (n, 3).
+    Scalar math per angle, as the hand's path has always been computed (numpy's vectorised
+    cos/sin may differ in the last bit, and contact amplifies such differences)."""
+    out = np.empty((len(angles), 3))
+    for i, angle in enumerate(angles):
+        c, s = math.cos(angle), math.sin(angle)
+        out[i] = (c * p[0] - s * p[1], s * p[0] + c * p[1], p[2])
+    return out
 
 
 class Task:
@@ -266,13 +271,13 @@ class Task:
         cfg = self.cfg
         t = np.arange(k0, k0 + n) * self.dt
         if cfg.name == "exp1" and n and self.phase_names[k0] == "A":
-            s = _min_jerk((t - cfg.t_push) / cfg.push_time)
-            return rotate_z(self._origin, cfg.push_angle * s)
+            return rotate_z(self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t])
         if cfg.name == "exp3":
             omega = 2.0 * math.pi / cfg.circle_period
-            angle = np.where(t < cfg.circle_ramp, omega * t * t / (2.0 * cfg.circle_ramp),
-                             omega * (t - cfg.circle_ramp / 2.0))
             center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
-            ring = np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=-1)
-            return center + cfg.circle_radius * ring
+            out = np.empty((n, 3))
+            for i, tk in enumerate(t.tolist()):
+                angle = omega * tk * tk / (2.0 * cfg.circle_ramp) if tk < cfg.circle_ramp else omega * (tk - cfg.circle_ramp / 2.0)
+                out[i] = center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0])
+            return out
         return np.zeros((0, 3))
