@@ -24,7 +24,8 @@ from ..tasks import RANDOMIZATION, draw_config
 from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
+__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT",
+           "window_inputs", "observation_vector", "next_u", "limiter_from_u"]
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
@@ -56,6 +57,46 @@ DEFAULT_STOP_PENALTY = 5.0
 #: the hand's and the desired position's motion (below 1 Hz) does not.
 DEFAULT_VIBRATION_WINDOW = 0.5  # s
 DEFAULT_VIBRATION_CUTOFF_HZ = 2.0  # Hz
+
+
+def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays of a window's log (a LoopLog) that :func:`.measure.window_features` takes, controlled joints
+    only: (f_hat_c Nm, v rad/s, a rad/s^2, j rad/s^3, v_s rad/s, bound, f Nm), each (n, c)."""
+    j = joints
+    return (log.tau_motor[:, j], log.v_cmd, log.a_cmd, log.j_cmd, log.qd[:, j], log.bound, log.f)
+
+
+def observation_vector(feats: np.ndarray | None, joints: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The observation: features of the controlled joints (c, N_FEATURES; None before the first window) in the
+    6-joint layout, the joint mask, the parameters in force (2u - 1); clipped to +-OBS_CLIP, float32."""
+    full = np.zeros((N_JOINTS, N_FEATURES))
+    mask = np.zeros(N_JOINTS)
+    mask[joints] = 1.0
+    if feats is not None:
+        full[joints] = feats
+    obs = np.concatenate([full.ravel(), mask, 2.0 * u - 1.0])
+    return np.clip(np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP), -OBS_CLIP, OBS_CLIP).astype(
+        np.float32
+    )
+
+
+def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float | None) -> np.ndarray:
+    """The parameters in [0, 1] units after ``action`` (checked and clipped by ``codec``), at most
+    ``max_param_rate`` (action units per step) from ``u_prev``."""
+    u = (codec.check(action) + 1.0) / 2.0
+    if max_param_rate is not None:
+        r = max_param_rate / 2.0  # in u units; the rate is given in action units
+        u = np.clip(u, u_prev - r, u_prev + r)
+    return u
+
+
+def limiter_from_u(codec: ActionCodec, u: np.ndarray, joints, per_joint: bool) -> LimiterParams:
+    """The limiter of ``u`` (parameters in [0, 1] units); per-joint parameters cut to the controlled ``joints``."""
+    lim = codec.to_params(2.0 * u - 1.0)
+    if per_joint:
+        j = list(joints)
+        lim = LimiterParams(**{k: np.asarray(v)[j] if np.ndim(v) else v for k, v in lim.as_dict().items()})
+    return lim
 
 
 class JerkAdmittanceTuningEnv(gym.Env):
@@ -179,6 +220,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         deadtime: shorthand for ``overrides["deadtime"]`` (s), disabling the
             deadtime randomisation.
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
+        compiled: run the control windows compiled (default) or, False, through the
+            reference tick over the plant protocol (the path a robot deployment takes).
         render_mode: None, "rgb_array" or "human".
         width, height: rgb_array size in pixels.
     """
@@ -203,6 +246,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,
         record_trace: bool = False,
+        compiled: bool = True,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -235,6 +279,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = int(width), int(height)
         self.record_trace = bool(record_trace)
+        self.compiled = bool(compiled)  # False: the reference tick (Experiment(compiled=False)), as on a robot
         self._logs: list = []
 
         groups = N_JOINTS if self.per_joint else 1
@@ -293,7 +338,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._V, self._A = float(cfg.V), float(cfg.A)
 
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
-        self._exp = Experiment(cfg, self.variant, seed=seed)
+        self._exp = Experiment(cfg, self.variant, seed=seed, compiled=self.compiled)
         # rates, derived once per episode from the plant: T, the env step and the episode length
         self.control_period = T = self._exp.plant.control_period
         self.dt = self.ticks_per_step * T
@@ -330,10 +375,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, info
 
     def _set_limiter(self) -> None:
-        lim = self.action_to_params(2.0 * self._u - 1.0)
-        if self.per_joint:
-            j = list(self._exp.cfg.joints)
-            lim = LimiterParams(**{k: np.asarray(v)[j] if np.ndim(v) else v for k, v in lim.as_dict().items()})
+        lim = limiter_from_u(self.codec, self._u, self._exp.cfg.joints, self.per_joint)
         self._exp.controller.set_limiter(lim)
         self.limiter = lim
 
@@ -347,12 +389,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _begin_step(self, action) -> None:
         """Apply the action; note what the window's metrics need from before it."""
-        a = self._check_action(action)
-        u = (a + 1.0) / 2.0
-        if self.max_param_rate is not None:
-            r = self.max_param_rate / 2.0  # in u units; the rate is given in action units
-            u = np.clip(u, self._u - r, self._u + r)
-        self._u = u
+        self._u = next_u(self.codec, action, self._u, self.max_param_rate)
         if self.variant != "linear":
             self._set_limiter()
         exp = self._exp
@@ -385,7 +422,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._tau_hist = np.concatenate([self._tau_hist, tau])[-keep:]
         self._acc_hist = np.concatenate([self._acc_hist, log.a_cmd])[-keep:]
         return {
-            "window": (tau, log.v_cmd, log.a_cmd, log.j_cmd, log.qd[:, j], log.bound, log.f),
+            "window": window_inputs(log, j),
             "tau_hist": self._tau_hist,
             "acc_hist": self._acc_hist,
         }
@@ -426,13 +463,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
         """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the parameters."""
-        full = np.zeros((N_JOINTS, N_FEATURES))
-        if feats is not None:
-            full[self._joints] = feats
-        obs = np.concatenate([full.ravel(), self._mask, 2.0 * self._u - 1.0])
-        return np.clip(np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP), -OBS_CLIP, OBS_CLIP).astype(
-            np.float32
-        )
+        return observation_vector(feats, self._joints, self._u)
 
     def _info(self, terms: dict[str, float], reason: str, metrics: dict | None,
               status: Status = Status.OK) -> dict[str, Any]:
