@@ -8,6 +8,8 @@
     jerkadm reproduce --out DIR   the paper's Fig. 6 and Experiments I-III in simulation
     jerkadm demo                  controller demo (pure numpy, no robot)
     jerkadm video ...             render one episode offscreen to an mp4
+    jerkadm deploy ...            run a tuned controller on a UR e-series arm over RTDE (--sim: on the simulator)
+    jerkadm identify ...          measure deadtime, current noise and gravity-model error of a robot (--sim)
 
 A user mistake (a missing file, an unknown env id or config key, env
 kwargs the env rejects, a storage without its driver) ends as one line on
@@ -78,7 +80,7 @@ def _cmd_video(args: argparse.Namespace) -> int:
 #: Subcommands whose own argument parser takes the rest of the command line.
 PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep"}
 #: Every subcommand (the prefix of its error lines).
-COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep")
+COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep", "deploy", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -128,6 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, default=None, help="cut the episode to this many simulated seconds")
     p.add_argument("--env-kwargs", default=None, help="JSON dict of env keyword arguments")
     p.set_defaults(func=_cmd_video)
+    from . import deploy, identify
+
+    deploy.add_parser(sub)
+    identify.add_parser(sub)
     return parser
 
 
