@@ -232,8 +232,7 @@ class _Receive:
         return self._read("getTargetQd", self.robot.plant.getTargetQd())
 
     def isProtectiveStopped(self) -> bool:
-        self.robot._record("isProtectiveStopped")
-        return self.robot.plant.isProtectiveStopped()
+        return bool(self.robot._record("isProtectiveStopped", self.robot.plant.isProtectiveStopped()))
 
     def isConnected(self) -> bool:
         return self.robot.connected
