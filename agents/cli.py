@@ -35,7 +35,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from jerkadm_env.reproduce import reproduce
 
-    reproduce(args.out, seed=args.seed)
+    plant = None
+    if args.plant_config:
+        from .identify import read_plant_config
+
+        plant = read_plant_config(args.plant_config)
+    reproduce(args.out, seed=args.seed, plant=plant)
     return 0
 
 
@@ -118,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce Fig. 6 and Experiments I-III; writes PNGs and claims.json")
     p.add_argument("--out", default="out/reproduce", help="output directory (default: out/reproduce)")
     p.add_argument("--seed", type=int, default=0, help="seed of the current noise (default 0)")
+    p.add_argument("--plant-config", default=None, help="a plant config from jerkadm identify: your robot's deadtime and current noise")
     p.set_defaults(func=_cmd_reproduce)
     p = sub.add_parser("video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it")
     who = p.add_mutually_exclusive_group(required=True)

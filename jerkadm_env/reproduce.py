@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import VIBRATION_CUTOFF_HZ, band_rms, contact_losses
-from .robot import CONTROL_PERIOD, URPlant
+from .robot import CONTROL_PERIOD, DEFAULT_DEADTIME, URPlant
 from .scenarios import HOME_POSE, Trace, run_experiment
 
 __all__ = ["reproduce", "measure_fig6", "experiment_metrics", "MUCH_LESS_RATIO"]
@@ -47,7 +47,7 @@ FIG6_STEP = 0.05  # rad/s, the step of Fig. 6(c)
 FIG6_JOINT = 0
 
 
-def measure_fig6(deadtime: float = 0.006) -> dict[str, Any]:
+def measure_fig6(deadtime: float = DEFAULT_DEADTIME) -> dict[str, Any]:
     """Drive joint 0 with speedJ as in Fig. 6 and measure v, v_r and v_s.
 
     Returns the traces (t, v, v_r, v_s per panel) and the figures: the
@@ -286,15 +286,22 @@ def _plot_experiment(traces: dict[str, Trace], path: str, title: str) -> None:
     plt.close(fig)
 
 
-def reproduce(out_dir: str, seed: int = 0, variants: tuple[str, ...] = ("simple", "proposed", "linear"), verbose: bool = True) -> dict:
-    """Run everything, write the figures and claims.json into ``out_dir``; return the claims document."""
+def reproduce(out_dir: str, seed: int = 0, variants: tuple[str, ...] = ("simple", "proposed", "linear"), verbose: bool = True,
+              plant: dict[str, Any] | None = None) -> dict:
+    """Run everything, write the figures and claims.json into ``out_dir``; return the claims document.
+
+    ``plant``: env kwargs of a plant config (``jerkadm identify``): ``deadtime`` (s) and ``overrides``
+    (ExperimentConfig fields such as ``current_noise_std``), applied to Fig. 6 and every experiment.
+    """
+    plant = dict(plant or {})
+    overrides = {**plant.get("overrides", {}), **({"deadtime": plant["deadtime"]} if "deadtime" in plant else {})}
     import matplotlib
 
     matplotlib.use("Agg")
     os.makedirs(out_dir, exist_ok=True)
     log = print if verbose else (lambda *a, **k: None)
     log("Fig. 6: speedJ, deadtime and acceleration limit ...")
-    fig6 = measure_fig6()
+    fig6 = measure_fig6(overrides.get("deadtime", DEFAULT_DEADTIME))
     _plot_fig6(fig6, os.path.join(out_dir, "fig6.png"))
     results: dict[str, dict[str, dict]] = {}
     figure_names = {"exp1": ("fig8_exp1.png", "Exp I"), "exp2": ("fig9_exp2.png", "Exp II"), "exp3": ("fig10_exp3.png", "Exp III")}
@@ -302,7 +309,7 @@ def reproduce(out_dir: str, seed: int = 0, variants: tuple[str, ...] = ("simple"
         traces = {}
         for variant in variants:
             log(f"{title} with {VARIANT_STYLE[variant][0]} ...")
-            traces[variant] = run_experiment(name, variant, seed=seed)
+            traces[variant] = run_experiment(name, variant, seed=seed, **overrides)
         results[name] = {v: experiment_metrics(tr) for v, tr in traces.items()}
         _plot_experiment(traces, os.path.join(out_dir, fname), title)
     claims = evaluate_claims(fig6, results)
@@ -317,6 +324,7 @@ def reproduce(out_dir: str, seed: int = 0, variants: tuple[str, ...] = ("simple"
             "contact_losses": "times contact with the pole was lost after first contact (gaps >= 2 ticks)",
         },
         "seed": seed,
+        "plant": overrides,
         "fig6": {k: v for k, v in fig6.items() if k != "panels"},
         "experiments": results,
         "claims": claims,

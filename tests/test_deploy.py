@@ -261,3 +261,32 @@ def test_identify_sim_recovers_the_configured_deadtime_and_noise(tmp_path):
     env.reset(seed=0)
     assert env._exp.cfg.deadtime == 0.008 and math.isclose(env._exp.cfg.current_noise_std,
                                                            kwargs["overrides"]["current_noise_std"])
+
+
+def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
+    """``jerkadm reproduce --plant-config`` runs Fig. 6 with its deadtime and the experiments with its overrides."""
+    from agents.cli import main
+    from agents.identify import write_plant_config
+    from jerkadm_env import reproduce
+
+    class Seen(Exception):
+        pass
+
+    seen = {}
+
+    def fig6(deadtime):
+        seen["fig6_deadtime"] = deadtime
+        return {}
+
+    def experiment(name, variant, seed=0, **overrides):
+        seen["overrides"] = overrides
+        raise Seen
+
+    monkeypatch.setattr(reproduce, "measure_fig6", fig6)
+    monkeypatch.setattr(reproduce, "_plot_fig6", lambda *a: None)
+    monkeypatch.setattr(reproduce, "run_experiment", experiment)
+    path = write_plant_config(str(tmp_path / "plant.json"),
+                              {"env_kwargs": {"deadtime": 0.008, "overrides": {"current_noise_std": 0.03}}})
+    with pytest.raises(Seen):
+        main(["reproduce", "--plant-config", path, "--out", str(tmp_path / "out")])
+    assert seen == {"fig6_deadtime": 0.008, "overrides": {"current_noise_std": 0.03, "deadtime": 0.008}}
