@@ -12,8 +12,11 @@ computed by the env's own functions (:func:`~jerkadm_env.envs.tuning_env.window_
 run's VecNormalize (inside :class:`agents.evaluate.TrainedPolicy`), and the
 policy's action becomes the limiter through the env's codec
 (:func:`~jerkadm_env.envs.tuning_env.next_u`, :func:`~jerkadm_env.envs.tuning_env.limiter_from_u`).
-The policy runs inline, between two ticks: its inference counts in that
-tick's compute time (see the README's timing figures).
+The policy runs inline, in the slack of a window's last cycle: after that
+tick's speedJ has gone out and before ``waitPeriod`` (:meth:`RTDEPlant.between`),
+so that the new limiter is in force from the next window's first tick, as
+in the env, and its inference never delays a speedJ (see the README's
+timing figures).
 
 Before it moves, a pre-flight at rest (:func:`preflight`); while it runs, a
 safety envelope (:class:`SafetyEnvelope`, checked before every speedJ),
@@ -101,6 +104,7 @@ class DeployConfig:
     preflight_ticks: int = DEFAULT_PREFLIGHT_TICKS
     speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
     controller_backend: str = "compiled"  # "compiled" (numba) or "numpy" (the reference)
+    tuner_timing: str = "slack"  # "slack": as the env, in the window's last cycle; "lagged": one window later
 
     def per_joint(self, value) -> np.ndarray:
         """A scalar or (6,) value as a float array (6,)."""
@@ -134,18 +138,24 @@ class Tuner:
         self.observations: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
         self.limiters: list[dict[str, float]] = []
-        self.inference_s: list[float] = []
+        self.applied_at: list[int] = []  # tick from which each decision's limiter was in force
+        self.inference_s: list[float] = []  # s per decision: the policy's predict (normalisation included)
+        self.observe_s: list[float] = []  # s per decision: the window's features and the observation
 
-    def decide(self, window: LoopLog | None, dt: float):
-        """The limiter for the next window, from the last one (None: the run's start, no features).
-
-        Returns None for the linear variant (the env leaves its limiter alone too).
-        """
+    def observe(self, window: LoopLog | None, dt: float) -> np.ndarray:
+        """The env's observation after ``window`` (None: the run's start, no features yet), float32."""
+        t0 = time.perf_counter()
         feats = None
         if window is not None and window.ticks >= 2:
             arrays = window_inputs(window, self.joints)
             feats = window_features(*(x[None] for x in arrays), V=self.V, A=self.A, dt=dt)[0]
         obs = observation_vector(feats, self.joints, self.u)
+        self.observe_s.append(time.perf_counter() - t0)
+        return obs
+
+    def act(self, obs: np.ndarray):
+        """The policy's limiter for an observation; None for the linear variant (whose limiter the env
+        leaves alone too)."""
         t0 = time.perf_counter()
         action, _ = self.policy.predict(obs, deterministic=True)
         self.inference_s.append(time.perf_counter() - t0)
@@ -155,6 +165,10 @@ class Tuner:
         lim = limiter_from_u(self.codec, self.u, self.joints, self.per_joint)
         self.limiters.append({k: float(np.mean(getattr(lim, k))) for k in ("J", "Jy", "Js", "P", "H")})
         return None if self.variant == "linear" else lim
+
+    def decide(self, window: LoopLog | None, dt: float):
+        """:meth:`act` on :meth:`observe`: the limiter for the next window."""
+        return self.act(self.observe(window, dt))
 
 
 class SafetyEnvelope:
@@ -257,6 +271,10 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
     return report, None
 
 
+class _PolicyFailure(Exception):
+    """The tuner raised in a cycle's slack (the exception is args[0])."""
+
+
 @dataclasses.dataclass
 class DeployResult:
     """What a deployment did: the log, the outcome, the timing."""
@@ -268,6 +286,7 @@ class DeployResult:
     dt: float
     arrays: dict[str, np.ndarray]
     compute_s: np.ndarray
+    busy_s: np.ndarray
     overruns: int
     preflight: dict[str, Any]
     tuner: Tuner
@@ -292,14 +311,20 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     estimator = ForceEstimator(cfg.per_joint(cfg.torque_constants), cfg.per_joint(cfg.deadzone),
                                GravityModel(cfg.payload_mass, cfg.payload_com), gravity_scale=cfg.gravity_scale)
     ticks = int(round(cfg.duration / T))
-    arrays = {name: np.zeros((0, len(joints) if axis == "c" else 6)) for name, axis in LOG_FIELDS.items()}
+    full = {name: np.zeros((0, len(joints) if axis == "c" else 6)) for name, axis in LOG_FIELDS.items()}
     status, reason, done, report = Status.OK, None, 0, {}
 
     def result(refused: bool = False) -> DeployResult:
         plant.stop(status, reason)
-        return DeployResult(status, reason, refused, done, T, arrays, np.asarray(plant.compute_times), plant.overruns,
-                            report, tuner, list(plant.stop_errors))
+        return DeployResult(status, reason, refused, done, T, {name: full[name][:done] for name in full},
+                            np.asarray(plant.compute_times), np.asarray(plant.busy_times), plant.overruns, report,
+                            tuner, list(plant.stop_errors))
 
+    try:  # the first decision needs no reading (there is no window yet): made before anything moves
+        first = tuner.decide(None, T)
+    except Exception as exc:  # noqa: BLE001
+        status, reason = Status.SAFETY_STOP, f"policy error: {type(exc).__name__}: {exc}"
+        return result()
     try:
         plant.begin()
         start = plant.getActualQ()
@@ -323,52 +348,82 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     pd = np.asarray(report["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
     loop.reset(pd0=pd)
     full = loop.new_log(ticks)
-    window: LoopLog | None = None
-    stage = "policy"
+    pending: dict[str, Any] = {"limiter": first}
+    lagged = cfg.tuner_timing == "lagged"
+
+    def classify(log: dict, v0: np.ndarray, a0: np.ndarray, n: int):
+        def piece() -> None:  # the window's bound codes, with the limiter that was in force
+            loop.classify_bounds(log, v0, a0, n)
+        return piece
+
+    def observe(log: dict, n: int):
+        def piece() -> None:  # the window's features and the observation
+            pending["obs"] = tuner.observe(LoopLog(log, n), T)
+        return piece
+
+    def act() -> None:  # the policy's inference and the limiter
+        pending["limiter"] = tuner.act(pending.pop("obs"))
+
+    def slack(*pieces):
+        def piece() -> None:
+            for p in pieces:
+                p()
+        return piece
+
+    previous = None  # (log, n) of the last whole window
     try:
         while done < ticks:
-            stage = "policy"
-            lim = tuner.decide(window, T)
-            if lim is not None:
-                ctrl.set_limiter(lim)
-            stage = "robot"
+            if "limiter" in pending:
+                lim = pending.pop("limiter")
+                tuner.applied_at.append(done)
+                if lim is not None:
+                    ctrl.set_limiter(lim)
             n = min(tuner.ticks_per_step, ticks - done)
-            log = loop.new_log(n)
+            last = done + n >= ticks
+            log = {name: full[name][done: done + n] for name in full}  # views: the ticks write the full log
             v0, a0 = ctrl.velocity, ctrl.acceleration
+            if lagged and previous is not None and not last:
+                plant.between(observe(*previous), act)  # cycles 0 and 1 of this window; in force from the next
             ran = 0
             while ran < n:
+                if ran == n - 1 and not last:  # this window's last cycle, after its speedJ
+                    plant.between(slack(classify(log, v0, a0, n)) if lagged else
+                                  slack(classify(log, v0, a0, n), observe(log, n), act))  # in force from the next
                 ok = loop.tick(pd, 0.0, log, ran)
                 if not ok:
                     break
                 ran += 1
-                if loop.status.is_stop or plant.stopped:
+                if loop.status.is_stop or plant.stopped or plant.between_error is not None:
                     break
-            loop.classify_bounds(log, v0, a0, ran)
-            for name in full:
-                full[name][done: done + ran] = log[name][:ran]
             done += ran
-            window = LoopLog(log, ran, loop.stop_reason, loop.status)
-            if ran < n or loop.status.is_stop or plant.stopped:
+            previous = (log, n)
+            if plant.between_error is not None:
+                raise _PolicyFailure(plant.between_error)
+            if ran < n or last or loop.status.is_stop or plant.stopped:
+                loop.classify_bounds(log, v0, a0, ran)
                 break
     except KeyboardInterrupt:
         status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C)"
+    except _PolicyFailure as exc:
+        cause = exc.args[0]
+        status, reason = Status.SAFETY_STOP, f"policy error: {type(cause).__name__}: {cause}"
     except Exception as exc:  # noqa: BLE001 - a fault ends the run safely, with its reason
-        what = "policy error" if stage == "policy" else "robot connection error"
-        status, reason = Status.SAFETY_STOP, f"{what}: {type(exc).__name__}: {exc}"
+        status, reason = Status.SAFETY_STOP, f"robot connection error: {type(exc).__name__}: {exc}"
     if reason is None:
         if plant.stopped:
             status, reason = plant.status, plant.protective_stop_reason
         elif loop.status.is_stop:
             status, reason = loop.status, loop.stop_reason
-    arrays = {name: full[name][:done] for name in full}
     return result()
 
 
 def timing_summary(result: DeployResult) -> dict[str, float]:
-    """Tick compute time (ms: p50, p99, max), overruns, and the policy's inference time (ms)."""
+    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (with the tuner's work in
+    the slack), the policy's inference time (each ms: p50, p99, max), and the overruns (busy > T)."""
     out: dict[str, float] = {"ticks": float(len(result.compute_s)), "overruns": float(result.overruns),
                              "period_ms": result.dt * MS}
-    for label, xs in (("compute", result.compute_s), ("inference", np.asarray(result.tuner.inference_s))):
+    for label, xs in (("compute", result.compute_s), ("busy", result.busy_s),
+                      ("inference", np.asarray(result.tuner.inference_s)), ("observe", np.asarray(result.tuner.observe_s))):
         if len(xs):
             for p in TIMING_PERCENTILES:
                 out[f"{label}_p{p}_ms"] = float(np.percentile(xs, p) * MS)
@@ -383,8 +438,9 @@ def format_timing(summary: dict[str, float]) -> str:
             return f"{label}: none"
         return (f"{label} p50 {summary[f'{label}_p50_ms']:.3f} ms, p99 {summary[f'{label}_p99_ms']:.3f} ms, "
                 f"max {summary[f'{label}_max_ms']:.3f} ms")
-    return (f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: {part('compute')} "
-            f"({int(summary['overruns'])} overruns); {part('inference')}")
+    return (f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: tick {part('compute')}; cycle "
+            f"{part('busy')} ({int(summary['overruns'])} overruns); policy {part('inference')}, "
+            f"observation {part('observe')}")
 
 
 def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[str, Any] | None = None) -> str:
@@ -392,7 +448,7 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
     status and reason; returns the path. ``contact`` and ``phase`` are simulation-only and not in it."""
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tuner = result.tuner
-    lims = tuner.limiters
+    lims = tuner.limiters[: len(tuner.applied_at)]  # the decisions that came into force
     windows = {k: np.array([d[k] for d in lims]) for k in ("J", "Jy", "Js", "P", "H")}
     meta = {"status": result.status.name, "reason": result.reason, "refused": result.refused,
             "exit_code": result.exit_code, "config": dataclasses.asdict(cfg), "preflight": result.preflight,
@@ -402,10 +458,13 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         t=np.arange(result.ticks) * result.dt,
         **result.arrays,
         compute_s=result.compute_s,
-        window_t=np.arange(len(lims)) * tuner.ticks_per_step * result.dt,
+        busy_s=result.busy_s,
+        window_t=np.array(tuner.applied_at, dtype=np.float64) * result.dt,
+        window_applied_tick=np.array(tuner.applied_at, dtype=np.int64),
         **{f"window_{k}": v for k, v in windows.items()},
         actions=np.array(tuner.actions), observations=np.array(tuner.observations),
         inference_s=np.array(tuner.inference_s),
+        observe_s=np.array(tuner.observe_s),
         status=np.int64(result.status), reason=np.str_(result.reason or ""),
         meta=np.str_(json.dumps(meta, default=float)),
     )
@@ -433,10 +492,11 @@ def plot_log(path: str, result: DeployResult, title: str = "jerkadm deploy") -> 
     axes[2].set_ylabel("rad/s^2")
     axes[3].plot(t, a["j_cmd"], label="j")
     axes[3].set_ylabel("rad/s^3")
-    lims = result.tuner.limiters
-    wt = np.arange(len(lims)) * result.tuner.ticks_per_step * result.dt
+    tuner = result.tuner
+    applied = len(tuner.applied_at)  # decisions that came into force
+    wt = np.array(tuner.applied_at) * result.dt
     for k in ("J", "Jy", "Js", "H"):
-        axes[4].step(wt, [d[k] for d in lims], where="post", label=k)
+        axes[4].step(wt, [d[k] for d in tuner.limiters[:applied]], where="post", label=k)
     axes[4].set_yscale("log")
     axes[4].set_xlabel("t (s)")
     for ax in axes:
@@ -500,6 +560,10 @@ def add_parser(sub) -> None:
     p.add_argument("--gravity-scale", type=float, default=1.0, help="gravity-model calibration factor (jerkadm identify)")
     p.add_argument("--preflight-ticks", type=int, default=DEFAULT_PREFLIGHT_TICKS, help="cycles the pre-flight averages at rest")
     p.add_argument("--controller", choices=("compiled", "numpy"), default="compiled", help="controller backend (default compiled)")
+    p.add_argument("--tuner-timing", choices=("slack", "lagged"), default="slack",
+                   help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
+                        "and its limiter is in force from the next window, as in the env; lagged: observation and "
+                        "inference in the first two cycles of the next window, in force one window later (a slow PC)")
     p.add_argument("--plant-config", default=None, help="--sim: a plant config from jerkadm identify (deadtime, current noise)")
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise (default 0)")
     p.set_defaults(func=command)
@@ -530,6 +594,7 @@ def config_from_args(args) -> DeployConfig:
         torque_limits=tuple(np.broadcast_to(torque, (6,)).tolist()), overrun_streak=args.overrun_streak,
         payload_mass=args.payload_mass, payload_com=_floats(args.payload_com, "--payload-com", (3,)),
         gravity_scale=args.gravity_scale, preflight_ticks=args.preflight_ticks, controller_backend=args.controller,
+        tuner_timing=args.tuner_timing,
     )
 
 

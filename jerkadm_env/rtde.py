@@ -19,12 +19,14 @@ Safety (what the plant itself guarantees, whoever drives it):
   ``1 / watchdog_frequency`` s, the robot stops by itself;
 - an optional ``guard(plant, qd) -> (status, reason) | None`` runs before
   every ``speedJ``; a fault stops the robot instead of sending the command;
-- a streak of ``overrun_streak`` ticks whose compute time exceeds T stops it;
+- a streak of ``overrun_streak`` cycles whose busy time exceeds T stops it;
 - :meth:`RTDEPlant.stop` sends ``speedStop``, ``stopScript`` and disconnects
   both interfaces, once; after it nothing is sent (``speedJ`` returns False).
 
 Time: a :class:`Clock` measures each tick's compute time (from the start of
-the cycle to ``advance``). :class:`MonotonicClock` is the real one;
+the cycle to ``advance``: the speedJ is sent by then) and each cycle's busy
+time (to ``waitPeriod``: with the work :meth:`RTDEPlant.between` queued into
+the cycle's slack, such as the tuner's inference). :class:`MonotonicClock` is the real one;
 :class:`VirtualClock` moves only when told to, so tests of pacing never
 depend on how loaded the machine is.
 
@@ -33,6 +35,7 @@ Units: rad, rad/s, rad/s^2, A, s, Hz.
 
 from __future__ import annotations
 
+import collections
 import math
 import time as _time
 from collections.abc import Callable
@@ -199,7 +202,10 @@ class RTDEPlant:
         self._tick_start = 0.0
         self._streak = 0
         self.compute_times: list[float] = []  # s per tick, from the cycle's start to advance()
+        self.busy_times: list[float] = []  # s per cycle, to waitPeriod: the tick and the work queued by between()
         self.overruns = 0
+        self._between: collections.deque[Callable[[], None]] = collections.deque()
+        self.between_error: Exception | None = None
 
     def _connect(self, factory):
         try:
@@ -218,22 +224,36 @@ class RTDEPlant:
         self._tick_start = self.clock.now()
 
     def advance(self) -> Status:
-        """End this cycle: note its compute time, kick the watchdog, ``waitPeriod``; start the next one.
+        """End this cycle: note its compute time, run the work queued by :meth:`between`, kick the
+        watchdog, ``waitPeriod``; start the next cycle.
 
-        Returns OK, or SAFETY_STOP when the stop came from ``overrun_streak``
-        overruns in a row (the robot is then stopped and nothing more is sent).
+        The tick's compute time runs from the cycle's start to this call (its
+        speedJ is sent by then); the cycle's busy time adds the queued work.
+        A cycle whose busy time exceeds T is an overrun. Returns OK, or
+        SAFETY_STOP when ``overrun_streak`` overruns in a row stopped the
+        robot (nothing more is sent then).
         """
         if self._stopped:
             return self._status
         self.begin()
-        compute = self.clock.now() - self._tick_start
-        self.compute_times.append(compute)
-        if compute > self.control_period:
+        clock = self.clock
+        now = clock.now()
+        self.compute_times.append(now - self._tick_start)
+        work = self._between.popleft() if self._between else None
+        if work is not None:
+            try:
+                work()
+            except Exception as exc:  # noqa: BLE001 - kept for the caller, the cycle goes on
+                self.between_error = exc
+            now = clock.now()
+        busy = now - self._tick_start
+        self.busy_times.append(busy)
+        if busy > self.control_period:
             self.overruns += 1
             self._streak += 1
             if self._streak >= self.overrun_streak:
-                self.stop(Status.SAFETY_STOP, f"deadline overrun: {self._streak} ticks in a row took longer than "
-                          f"T = {self.control_period * 1e3:.3f} ms (the last {compute * 1e3:.3f} ms)")
+                self.stop(Status.SAFETY_STOP, f"deadline overrun: {self._streak} cycles in a row took longer than "
+                          f"T = {self.control_period * 1e3:.3f} ms (the last {busy * 1e3:.3f} ms)")
                 return self._status
         else:
             self._streak = 0
@@ -241,12 +261,19 @@ class RTDEPlant:
         control.kickWatchdog()
         control.waitPeriod(self._t_period)
         self._t_period = control.initPeriod()
-        self._tick_start = self.clock.now()
+        self._tick_start = clock.now()
         return Status.OK
+
+    def between(self, *pieces: Callable[[], None]) -> None:
+        """Queue work for the cycles' slack: each :meth:`advance` runs the next piece after its tick's
+        speedJ and before ``waitPeriod`` (one piece a cycle, in order). An exception a piece raises
+        is kept in ``between_error`` (KeyboardInterrupt goes through)."""
+        self._between.extend(pieces)
 
     def reset_timing(self) -> None:
         """Forget the compute times and overruns so far (for example, those of a pre-flight)."""
         self.compute_times.clear()
+        self.busy_times.clear()
         self.overruns = 0
         self._streak = 0
 

@@ -147,7 +147,7 @@ FAULTS = {
     "torque": (("getActualCurrent", FAULT_CYCLE, _offset(0, 3.0)), Status.SAFETY_STOP, "torque-estimate limit: joint 0"),
     "nan q": (("getActualQ", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite robot readings"),
     "nan qd": (("getActualQd", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite qd"),
-    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.SAFETY_STOP, "deadline overrun: 5 ticks in a row"),
+    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.SAFETY_STOP, "deadline overrun: 5 cycles in a row"),
     "connection lost": (("getActualCurrent", FAULT_CYCLE, _returns(RuntimeError("RTDE receive: connection lost"))),
                         Status.SAFETY_STOP, "robot connection error: RuntimeError: RTDE receive: connection lost"),
     "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.SAFETY_STOP, "interrupted (Ctrl-C)"),
@@ -174,6 +174,49 @@ def test_a_policy_exception_ends_the_run_safely():
     assert res.status == Status.SAFETY_STOP and res.reason == "policy error: RuntimeError: the policy broke"
     assert res.ticks == 100 and res.exit_code == EXIT_STOPPED  # two windows ran; the third decision failed
     assert _sent_after_stop(robot.names()) == []
+
+
+class SlowPolicy(LinearTanhPolicy):
+    """Inference that takes ``cost`` s of the virtual clock."""
+
+    def __init__(self, clock: VirtualClock, cost: float, *args) -> None:
+        super().__init__(*args)
+        self.clock, self.cost = clock, cost
+
+    def predict(self, obs, deterministic=True, **_):
+        self.clock.advance(self.cost)
+        return super().predict(obs)
+
+
+def test_the_tuner_runs_in_the_slack_after_speedj_and_never_delays_a_tick():
+    """Inference of 1.5 ms (of the 2 ms cycle) lands in the busy time of each window's last cycle, after its
+    speedJ, and in no tick's compute time; there is no overrun."""
+    env = _env(SHORT_SECONDS)
+    cfg = experiment_config("exp1", duration=SHORT_SECONDS)
+    clock = VirtualClock()
+    robot = _robot(cfg, 1, clock)
+    res = run_deploy(_plant(robot), DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1),
+                     Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,)))
+    assert res.status == Status.OK and res.overruns == 0
+    assert np.all(res.compute_s == 0.0)
+    slack = np.flatnonzero(res.busy_s > 0)
+    np.testing.assert_array_equal(slack, np.arange(49, 149, 50))  # the last cycle of every window but the last
+    np.testing.assert_allclose(res.busy_s[slack], 0.0015)
+    assert res.tuner.applied_at == [0, 50, 100]  # each decision in force from the next window, as in the env
+
+
+def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_window_later():
+    seconds = 0.4  # four windows: decisions after windows 0 and 1 come into force
+    env = _env(seconds)
+    cfg = experiment_config("exp1", duration=seconds)
+    clock = VirtualClock()
+    tuner = Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,))
+    res = run_deploy(_plant(_robot(cfg, 1, clock)),
+                     DeployConfig(duration=seconds, preflight_ticks=1, tuner_timing="lagged"), tuner)
+    assert res.status == Status.OK and res.overruns == 0
+    np.testing.assert_array_equal(np.flatnonzero(res.busy_s > 0), [51, 101])  # inference: cycle 1 of windows 1, 2
+    assert tuner.applied_at == [0, 100, 150]  # window 0's decision from window 2, window 1's from window 3
+    assert len(tuner.actions) == 3
 
 
 def test_preflight_refuses_a_robot_outside_its_window_and_sends_nothing():
