@@ -517,6 +517,8 @@ DEFAULT_ENV_ID = "jerkadm/PoleContact-v0"
 SIM_HOST = "sim"
 #: The world of a --sim run: the hand of the paper's Exp I pushes and grasps the tool.
 SIM_EXPERIMENT = "exp1"
+#: Torch threads of a deployment's policy inference.
+TORCH_THREADS = 1
 #: Log written when --log is not given.
 DEFAULT_LOG = "out/deploy.npz"
 
@@ -606,6 +608,9 @@ def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
 
     from .video import _load_policy
 
+    import torch
+
+    torch.set_num_threads(TORCH_THREADS)  # a 64x64 MLP gains nothing from threads; they add jitter to the cycle
     policy = _load_policy(policy_dir, params)
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))

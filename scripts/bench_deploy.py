@@ -2,6 +2,8 @@
 
     python scripts/bench_deploy.py [--policy runs/NAME] [--seconds 10] [--out results/bench_deploy.json]
 
+Both ``--tuner-timing`` modes, one after the other.
+
 Runs the deploy path (RTDEPlant over the simulated robot, the loop, the
 safety envelope, the tuner every 50 ticks) on the real clock and reports
 the compute time of a tick (from the start of its RTDE cycle to its
@@ -32,6 +34,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 #: Target of the issue: p99 of a tick's compute below this, ms (of the 2 ms cycle).
 TARGET_P99_MS = 1.0
+#: The two ways deploy runs the tuner (--tuner-timing).
+TUNER_TIMINGS = ("slack", "lagged")
 #: Env steps of the stand-in PPO run (only its network's shape matters here).
 STAND_IN_TIMESTEPS = 64
 
@@ -50,39 +54,46 @@ def stand_in_run(runs_dir: str) -> str:
     return train(cfg, verbose=0)
 
 
+def bench(run: str, seconds: float, timing: str, tmp: str) -> dict:
+    """One --sim deploy of ``seconds`` with ``--tuner-timing timing``; its figures."""
+    from agents import deploy
+    from agents.cli import build_parser
+
+    log = os.path.join(tmp, f"bench_{timing}.npz")
+    parsed = build_parser().parse_args(["deploy", "--sim", "--policy", run, "--duration", str(seconds),
+                                        "--tuner-timing", timing, "--log", log])
+    code = deploy.command(parsed)
+    data = np.load(log)
+    meta = json.loads(str(data["meta"]))
+    busy = data["busy_s"] * 1e3
+    slack_cycles = busy[np.asarray(data["busy_s"]) > np.asarray(data["compute_s"])]  # cycles that ran tuner work
+    return {
+        "exit_code": code,
+        "status": meta["status"],
+        "timing": meta["timing"],
+        "tuner_cycle_busy_ms": {"p50": float(np.percentile(slack_cycles, 50)), "max": float(np.max(slack_cycles))}
+        if len(slack_cycles) else None,
+        "cycles_busy_over_1ms_fraction": float(np.mean(busy > TARGET_P99_MS)),
+        "tick_compute_p99_meets_target": meta["timing"]["compute_p99_ms"] < TARGET_P99_MS,
+        "cycle_busy_p99_meets_target": meta["timing"]["busy_p99_ms"] < TARGET_P99_MS,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", default=None, help="a training run (default: a stand-in PPO run)")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--out", default="results/bench_deploy.json")
     args = ap.parse_args(argv)
-
-    from agents import deploy
-    from agents.cli import build_parser
-
     with tempfile.TemporaryDirectory() as tmp:
         run = args.policy or stand_in_run(tmp)
-        log = os.path.join(tmp, "bench.npz")
-        parsed = build_parser().parse_args(["deploy", "--sim", "--policy", run, "--duration", str(args.seconds),
-                                            "--log", log])
-        code = deploy.command(parsed)
-        data = np.load(log)
-        meta = json.loads(str(data["meta"]))
-        compute, busy = data["compute_s"] * 1e3, data["busy_s"] * 1e3
-        ticks_per_step = int(round(len(compute) / max(len(data["actions"]), 1)))
-    tuner_cycles = busy[ticks_per_step - 1:: ticks_per_step]  # the slack of each window's last cycle
+        modes = {timing: bench(run, args.seconds, timing, tmp) for timing in TUNER_TIMINGS}
     doc = {
-        "what": "jerkadm deploy --sim, real-time pacing, PPO (64x64 MLP, VecNormalize) every 50 ticks, "
-                "its inference in the slack of each window's last cycle (after speedJ)",
+        "what": "jerkadm deploy --sim, real-time pacing, PPO (64x64 MLP, VecNormalize) every 50 ticks; "
+                "tick compute = cycle start to advance (speedJ sent); cycle busy = to waitPeriod (with tuner work)",
         "seconds": args.seconds,
-        "exit_code": code,
-        "status": meta["status"],
-        "timing": meta["timing"],
-        "tuner_cycle_busy_ms": {"p50": float(np.percentile(tuner_cycles, 50)), "max": float(np.max(tuner_cycles))},
-        "busy_over_1ms_fraction": float(np.mean(busy > TARGET_P99_MS)),
         "target_p99_ms": TARGET_P99_MS,
-        "tick_compute_p99_meets_target": meta["timing"]["compute_p99_ms"] < TARGET_P99_MS,
-        "cycle_busy_p99_meets_target": meta["timing"]["busy_p99_ms"] < TARGET_P99_MS,
+        "tuner_timing": modes,
         "cpu_count": os.cpu_count(),
         "load_average": os.getloadavg(),
     }
