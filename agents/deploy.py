@@ -515,6 +515,8 @@ def plot_log(path: str, result: DeployResult, title: str = "jerkadm deploy") -> 
 DEFAULT_ENV_ID = "jerkadm/PoleContact-v0"
 #: Host name the --sim robot answers to (nothing is contacted).
 SIM_HOST = "sim"
+#: RTDE rate of the simulated UR3e, Hz (its control period is 2 ms).
+SIM_FREQUENCY = 500.0
 #: The world of a --sim run: the hand of the paper's Exp I pushes and grasps the tool.
 SIM_EXPERIMENT = "exp1"
 #: Torch threads of a deployment's policy inference.
@@ -639,6 +641,8 @@ def command(args, clock=None) -> int:
     from .errors import UsageError
 
     cfg = config_from_args(args)
+    if args.sim and args.frequency != SIM_FREQUENCY:
+        raise UsageError(f"--sim runs the simulated UR3e at {SIM_FREQUENCY:g} Hz, not --frequency {args.frequency:g}")
     tuner = make_tuner(args.policy, args.params, cfg.joints)  # before connecting: the watchdog starts with pacing
     clock = clock or MonotonicClock()
     factories = {}

@@ -87,10 +87,10 @@ class IdentifyError(RuntimeError):
 class _Session:
     """The robot with its envelope; every cycle sends one speedJ and reads the state."""
 
-    def __init__(self, plant: RTDEPlant, start: np.ndarray, window: float) -> None:
+    def __init__(self, plant: RTDEPlant, start: np.ndarray, window: float, gravity: GravityModel) -> None:
         self.plant = plant
         self.T = plant.control_period
-        est = ForceEstimator(UR3E_TORQUE_CONSTANTS, 0.0, GravityModel())
+        est = ForceEstimator(UR3E_TORQUE_CONSTANTS, 0.0, gravity)
         lo, hi = joint_window(start, window)
         self.envelope = SafetyEnvelope(tuple(range(6)), lo, hi, IDENTIFY_SPEED_LIMIT, DEFAULT_TORQUE_LIMITS, est)
         plant.guard = self.envelope.check
@@ -185,8 +185,10 @@ def _gravity(session: _Session, start: np.ndarray) -> dict[str, Any]:
     }
 
 
-def identify(plant: RTDEPlant, joint: int = 0) -> dict[str, Any]:
+def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = None) -> dict[str, Any]:
     """Run the three measurements on ``plant`` (connected, at rest); return the plant config.
+
+    ``gravity``: the model f_g to calibrate (default UR3e without payload; give the tool as its payload).
 
     Always ends with :meth:`RTDEPlant.stop`. Raises IdentifyError when the
     robot stopped or did not reach a pose.
@@ -196,7 +198,7 @@ def identify(plant: RTDEPlant, joint: int = 0) -> dict[str, Any]:
         if not plant.isConnected() or plant.isProtectiveStopped():
             raise IdentifyError("the robot is not connected or is in a protective stop")
         start = plant.getActualQ()
-        session = _Session(plant, start, POSE_OFFSET + WINDOW_MARGIN)
+        session = _Session(plant, start, POSE_OFFSET + WINDOW_MARGIN, gravity or GravityModel())
         _, rest_current = session.hold(REST_SECONDS)
         noise = _noise(rest_current)
         deadtimes = _deadtime(session, joint)
@@ -266,6 +268,8 @@ def add_parser(sub) -> None:
     p.add_argument("--joint", type=int, default=0, help="joint of the deadtime step (default 0)")
     p.add_argument("--out", default="out/plant.json", help="the plant config to write (default out/plant.json)")
     p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz")
+    p.add_argument("--payload-mass", type=float, default=0.0, help="kg on the flange (the tool), for the gravity model")
+    p.add_argument("--payload-com", default="0,0,0", help="its centre of mass in the flange frame, m (x,y,z)")
     p.add_argument("--sim-deadtime", type=float, default=SIM_DEADTIME, help="--sim: the simulated deadtime, s")
     p.add_argument("--sim-noise", type=float, default=SIM_CURRENT_NOISE, help="--sim: the simulated current noise, A")
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise")
@@ -294,13 +298,19 @@ def command(args) -> int:
 
     if not 0 <= args.joint < 6:
         raise UsageError(f"--joint must be 0..5, got {args.joint}")
+    from .deploy import _floats
+
+    try:
+        gravity = GravityModel(args.payload_mass, _floats(args.payload_com, "--payload-com", (3,)))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
     try:
         plant = (sim_plant(args.sim_deadtime, args.sim_noise, args.seed) if args.sim
                  else RTDEPlant(args.host, args.frequency))
     except (MissingRobotExtra, RobotConnectionError, ValueError) as exc:
         raise UsageError(str(exc)) from exc
     try:
-        doc = identify(plant, args.joint)
+        doc = identify(plant, args.joint, gravity)
     except IdentifyError as exc:
         print(f"identify: stopped: {exc}")
         return EXIT_STOPPED
