@@ -8,6 +8,8 @@
     jerkadm reproduce --out DIR   the paper's Fig. 6 and Experiments I-III in simulation
     jerkadm demo                  controller demo (pure numpy, no robot)
     jerkadm video ...             render one episode offscreen to an mp4
+    jerkadm deploy ...            run a tuned controller on a UR e-series arm over RTDE (--sim: on the simulator)
+    jerkadm identify ...          measure deadtime, current noise and gravity-model error of a robot (--sim)
 
 A user mistake (a missing file, an unknown env id or config key, env
 kwargs the env rejects, a storage without its driver) ends as one line on
@@ -33,7 +35,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from jerkadm_env.reproduce import reproduce
 
-    reproduce(args.out, seed=args.seed)
+    plant = None
+    if args.plant_config:
+        from .identify import read_plant_config
+
+        plant = read_plant_config(args.plant_config)
+    reproduce(args.out, seed=args.seed, plant=plant)
     return 0
 
 
@@ -78,7 +85,7 @@ def _cmd_video(args: argparse.Namespace) -> int:
 #: Subcommands whose own argument parser takes the rest of the command line.
 PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep"}
 #: Every subcommand (the prefix of its error lines).
-COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep")
+COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep", "deploy", "identify")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -116,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce Fig. 6 and Experiments I-III; writes PNGs and claims.json")
     p.add_argument("--out", default="out/reproduce", help="output directory (default: out/reproduce)")
     p.add_argument("--seed", type=int, default=0, help="seed of the current noise (default 0)")
+    p.add_argument("--plant-config", default=None, help="a plant config from jerkadm identify: your robot's deadtime and current noise")
     p.set_defaults(func=_cmd_reproduce)
     p = sub.add_parser("video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it")
     who = p.add_mutually_exclusive_group(required=True)
@@ -128,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, default=None, help="cut the episode to this many simulated seconds")
     p.add_argument("--env-kwargs", default=None, help="JSON dict of env keyword arguments")
     p.set_defaults(func=_cmd_video)
+    from . import deploy, identify
+
+    deploy.add_parser(sub)
+    identify.add_parser(sub)
     return parser
 
 
