@@ -292,6 +292,7 @@ class TrialBook:
     RuntimeError that says to rerun.
 
     User attributes it writes on a trial: ``worker`` (host:pid of the worker playing it),
+    ``taken_up`` (the trial's own number, once a worker has recorded its first heartbeat),
     ``episodes_of`` (the trial number whose episode seeds it plays: its own, or the first
     one of the trials it retries), ``env_steps`` (env steps it played), ``fail_reason``.
 
@@ -391,7 +392,7 @@ class TrialBook:
         # fail_stale_trials never sees (no heartbeat): its clock starts at datetime_start.
         too_old = datetime.datetime.now() - datetime.timedelta(seconds=self.grace_period)
         for t in self.trials((TrialState.RUNNING,)):
-            if "worker" not in t.user_attrs and t.number not in self.held and t.datetime_start and t.datetime_start < too_old:
+            if t.user_attrs.get("taken_up") != t.number and t.number not in self.held and t.datetime_start and t.datetime_start < too_old:
                 self._fail(t, "abandoned before its worker took it up")
 
     def _fail(self, frozen, reason: str) -> None:
@@ -445,9 +446,10 @@ class TrialBook:
     def _take_up(self, trial) -> None:
         if self.heartbeat_interval:
             self.storage.record_heartbeat(trial._trial_id)  # noqa: SLF001
-        trial.set_user_attr("worker", self.worker)
         if "episodes_of" not in trial.user_attrs:  # a retry keeps the one it inherited
             trial.set_user_attr("episodes_of", trial.number)
+        trial.set_user_attr("worker", self.worker)
+        trial.set_user_attr("taken_up", trial.number)  # last; a retry inherits its original's, with another number
 
     def tell(self, trial, value: float, env_steps: int) -> bool:
         """Record ``env_steps`` and tell ``value``; False where the trial was no longer this worker's."""

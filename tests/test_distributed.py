@@ -181,7 +181,7 @@ def test_a_killed_worker_s_trials_are_failed_by_heartbeat_and_retried(pg_server,
     for t in failed:  # each killed trial was played again
         retries = [r for r in trials if t.number in r.system_attrs.get("retry_history", [])]
         assert any(r.state == TrialState.COMPLETE for r in retries), t.number
-        if "worker" in t.user_attrs:  # taken up: its parameters were drawn; the retry plays them, on the same episodes
+        if t.user_attrs.get("taken_up") == t.number:  # its parameters were drawn: the retry plays them, on the same episodes
             assert all(r.params == t.params and r.user_attrs["episodes_of"] == t.user_attrs["episodes_of"] for r in retries)
     assert json.loads((tmp_path / "bf.json").read_text())["env_steps"] >= budget
     assert time.monotonic() - t_kill < RUN_TIMEOUT
