@@ -24,7 +24,8 @@ from ..tasks import RANDOMIZATION, draw_config
 from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT"]
+__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT",
+           "PREFERENCE_RANDOM", "OBS_LAYOUT_VERSION", "check_preference", "observation_layout"]
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
@@ -56,6 +57,42 @@ DEFAULT_STOP_PENALTY = 5.0
 #: the hand's and the desired position's motion (below 1 Hz) does not.
 DEFAULT_VIBRATION_WINDOW = 0.5  # s
 DEFAULT_VIBRATION_CUTOFF_HZ = 2.0  # Hz
+#: ``preference="random"``: w drawn uniformly from [0, 1] at every reset.
+PREFERENCE_RANDOM = "random"
+#: Version of the observation layout (the table in the class docstring). Runs record it with
+#: their observation size (:func:`observation_layout`); loading a run of another layout raises.
+#: 1: 13 features x 6 joints, the joint mask, the parameters, then w when ``preference`` is set.
+OBS_LAYOUT_VERSION = 1
+
+
+def check_preference(preference: Any) -> float | str | None:
+    """``preference`` as the env keeps it: None, ``"random"`` or a float w in [0, 1].
+
+    Raises:
+        ValueError: a number outside [0, 1], NaN or inf, a string other than "random", or
+            anything else (a bool included).
+    """
+    if preference is None:
+        return None
+    if isinstance(preference, str):
+        if preference == PREFERENCE_RANDOM:
+            return PREFERENCE_RANDOM
+        raise ValueError(f"preference must be a number in [0, 1] or {PREFERENCE_RANDOM!r}, got {preference!r}")
+    if isinstance(preference, (bool, np.bool_)) or not isinstance(preference, (int, float, np.integer, np.floating)):
+        raise ValueError(f"preference must be a number in [0, 1] or {PREFERENCE_RANDOM!r}, got {preference!r}")
+    w = float(preference)
+    if not (math.isfinite(w) and 0.0 <= w <= 1.0):
+        raise ValueError(f"preference must lie in [0, 1], got {preference!r}")
+    return w
+
+
+def observation_layout(per_joint: bool = False, preference: Any = None) -> dict[str, Any]:
+    """What a run records about the observation it was trained on: the layout version, the
+    size, and whether w (``preference``) is its last entry."""
+    groups = N_JOINTS if per_joint else 1
+    with_w = check_preference(preference) is not None
+    return {"version": OBS_LAYOUT_VERSION, "size": N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups + int(with_w),
+            "preference": with_w}
 
 
 class JerkAdmittanceTuningEnv(gym.Env):
@@ -111,8 +148,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
     | 12 | mean admittance input f (after the deadzone) | / 10 Nm |
 
     then a 0/1 mask of the controlled joints (6) and the current parameters
-    as u in [-1, 1] (5, or 30 with ``per_joint``). Nothing here is simulator
-    ground truth: no contact flags, no hand force.
+    as u in [-1, 1] (5, or 30 with ``per_joint``); with ``preference`` set, one
+    more entry at the end: this episode's w in [0, 1]. Nothing here is simulator
+    ground truth: no contact flags, no hand force. :func:`observation_layout`
+    names the layout (``OBS_LAYOUT_VERSION``, size), which training runs record.
 
     ## Rewards
 
@@ -141,6 +180,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
       ends the episode (``terminated``), else 0, so that stopping early never
       pays; ``info["termination_reason"]`` says why ("" otherwise).
 
+    With ``preference`` w (a number in [0, 1], or ``"random"``: drawn uniformly
+    at every reset, after the episode's own draws, so the episode is the same
+    as without it), ``reward = w * vibration + (1 - w) * responsiveness +
+    stop`` instead, the weights above are ignored, and w is the observation's
+    last entry. ``jerkadm/<Name>-mo-v0`` (:mod:`.mo`) returns the two terms as
+    a vector, the stop term in each.
+
     ``jerkadm/PoleContact-v0`` registers ``responsiveness_weight=0.2``: in
     rigid contact the robot cannot follow the ideal proxy into the pole, the
     measured force oscillates and drives the light ideal proxy, and the task
@@ -166,7 +212,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         variant: controller variant; "linear" ignores the action (plain
             admittance) and "simple" ignores J_y, J_s and H (cN).
         randomize: draw the scenario's parameters at every reset.
-        vibration_weight, responsiveness_weight: reward weights.
+        vibration_weight, responsiveness_weight: reward weights (without ``preference``).
+        preference: None (the weights above), w in [0, 1] (vibration against
+            responsiveness, weights w and 1 - w) or "random" (w drawn per episode).
         vibration_window: s of history the vibration term looks at.
         vibration_cutoff_hz: lower band edge of the vibration term, Hz.
         stop_penalty: reward lost per env step cut off by a stop.
@@ -195,6 +243,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         randomize: bool = True,
         vibration_weight: float = 1.0,
         responsiveness_weight: float = 1.0,
+        preference: float | str | None = None,
         stop_penalty: float = DEFAULT_STOP_PENALTY,
         max_param_rate: float | None = None,
         vibration_window: float = DEFAULT_VIBRATION_WINDOW,
@@ -224,6 +273,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.variant = variant
         self.randomize = bool(randomize)
         self.reward_weights = {"vibration": float(vibration_weight), "responsiveness": float(responsiveness_weight)}
+        self.preference = check_preference(preference)
+        self._w = 0.5 if self.preference == PREFERENCE_RANDOM else self.preference  # this episode's w
+        if self._w is not None:
+            self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
         self.stop_penalty = float(stop_penalty)
         self.max_param_rate = max_param_rate
         self.vibration_cutoff_hz = float(vibration_cutoff_hz)
@@ -239,7 +292,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
         groups = N_JOINTS if self.per_joint else 1
         self.action_space = spaces.Box(-1.0, 1.0, (5 * groups,), dtype=np.float32)
-        obs_dim = N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups
+        self.obs_layout = observation_layout(self.per_joint, self.preference)
+        obs_dim = self.obs_layout["size"]
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (obs_dim,), dtype=np.float32)
 
         base = experiment_config(SCENARIOS.get(scenario, "exp2"), **self.overrides)
@@ -325,6 +379,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
         self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
         self._set_limiter()  # every episode starts with Table 1
+        if self.preference == PREFERENCE_RANDOM:  # drawn last: the episode itself is the one without preference
+            self._w = float(self.np_random.uniform(0.0, 1.0))
+            self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
         obs = self._observation(None)
         info = self._info(terms={"vibration": 0.0, "responsiveness": 0.0, "stop": 0.0}, reason="", metrics=None)
         return obs, info
@@ -429,7 +486,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
         full = np.zeros((N_JOINTS, N_FEATURES))
         if feats is not None:
             full[self._joints] = feats
-        obs = np.concatenate([full.ravel(), self._mask, 2.0 * self._u - 1.0])
+        parts = [full.ravel(), self._mask, 2.0 * self._u - 1.0]
+        if self._w is not None:
+            parts.append([self._w])
+        obs = np.concatenate(parts)
         return np.clip(np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP), -OBS_CLIP, OBS_CLIP).astype(
             np.float32
         )
@@ -453,6 +513,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             "Js": float(np.mean(self.limiter.Js)),
             "P": float(np.mean(self.limiter.P)),
             "H": float(np.mean(self.limiter.H)),
+            **({"preference": float(self._w)} if self._w is not None else {}),
         }
 
     def episode_trace(self):
