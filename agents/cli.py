@@ -4,7 +4,8 @@
     jerkadm train --config FILE   train a tuning policy (SB3) from a YAML config (--resume runs/NAME continues one)
     jerkadm sweep ...             train a config for many seeds, shared by several machines
     jerkadm tune-fixed ...        search the best fixed parameters (Optuna)
-    jerkadm evaluate ...          evaluate tuners and baselines on held-out seeds
+    jerkadm evaluate ...          evaluate tuners and baselines on held-out seeds (--suite ood, --preference W ...)
+    jerkadm headroom ...          the per-episode oracle against BestFixed, Table 1 and a tuner
     jerkadm reproduce --out DIR   the paper's Fig. 6 and Experiments I-III in simulation
     jerkadm demo                  controller demo (pure numpy, no robot)
     jerkadm video ...             render one episode offscreen to an mp4
@@ -76,9 +77,9 @@ def _cmd_video(args: argparse.Namespace) -> int:
 
 
 #: Subcommands whose own argument parser takes the rest of the command line.
-PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep"}
+PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep", "headroom": "agents.headroom"}
 #: Every subcommand (the prefix of its error lines).
-COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep")
+COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep", "headroom")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -94,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_quickstart)
     sub.add_parser("train", help="train a tuning policy from a YAML config (jerkadm train --help)")
     sub.add_parser("evaluate", help="evaluate runs and baselines on the held-out seeds (jerkadm evaluate --help)")
+    sub.add_parser("headroom", help="per-episode oracle (Optuna per held-out seed) against BestFixed, Table 1 and a tuner (jerkadm headroom --help)")
     sub.add_parser("sweep", help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)")
     from . import baselines
 

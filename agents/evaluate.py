@@ -2,6 +2,17 @@
 
     jerkadm evaluate --run runs/NAME [--run ...] [--best-fixed FILE.json]
                      [--env jerkadm/PoleContact-v0 ...] [--episodes 20] [--out DIR]
+                     [--suite ood] [--preference 0 0.25 0.5 0.75 1]
+
+``--suite ood`` plays every policy under each condition of ``SUITES["ood"]``
+(outside the training randomisation: deadtime 9 ms, the pole at 2.5x and 0.3x
+the scene's 5e4 N/m, a 5000 N/m grasp) and writes ``suite_ood.md`` (return,
+protective stops, the first run's paired difference to each other policy).
+``--preference W ...`` plays the runs at each w (env kwarg ``preference``),
+each ``--best-fixed`` file at the w it was searched at, Table 1 and cN once
+(their costs do not depend on w), and draws ``front.png``. A run trained on
+another observation layout than the env's is refused with the mismatch
+named (:class:`ObservationLayoutError`), never evaluated.
 
 Every policy (trained or baseline) plays the same episodes: each env id
 with the evaluation seeds ``EVAL_SEEDS`` (held out from training). Metrics
@@ -39,12 +50,17 @@ import jerkadm_env  # noqa: F401
 from jerkadm_env.envs import EVAL_SEEDS
 from jerkadm_env.metrics import contact_losses
 
-__all__ = ["TrainedPolicy", "evaluate", "summarize", "paired_differences", "write_outputs", "load_run"]
+__all__ = ["TrainedPolicy", "evaluate", "summarize", "paired_differences", "write_outputs", "load_run", "SUITES",
+           "evaluate_suite", "suite_table", "evaluate_front", "plot_front", "ObservationLayoutError"]
 
 METRICS = ("return", "vibration", "responsiveness", "vib_tau_Nm", "resp_err_rad", "bounces", "stops", "diverged")
 #: Bootstrap resamples for the 95% intervals (seeded).
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
+
+
+class ObservationLayoutError(ValueError):
+    """A run's recorded observation layout is not the env's (an older layout, or other env kwargs)."""
 
 
 class TrainedPolicy:
@@ -53,12 +69,37 @@ class TrainedPolicy:
     ``predict`` takes raw env observations, like the baselines' does.
     """
 
-    def __init__(self, name: str, model, obs_normalizer=None, env_id: str | None = None, env_kwargs: dict | None = None):
+    def __init__(self, name: str, model, obs_normalizer=None, env_id: str | None = None, env_kwargs: dict | None = None,
+                 obs_layout: dict | None = None):
+        from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
+
         self.name = name
         self.model = model
         self.obs_normalizer = obs_normalizer
         self.env_id = env_id
-        self.env_kwargs = dict(env_kwargs or {})
+        kwargs = dict(env_kwargs or {})
+        #: the preference it was trained with ("random", a w, or None); the evaluation sets the episode's own
+        self.trained_preference = kwargs.pop("preference", None)
+        self.env_kwargs = kwargs
+        size = int(np.prod(model.observation_space.shape))
+        self.obs_layout = dict(obs_layout or {"version": OBS_LAYOUT_VERSION, "size": size})
+        if self.obs_layout["size"] != size:
+            raise ObservationLayoutError(f"{name}: config.yaml records an observation of size {self.obs_layout['size']}, "
+                                         f"the model takes {size}")
+
+    def check_env(self, env) -> None:
+        """Raise ObservationLayoutError unless ``env``'s observation is the one the model was trained on."""
+        from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
+
+        base = getattr(env, "unwrapped", env)
+        want = getattr(base, "obs_layout", {"version": OBS_LAYOUT_VERSION, "size": int(np.prod(env.observation_space.shape))})
+        have = self.obs_layout
+        if have["version"] != want["version"] or have["size"] != want["size"]:
+            raise ObservationLayoutError(
+                f"{self.name}: trained on observation layout version {have['version']} of size {have['size']}"
+                f"{' with w' if have.get('preference') else ''}, but the env gives version {want['version']} of size "
+                f"{want['size']}{' with w' if want.get('preference') else ''}; retrain it, or evaluate it on the env "
+                f"kwargs it was trained with")
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
@@ -96,7 +137,14 @@ def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip
         normalizer = pickle.loads(read("vecnormalize.pkl"))
         normalizer.training = False
         normalizer.norm_reward = False
-    return TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"], cfg.get("env_kwargs"))
+    policy = TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"],
+                           cfg.get("env_kwargs"), cfg.get("obs_layout"))
+    from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
+
+    if policy.obs_layout["version"] != OBS_LAYOUT_VERSION:
+        raise ObservationLayoutError(f"{run_dir}: trained on observation layout version {policy.obs_layout['version']}, "
+                                     f"this jerkadm has version {OBS_LAYOUT_VERSION}; retrain it")
+    return policy
 
 
 @dataclasses.dataclass
@@ -112,6 +160,8 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
     """Play one episode of ``policy`` on ``env_id`` from ``reset(seed=seed)``."""
     kwargs = {**(env_kwargs or {}), **getattr(policy, "env_kwargs", {}), "record_trace": True}
     env = gym.make(env_id, disable_env_checker=True, **kwargs)
+    if hasattr(policy, "check_env"):
+        policy.check_env(env)  # never evaluate a model on an observation it was not trained on
     obs, _ = env.reset(seed=seed)
     ret, vib, resp, vib_tau, resp_err, steps = 0.0, 0.0, 0.0, 0.0, 0.0, 0
     reason = ""
@@ -207,7 +257,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     lines = []
     for r in rows:
         cells = [f"{r[c]:.2f} [{r[c + '_lo']:.2f}, {r[c + '_hi']:.2f}]" for c in cols]
-        lines.append(f"| {r['env'].split('/')[-1]} | {r['policy']} | " + " | ".join(cells) + " |")
+        lines.append(f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | " + " | ".join(cells) + " |")
     return head + "\n".join(lines) + "\n"
 
 
@@ -237,7 +287,7 @@ def paired_table(rows: Sequence[dict[str, Any]]) -> str:
     """Paired differences as markdown."""
     out = "| env | policy | versus | mean difference of return [95%] | higher on |\n|---|---|---|---|---|\n"
     for r in rows:
-        out += (f"| {r['env'].split('/')[-1]} | {r['policy']} | {r['versus']} | {r['mean_difference']:+.2f} "
+        out += (f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['versus']} | {r['mean_difference']:+.2f} "
                 f"[{r['lo']:+.2f}, {r['hi']:+.2f}] | {r['higher_on']}/{r['seeds']} seeds |\n")
     return out
 
@@ -250,6 +300,13 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
         if not dominated:
             idx.append(i)
     return np.array(sorted(idx, key=lambda i: points[i, 0]), dtype=int)
+
+
+def _file_label(env_id: str) -> str:
+    """A file-name part for an env id or a suite condition (letters, digits, '-', '_', '.')."""
+    import re
+
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", env_id.split("/", 1)[-1]).strip("_")
 
 
 def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, Any]]:
@@ -293,7 +350,7 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
         axes[0].set_title(f"{env_id}, seed {traced[0].seed}")
         axes[0].legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(os.path.join(out_dir, f"traces_{env_id.split('/')[-1]}.png"), dpi=100)
+        fig.savefig(os.path.join(out_dir, f"traces_{_file_label(env_id)}.png"), dpi=100)
         plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 5))
@@ -306,7 +363,7 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
             yerr=[[r["vibration"] - r["vibration_lo"]], [r["vibration_hi"] - r["vibration"]]],
             fmt="o",
             capsize=3,
-            label=f"{r['policy']} ({r['env'].split('/')[-1]})",
+            label=f"{r['policy']} ({r['env'].split('/', 1)[-1]})",
         )
     front = pareto_front(pts)
     ax.plot(pts[front, 0], pts[front, 1], "k--", lw=1, label="Pareto front")
@@ -317,6 +374,132 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
     fig.savefig(os.path.join(out_dir, "pareto.png"), dpi=110)
     plt.close(fig)
     return rows
+
+
+# ------------------------------------------------------------------ suites
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """One evaluation condition: an env id and the env kwargs that make it (on top of the common ones)."""
+
+    label: str
+    env_id: str
+    env_kwargs: dict
+
+
+#: The scene's nominal pole stiffness (N/m); ``pole_stiffness_scale`` multiplies it (training draws 0.4-2).
+POLE_STIFFNESS_NOMINAL = 5.0e4
+#: Named suites for ``jerkadm evaluate --suite``. ``ood``: outside the training randomisation
+#: (deadtime 4-8 ms, pole 0.4-2 x nominal, grasp 2000-4000 N/m), each with the rest randomised as in training.
+SUITES: dict[str, tuple[Condition, ...]] = {
+    "ood": (
+        Condition("PoleContact deadtime 9 ms", "jerkadm/PoleContact-v0", {"deadtime": 0.009}),
+        Condition("PoleContact pole 2.5x (1.25e5 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 2.5}}),
+        Condition("PoleContact pole 0.3x (1.5e4 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 0.3}}),
+        Condition("HandGuide grasp 5000 N/m", "jerkadm/HandGuide-v0", {"overrides": {"grasp_stiffness": 5000.0}}),
+    ),
+}
+
+
+def _merge_kwargs(common: dict | None, extra: dict) -> dict:
+    """``common`` env kwargs with ``extra`` on top; their ``overrides`` dicts are merged, not replaced."""
+    out = {**(common or {}), **extra}
+    if "overrides" in (common or {}) and "overrides" in extra:
+        out["overrides"] = {**common["overrides"], **extra["overrides"]}
+    return out
+
+
+def evaluate_suite(policies: Sequence, suite: str, seeds: Sequence[int] = EVAL_SEEDS, *, env_kwargs: dict | None = None,
+                   verbose: bool = True) -> list[Episode]:
+    """Every policy under every condition of ``SUITES[suite]``; each episode's ``env_id`` becomes
+    ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
+
+    Raises:
+        ValueError: an unknown suite (the message lists the known ones).
+    """
+    if suite not in SUITES:
+        raise ValueError(f"unknown suite {suite!r}; known suites: {sorted(SUITES)}")
+    episodes = []
+    for cond in SUITES[suite]:
+        kwargs = _merge_kwargs(env_kwargs, cond.env_kwargs)
+        for e in evaluate(policies, [cond.env_id], seeds, env_kwargs=kwargs, verbose=verbose):
+            e.env_id = f"{cond.env_id} [{cond.label}]"
+            episodes.append(e)
+    return episodes
+
+
+def suite_table(episodes: Sequence[Episode], tuner: str | None = None) -> str:
+    """Per condition and policy: return, protective stops (count of episodes); and, with ``tuner``, its
+    paired difference of return to each other policy."""
+    rows = summarize(episodes)
+    out = "| condition | policy | return [95%] | stopped episodes | tuner − policy, return [95%] |\n|---|---|---|---|---|\n"
+    paired = {(r["env"], r["versus"]): r for r in paired_differences(episodes) if r["policy"] == tuner}
+    for r in rows:
+        stops = int(round(r["stops"] * r["episodes"]))
+        d = paired.get((r["env"], r["policy"]))
+        cell = f"{d['mean_difference']:+.2f} [{d['lo']:+.2f}, {d['hi']:+.2f}] ({d['higher_on']}/{d['seeds']})" if d else ""
+        out += (f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}] "
+                f"| {stops}/{r['episodes']} | {cell} |\n")
+    return out
+
+
+# ------------------------------------------------------------------ preference front
+#: The weights w the front is evaluated at.
+FRONT_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+def evaluate_front(tuners: Sequence, best_fixed: Mapping[float, Any], fixed_points: Sequence, env_id: str,
+                   weights: Sequence[float] = FRONT_WEIGHTS, seeds: Sequence[int] = EVAL_SEEDS, *,
+                   env_kwargs: dict | None = None, verbose: bool = True) -> list[Episode]:
+    """The tuners at each ``preference`` w (their label gets `` w=<w>``), the BestFixed searched at w
+    (``best_fixed[w]``, if any) and the w-free fixed points (Table 1, cN: their costs do not depend on w)."""
+    from jerkadm_env.envs.tuning_env import check_preference
+
+    episodes: list[Episode] = []
+    for w in weights:
+        w = check_preference(float(w))
+        kwargs = {**(env_kwargs or {}), "preference": w}
+        pols = list(tuners) + ([best_fixed[w]] if w in best_fixed else [])
+        for e in evaluate(pols, [env_id], seeds, env_kwargs=kwargs, verbose=verbose):
+            e.policy = f"{e.policy} w={w:g}"
+            episodes.append(e)
+    if fixed_points:
+        episodes += evaluate(fixed_points, [env_id], seeds, env_kwargs={**(env_kwargs or {}), "preference": 0.5}, verbose=verbose)
+    return episodes
+
+
+def plot_front(rows: Sequence[dict[str, Any]], path: str) -> None:
+    """Vibration cost against responsiveness cost (mean and 95% interval): one line per family of
+    ``<name> w=<w>`` policies, the others as points."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    families: dict[str, list] = {}
+    for r in rows:
+        name, _, w = r["policy"].rpartition(" w=")
+        families.setdefault(name if name else r["policy"], []).append((float(w) if name else None, r))
+    for name, members in families.items():
+        members.sort(key=lambda m: -1.0 if m[0] is None else m[0])
+        x = [m[1]["responsiveness"] for m in members]
+        y = [m[1]["vibration"] for m in members]
+        xerr = [[m[1]["responsiveness"] - m[1]["responsiveness_lo"] for m in members],
+                [m[1]["responsiveness_hi"] - m[1]["responsiveness"] for m in members]]
+        yerr = [[m[1]["vibration"] - m[1]["vibration_lo"] for m in members],
+                [m[1]["vibration_hi"] - m[1]["vibration"] for m in members]]
+        line = ax.errorbar(x, y, xerr=xerr, yerr=yerr, fmt="o-" if len(members) > 1 else "s", capsize=3, label=name)
+        for w, r in members:
+            if w is not None:
+                ax.annotate(f"w={w:g}", (r["responsiveness"], r["vibration"]), fontsize=7, color=line[0].get_color(),
+                            xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("responsiveness cost per step (lower is better)")
+    ax.set_ylabel("vibration cost per step (lower is better)")
+    ax.set_title("preference front: w weights vibration, 1 - w responsiveness")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -331,6 +514,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=positive_int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
     p.add_argument("--no-baselines", action="store_true")
     p.add_argument("--env-kwargs", default=None, help="JSON dict for every env (default: the first run's env_kwargs)")
+    p.add_argument("--suite", choices=sorted(SUITES), default=None,
+                   help="evaluate under a named suite of conditions instead of --env (ood: outside the training randomisation)")
+    p.add_argument("--preference", type=float, nargs="+", default=None, metavar="W",
+                   help="evaluate the runs at these w in [0, 1] and draw the front (front.png); a --best-fixed file "
+                        "searched at a w (its env_kwargs' preference) joins that w")
     p.add_argument("--out", default="out/evaluate")
     args = p.parse_args(argv)
     if args.episodes > len(EVAL_SEEDS):
@@ -340,7 +528,13 @@ def main(argv: list[str] | None = None) -> int:
         check_run_dir(run)
     for path in args.best_fixed:
         check_file(path, "--best-fixed file")
-    policies = [load_run(r) for r in args.run]
+    try:
+        runs = [load_run(r) for r in args.run]
+    except ObservationLayoutError as exc:
+        raise UsageError(str(exc)) from exc
+    if args.preference is not None:
+        return _main_front(args, runs, common)
+    policies = list(runs)
     policies += [BestFixed.load(f) for f in args.best_fixed]
     if not args.no_baselines:
         policies += [make() for make in BASELINES.values()]
@@ -348,11 +542,68 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("nothing to evaluate: give --run or --best-fixed, or leave out --no-baselines")
     envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
     if common is None:
-        common = next((pol.env_kwargs for pol in policies if isinstance(pol, TrainedPolicy)), {})
-    for env_id in envs:
-        check_env_config(env_id, common)
-    episodes = evaluate(policies, envs, EVAL_SEEDS[: args.episodes], env_kwargs=common)
+        common = _run_kwargs(runs)
+    seeds = EVAL_SEEDS[: args.episodes]
+    try:
+        if args.suite:
+            episodes = evaluate_suite(policies, args.suite, seeds, env_kwargs=common)
+        else:
+            for env_id in envs:
+                check_env_config(env_id, common)
+            episodes = evaluate(policies, envs, seeds, env_kwargs=common)
+    except ObservationLayoutError as exc:
+        raise UsageError(str(exc)) from exc
     rows = write_outputs(episodes, args.out)
     print(markdown_table(rows))
-    print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png")
+    if args.suite:
+        table = suite_table(episodes, tuner=runs[0].name if runs else None)
+        with open(os.path.join(args.out, f"suite_{args.suite}.md"), "w") as fh:
+            fh.write(table)
+        print(table)
+    print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png"
+          + (f", suite_{args.suite}.md" if args.suite else ""))
+    return 0
+
+
+def _run_kwargs(runs: Sequence[TrainedPolicy]) -> dict:
+    """The first run's env kwargs, with the preference it was trained with."""
+    if not runs:
+        return {}
+    pref = runs[0].trained_preference
+    return {**runs[0].env_kwargs, **({"preference": pref} if pref is not None else {})}
+
+
+def _main_front(args, runs: Sequence[TrainedPolicy], common: dict | None) -> int:
+    """``evaluate --preference W ...``: the runs at each w, BestFixed files at their own w, Table 1 and cN."""
+    import json
+
+    from jerkadm_env.envs.tuning_env import check_preference
+
+    from .baselines import BestFixed, SimpleJerk, Table1
+    from .errors import UsageError
+
+    try:
+        weights = [check_preference(w) for w in args.preference]
+    except ValueError as exc:
+        raise UsageError(f"--preference: {exc}") from exc
+    best: dict[float, Any] = {}
+    for path in args.best_fixed:
+        with open(path) as fh:
+            w = (json.load(fh).get("env_kwargs") or {}).get("preference")
+        if not isinstance(w, (int, float)):
+            raise UsageError(f"{path}: a BestFixed for the front must be searched at a preference w (env_kwargs)")
+        bf = BestFixed.load(path)
+        bf.env_kwargs = {k: v for k, v in bf.env_kwargs.items() if k != "preference"}
+        best[float(w)] = bf
+    env_id = (args.env or [runs[0].env_id if runs else "jerkadm/PoleContact-v0"])[0]
+    kwargs = {k: v for k, v in (common if common is not None else _run_kwargs(runs)).items() if k != "preference"}
+    points = [] if args.no_baselines else [Table1(), SimpleJerk()]
+    try:
+        episodes = evaluate_front(runs, best, points, env_id, weights, EVAL_SEEDS[: args.episodes], env_kwargs=kwargs)
+    except ObservationLayoutError as exc:
+        raise UsageError(str(exc)) from exc
+    rows = write_outputs(episodes, args.out)
+    plot_front(rows, os.path.join(args.out, "front.png"))
+    print(markdown_table(rows))
+    print(f"wrote {args.out}/summary.md, summary.csv, results.csv, front.png")
     return 0

@@ -88,6 +88,16 @@ class TrainConfig:
 
 
 ALGOS = ("ppo", "sac")
+#: The key of config.yaml that records the observation layout the run was trained on.
+OBS_LAYOUT_KEY = "obs_layout"
+
+
+def run_obs_layout(env_kwargs: dict | None) -> dict:
+    """The observation layout (:func:`jerkadm_env.envs.tuning_env.observation_layout`) of an env made with ``env_kwargs``."""
+    from jerkadm_env.envs.tuning_env import observation_layout
+
+    kw = env_kwargs or {}
+    return observation_layout(bool(kw.get("per_joint", False)), kw.get("preference"))
 VEC_ENVS = ("native", "subproc")
 #: Exit code of a run stopped with Ctrl-C (128 + SIGINT, as shells report it).
 INTERRUPTED_EXIT = 130
@@ -108,6 +118,7 @@ def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
         if not isinstance(doc, dict):
             raise ValueError(f"{path}: a config must be a YAML mapping")
     doc.update({k: v for k, v in overrides.items() if v is not None})
+    doc.pop(OBS_LAYOUT_KEY, None)  # recorded by train(), checked by load_run(); not a setting
     valid = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = sorted(set(doc) - valid)
     if unknown:
@@ -188,7 +199,8 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
-        yaml.safe_dump({**dataclasses.asdict(cfg), "name": name}, fh, sort_keys=False)
+        yaml.safe_dump({**dataclasses.asdict(cfg), "name": name, OBS_LAYOUT_KEY: run_obs_layout(cfg.env_kwargs)},
+                       fh, sort_keys=False)
     with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
         fh.write(_git_commit() + "\n")
 

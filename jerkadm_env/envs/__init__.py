@@ -12,6 +12,7 @@ __all__ = [
     "VALIDATION_SEEDS",
     "TRAIN_SEED_LIMIT",
     "ENV_IDS",
+    "MO_ENV_IDS",
     "SeedSequenceReset",
 ]
 
@@ -26,9 +27,19 @@ ENV_IDS = {
 }
 
 
+#: The multi-objective ids (:mod:`.mo`, vector reward): not in ``ENV_IDS``, whose
+#: checkers want a scalar reward.
+MO_ENV_IDS = {env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()}
+
+
 def register_envs() -> None:
-    """Register the ids of ``ENV_IDS`` with Gymnasium (idempotent)."""
+    """Register the ids of ``ENV_IDS`` and ``MO_ENV_IDS`` with Gymnasium (idempotent)."""
     import gymnasium as gym
+
+    for env_id, (scenario, kwargs) in MO_ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="jerkadm_env.envs.mo:MOJerkAdmittanceTuningEnv",
+                         kwargs={"scenario": scenario, **kwargs})
 
     for env_id, (scenario, kwargs) in ENV_IDS.items():
         if env_id in gym.registry:
