@@ -1,0 +1,88 @@
+"""One tuner for every trade-off: train PPO over random w, search BestFixed at each w with the
+same env-step budget, evaluate the front on the held-out seeds, write ``results/<name>.json``
+and ``results/<name>.png``.
+
+    python scripts/preference_study.py --config configs/ppo_pole_fast.yaml --name preference_front
+
+The JSON holds the command, the config, the commit, per policy and w the summary (mean and
+95 % bootstrap interval of return, vibration and responsiveness cost per step), and per w
+whether the tuner's mean costs are both <= BestFixed's at that w (the issue's target).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from tuner_study import RESULTS_DIR, _git  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    from agents.baselines import BestFixed, SimpleJerk, Table1, tune_fixed
+    from agents.evaluate import FRONT_WEIGHTS, evaluate_front, load_run, plot_front, summarize
+    from agents.train import load_config, train
+    from jerkadm_env.envs import EVAL_SEEDS
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--config", required=True)
+    p.add_argument("--name", default="preference_front")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timesteps", type=int, default=None)
+    p.add_argument("--weights", type=float, nargs="+", default=list(FRONT_WEIGHTS))
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--bf-episodes-per-trial", type=int, default=4)
+    p.add_argument("--runs-dir", default="runs/study")
+    args = p.parse_args(argv)
+    cfg = load_config(args.config, seed=args.seed, name=f"{args.name}_s{args.seed}", runs_dir=args.runs_dir,
+                      **({"total_timesteps": args.timesteps} if args.timesteps else {}))
+    cfg = dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "preference": "random"}, progress_bar=False)
+    doc = {"command": " ".join([os.path.basename(sys.executable), *sys.argv]), "config": dataclasses.asdict(cfg),
+           "commit": _git("rev-parse", "HEAD"), "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+           "weights": args.weights, "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
+           "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},
+           "seconds": {}}
+    t0 = time.time()
+    run_dir = train(cfg, verbose=0)
+    doc["seconds"]["train"] = round(time.time() - t0, 1)
+    best = {}
+    t0 = time.time()
+    for w in args.weights:
+        path = os.path.join(run_dir, f"best_fixed_w{w:g}.json")
+        res = tune_fixed(cfg.env_id, cfg.total_timesteps, env_kwargs={"preference": w}, seed=args.seed,
+                         episodes_per_trial=args.bf_episodes_per_trial, out=path, verbose=False)
+        bf = BestFixed.load(path)
+        bf.env_kwargs = {}
+        best[float(w)] = bf
+        doc.setdefault("best_fixed_limiters", {})[f"{w:g}"] = res["limiter"]
+        print(f"BestFixed w={w:g}: {res['trials']} trials, {res['limiter']}", flush=True)
+    doc["seconds"]["best_fixed"] = round(time.time() - t0, 1)
+    t0 = time.time()
+    tuner = load_run(run_dir, name="PPO tuner")
+    episodes = evaluate_front([tuner], best, [Table1(), SimpleJerk()], cfg.env_id, args.weights,
+                              EVAL_SEEDS[: args.episodes], verbose=False)
+    doc["seconds"]["evaluate"] = round(time.time() - t0, 1)
+    rows = summarize(episodes)
+    doc["summary"] = rows
+    by = {r["policy"]: r for r in rows}
+    doc["tuner_costs_both_le_best_fixed"] = {
+        f"{w:g}": (by[f"PPO tuner w={w:g}"]["vibration"] <= by[f"BestFixed w={w:g}"]["vibration"]
+                   and by[f"PPO tuner w={w:g}"]["responsiveness"] <= by[f"BestFixed w={w:g}"]["responsiveness"])
+        for w in args.weights}
+    os.makedirs(RESULTS_DIR, exist_ok=True)
+    with open(os.path.join(RESULTS_DIR, f"{args.name}.json"), "w") as fh:
+        json.dump(doc, fh, indent=1)
+    plot_front(rows, os.path.join(RESULTS_DIR, f"{args.name}.png"))
+    for r in rows:
+        print(f"{r['policy']:>22}: vibration {r['vibration']:.3f} [{r['vibration_lo']:.3f}, {r['vibration_hi']:.3f}], "
+              f"responsiveness {r['responsiveness']:.3f} [{r['responsiveness_lo']:.3f}, {r['responsiveness_hi']:.3f}]")
+    print(doc["tuner_costs_both_le_best_fixed"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
