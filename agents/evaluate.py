@@ -554,6 +554,7 @@ def main(argv: list[str] | None = None) -> int:
     except ObservationLayoutError as exc:
         raise UsageError(str(exc)) from exc
     rows = write_outputs(episodes, args.out)
+    _write_provenance(args.out, argv, common)
     print(markdown_table(rows))
     if args.suite:
         table = suite_table(episodes, tuner=runs[0].name if runs else None)
@@ -563,6 +564,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png"
           + (f", suite_{args.suite}.md" if args.suite else ""))
     return 0
+
+
+def _write_provenance(out_dir: str, argv: list[str] | None, env_kwargs: dict | None) -> None:
+    """``command.json``: the command line, the env kwargs and the commit the outputs came from."""
+    import json
+    import sys
+
+    from .train import _git_commit
+
+    with open(os.path.join(out_dir, "command.json"), "w") as fh:
+        json.dump({"command": "jerkadm evaluate " + " ".join(sys.argv[2:] if argv is None else argv),
+                   "env_kwargs": env_kwargs, "commit": _git_commit()}, fh, indent=1)
 
 
 def _run_kwargs(runs: Sequence[TrainedPolicy]) -> dict:
@@ -603,6 +616,7 @@ def _main_front(args, runs: Sequence[TrainedPolicy], common: dict | None) -> int
     except ObservationLayoutError as exc:
         raise UsageError(str(exc)) from exc
     rows = write_outputs(episodes, args.out)
+    _write_provenance(args.out, None, kwargs)
     plot_front(rows, os.path.join(args.out, "front.png"))
     print(markdown_table(rows))
     print(f"wrote {args.out}/summary.md, summary.csv, results.csv, front.png")

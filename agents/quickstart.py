@@ -3,9 +3,9 @@
 On 2 CPU cores it takes a few minutes with the defaults:
 
 1. train PPO on ``jerkadm/PoleContact-v0`` (Experiment II's randomised
-   family) for ``--timesteps`` env steps (default 40000, 2 envs);
+   family) for ``--timesteps`` env steps (default 40000, 16 robots in the native vector env);
 2. search the best fixed parameters (BestFixed) with Optuna, with the same
-   number of env steps, in two processes;
+   number of env steps, 16 trials at a time in the native vector env;
 3. evaluate the tuner, Table1, SimpleJerk (cN), Linear and BestFixed on the
    held-out evaluation seeds; print the table; write it and the plots.
 """
@@ -21,14 +21,17 @@ from .baselines import BASELINES, BestFixed, tune_fixed
 from .evaluate import evaluate, load_run, markdown_table, paired_differences, paired_table, write_outputs
 from .train import TrainConfig, train
 
-#: Processes of the BestFixed search (the machine's two cores).
-BEST_FIXED_WORKERS = 2
+#: Processes of the BestFixed search: one, playing BEST_FIXED_BATCH trials side by side in the
+#: native vector env on both cores (two processes of 8 gained nothing on the 2-core machine).
+BEST_FIXED_WORKERS = 1
+BEST_FIXED_BATCH = 16
 
-#: The built-in default (also in configs/ppo_pole.yaml).
+#: The built-in default (also in configs/ppo_pole_fast.yaml): 16 robots in the native vector env.
 QUICKSTART_CONFIG = dict(
     algo="ppo",
     env_id="jerkadm/PoleContact-v0",
-    n_envs=2,
+    n_envs=16,
+    vec_env="native",
     total_timesteps=40000,
     seed=0,
     # a small initial exploration noise (std 0.37 in the [-1, 1] box): with
@@ -36,8 +39,8 @@ QUICKSTART_CONFIG = dict(
     # bouncing (measured: return -41 against -35 at 20000 steps)
     policy_kwargs={"net_arch": [64, 64], "log_std_init": -1.0},
     algo_kwargs={
-        "n_steps": 256,
-        "batch_size": 64,
+        "n_steps": 64,
+        "batch_size": 128,
         "n_epochs": 10,
         "gamma": 0.98,
         "gae_lambda": 0.95,
@@ -45,9 +48,9 @@ QUICKSTART_CONFIG = dict(
         "ent_coef": 0.0,
     },
     normalize=True,
-    eval_freq=8000,
+    eval_freq=0,
     n_eval_episodes=5,
-    checkpoint_freq=20000,
+    checkpoint_freq=0,
     progress_bar=True,
 )
 
@@ -72,7 +75,7 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
     print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps ...", flush=True)
     t0 = time.time()
     best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"),
-                      n_workers=BEST_FIXED_WORKERS)
+                      n_workers=BEST_FIXED_WORKERS, batch=BEST_FIXED_BATCH)
     t_search = time.time() - t0
     print(f"      done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
 

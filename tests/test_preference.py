@@ -184,3 +184,13 @@ def test_headroom_end_to_end_on_two_seeds(tiny_run, tmp_path, capsys):
         assert row["oracle"] >= max(row["Table1"], row["BestFixed"]) - 1e-9  # both are among its trials
         assert "captured_fraction" in row and row["tuner_minus_oracle"] == pytest.approx(row["tuner"] - row["oracle"])
     assert "pooled captured fraction" in capsys.readouterr().out
+
+
+def test_quickstart_config_is_the_shipped_yaml():
+    from agents.quickstart import QUICKSTART_CONFIG
+    from agents.train import TrainConfig, load_config
+
+    path = os.path.join(os.path.dirname(__file__), "..", "configs", "ppo_pole_fast.yaml")
+    want = {k: v for k, v in vars(load_config(path)).items() if k != "progress_bar"}
+    have = {k: v for k, v in vars(TrainConfig(**QUICKSTART_CONFIG)).items() if k != "progress_bar"}
+    assert have == want
