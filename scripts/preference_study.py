@@ -3,6 +3,7 @@ same env-step budget, evaluate the front on the held-out seeds, write ``results/
 and ``results/<name>.png``.
 
     python scripts/preference_study.py --config configs/ppo_pole_fast.yaml --name preference_front
+    python scripts/preference_study.py --table results/preference_front.json   # the README's table
 
 The JSON holds the command, the config, the commit, per policy and w the summary (mean and
 95 % bootstrap interval of return, vibration and responsiveness cost per step), and per w
@@ -22,7 +23,25 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 from tuner_study import RESULTS_DIR, _git  # noqa: E402
 
 
+def table(path: str) -> str:
+    """The front as markdown: per policy (and w) the mean [95 %] vibration and responsiveness costs."""
+    with open(path) as fh:
+        doc = json.load(fh)
+    out = "| policy | vibration cost / step | responsiveness cost / step | return | tuner's costs both <= BestFixed's |\n"
+    out += "|---|---|---|---|---|\n"
+    ok = doc["tuner_costs_both_le_best_fixed"]
+    for r in doc["summary"]:
+        w = r["policy"].rpartition(" w=")[2] if r["policy"].startswith("PPO tuner w=") else None
+        cells = [f"{r[m]:.3f} [{r[m + '_lo']:.3f}, {r[m + '_hi']:.3f}]" for m in ("vibration", "responsiveness")]
+        cells.append(f"{r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}]" if " w=" in r["policy"] else "(w-free)")
+        out += f"| {r['policy']} | " + " | ".join(cells) + f" | {('yes' if ok[w] else 'no') if w is not None else ''} |\n"
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    if argv is None and len(sys.argv) == 3 and sys.argv[1] == "--table":
+        print(table(sys.argv[2]), end="")
+        return 0
     from agents.baselines import BestFixed, SimpleJerk, Table1, tune_fixed
     from agents.evaluate import FRONT_WEIGHTS, evaluate_front, load_run, plot_front, summarize
     from agents.train import load_config, train
