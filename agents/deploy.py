@@ -134,6 +134,8 @@ class Tuner:
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
         self.V, self.A = env._V, env._A
         self.joints = np.asarray(joints, dtype=np.intp)
+        # a preference-conditioned tuner sees its trade-off w as the env showed it (None: no such entry)
+        self.preference = getattr(env, "_w", None)
         self.u = (self.codec.to_action(type(self.limiter0).table1()).astype(np.float64) + 1.0) / 2.0
         self.observations: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
@@ -149,7 +151,7 @@ class Tuner:
         if window is not None and window.ticks >= 2:
             arrays = window_inputs(window, self.joints)
             feats = window_features(*(x[None] for x in arrays), V=self.V, A=self.A, dt=dt)[0]
-        obs = observation_vector(feats, self.joints, self.u)
+        obs = observation_vector(feats, self.joints, self.u, self.preference)
         self.observe_s.append(time.perf_counter() - t0)
         return obs
 
