@@ -333,3 +333,18 @@ def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
     with pytest.raises(Seen):
         main(["reproduce", "--plant-config", path, "--out", str(tmp_path / "out")])
     assert seen == {"fig6_deadtime": 0.008, "overrides": {"current_noise_std": 0.03, "deadtime": 0.008}}
+
+
+def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path, capsys):
+    """Exp I's hand pushes harder than a 5 Nm torque-estimate limit: the run stops, exit 4, reason logged."""
+    from agents import deploy
+    from agents.cli import build_parser
+
+    log = tmp_path / "fault.npz"
+    args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "1.5",
+                                      "--torque-limit", "5", "--log", str(log)])
+    assert deploy.command(args, clock=VirtualClock()) == EXIT_STOPPED
+    data = np.load(log)
+    assert int(data["status"]) == Status.SAFETY_STOP
+    assert str(data["reason"]).startswith("torque-estimate limit: joint 0 |f_g - k_c c| = 5.")
+    assert 0 < len(data["t"]) < 750 and "stopped after" in capsys.readouterr().out
