@@ -568,7 +568,8 @@ def add_parser(sub) -> None:
                    help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
                         "and its limiter is in force from the next window, as in the env; lagged: observation and "
                         "inference in the first two cycles of the next window, in force one window later (a slow PC)")
-    p.add_argument("--plant-config", default=None, help="--sim: a plant config from jerkadm identify (deadtime, current noise)")
+    p.add_argument("--plant-config", default=None, help="a plant config from jerkadm identify: its gravity_scale enters the "
+                   "force estimate; with --sim its deadtime and current noise make the simulated robot")
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise (default 0)")
     p.set_defaults(func=command)
 
@@ -641,17 +642,20 @@ def command(args, clock=None) -> int:
     from .errors import UsageError
 
     cfg = config_from_args(args)
+    plant_config = None
+    if args.plant_config:
+        from .identify import read_plant_config
+
+        plant_config = read_plant_config(args.plant_config)
+        scale = plant_config.get("overrides", {}).get("gravity_scale")
+        if scale is not None and args.gravity_scale == 1.0:  # the flag, when given, wins
+            cfg = dataclasses.replace(cfg, gravity_scale=float(scale))
     if args.sim and args.frequency != SIM_FREQUENCY:
         raise UsageError(f"--sim runs the simulated UR3e at {SIM_FREQUENCY:g} Hz, not --frequency {args.frequency:g}")
     tuner = make_tuner(args.policy, args.params, cfg.joints)  # before connecting: the watchdog starts with pacing
     clock = clock or MonotonicClock()
     factories = {}
     if args.sim:
-        plant_config = None
-        if args.plant_config:
-            from .identify import read_plant_config
-
-            plant_config = read_plant_config(args.plant_config)
         robot = sim_robot(cfg, tuner.variant, clock=clock, seed=args.seed, plant_config=plant_config)
         factories = {"control_factory": robot.control, "receive_factory": robot.receive}
     host = SIM_HOST if args.sim else args.host

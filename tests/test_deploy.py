@@ -348,3 +348,17 @@ def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path,
     assert int(data["status"]) == Status.SAFETY_STOP
     assert str(data["reason"]).startswith("torque-estimate limit: joint 0 |f_g - k_c c| = 5.")
     assert 0 < len(data["t"]) < 750 and "stopped after" in capsys.readouterr().out
+
+
+def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
+    from agents import deploy
+    from agents.cli import build_parser
+    from agents.identify import write_plant_config
+
+    path = write_plant_config(str(tmp_path / "plant.json"),
+                              {"env_kwargs": {"deadtime": 0.008, "overrides": {"gravity_scale": 0.97}}})
+    log = tmp_path / "run.npz"
+    args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "0.1",
+                                      "--plant-config", path, "--log", str(log)])
+    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert json.loads(str(np.load(log)["meta"]))["config"]["gravity_scale"] == 0.97
