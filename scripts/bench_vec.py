@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -78,24 +77,19 @@ def single_ticks_per_s(steps: int) -> float:
     return steps * TICKS_PER_STEP / (time.perf_counter() - t0)
 
 
-def rss_mb() -> float:
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            if line.startswith("VmRSS"):
-                return float(line.split()[1]) / 1024.0
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+_MEMORY_PROBE = (
+    "import numpy as np, sys; from jerkadm_env.envs import JerkAdmittanceTuningVecEnv; n = int(sys.argv[1]); "
+    "v = JerkAdmittanceTuningVecEnv(n, scenario='pole_contact') if n else None; "
+    "(v.reset(seed=0), v.step(np.zeros((n, 5)))) if n else None; "
+    "print([line.split()[1] for line in open('/proc/self/status') if line.startswith('VmRSS')][0])"
+)
 
 
 def memory_per_subenv(n: int = 64) -> float:
-    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv
-
-    before = rss_mb()
-    vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact")
-    vec.reset(seed=0)
-    vec.step(np.zeros((n, 5)))
-    per = (rss_mb() - before) / n
-    vec.close()
-    return per
+    """RSS growth (MB) per sub-env: a fresh process with n sub-envs against one with none."""
+    rss = [float(subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(k)], capture_output=True, text=True,
+                                check=True).stdout.split()[-1]) / 1024.0 for k in (0, n)]
+    return (rss[1] - rss[0]) / n
 
 
 def compile_seconds() -> dict[str, float]:
