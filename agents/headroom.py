@@ -124,7 +124,7 @@ def headroom(env_id: str, seeds: Sequence[int], *, tuner=None, best_fixed=None, 
                 row["captured_fraction"] = (row["tuner"] - row["BestFixed"]) / gain if gain > MIN_GAIN else None
             rows.append(row)
             if verbose:
-                print("  headroom seed " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
+                print("  headroom: " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
                                                      for k, v in row.items() if k != "oracle_action"), flush=True)
     finally:
         venv.close()
