@@ -62,7 +62,7 @@ class FixedPolicy:
         return actions, state
 
     @classmethod
-    def from_limiter(cls, limiter: LimiterParams, per_joint: bool = False, **kw) -> "FixedPolicy":
+    def from_limiter(cls, limiter: LimiterParams, per_joint: bool = False, **kw) -> FixedPolicy:
         """The action that sets ``limiter`` (through the env's own inverse mapping)."""
         env = _codec(per_joint)
         return cls(env.to_action(limiter), **kw)
@@ -95,7 +95,7 @@ class BestFixed(FixedPolicy):
     name = "BestFixed"
 
     @classmethod
-    def load(cls, path: str) -> "BestFixed":
+    def load(cls, path: str) -> BestFixed:
         with open(path) as fh:
             doc = json.load(fh)
         return cls(np.asarray(doc["action"], dtype=np.float32), name=doc.get("name", "BestFixed"),
@@ -417,7 +417,7 @@ class TrialBook:
                 trial = self._call(lambda: self.study.ask(self.distributions), "ask")
                 with self._lock:
                     self.held[trial.number] = trial
-                self._call(lambda: self._take_up(trial), "taking up a trial")
+                self._call(lambda trial=trial: self._take_up(trial), "taking up a trial")
             out.append(trial)
         return out
 
@@ -429,7 +429,7 @@ class TrialBook:
         for frozen in self.trials((TrialState.WAITING,)):
             with _sigint_deferred():
                 try:
-                    if not self._call(lambda: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
+                    if not self._call(lambda frozen=frozen: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
                                       "claiming a trial"):
                         continue  # another worker took it
                 except optuna.exceptions.UpdateFinishedTrialError:
@@ -437,7 +437,7 @@ class TrialBook:
                 trial = optuna.trial.Trial(self.study, frozen._trial_id)  # noqa: SLF001
                 with self._lock:
                     self.held[trial.number] = trial
-                self._call(lambda: self._take_up(trial), "taking up a trial")
+                self._call(lambda trial=trial: self._take_up(trial), "taking up a trial")
             return trial
         return None
 
@@ -561,7 +561,7 @@ def _play(book: TrialBook, venv, trials: list, seed: int, episodes_per_trial: in
     seeds = np.stack([trial_episode_seeds(seed, int(t.user_attrs.get("episodes_of", t.number)), episodes_per_trial)
                       for t in trials])
     returns, steps = play_batch(venv, actions, seeds)
-    for t, r, n in zip(trials, returns, steps):
+    for t, r, n in zip(trials, returns, steps, strict=True):
         book.tell(t, float(np.mean(r)), int(n))
 
 
@@ -791,7 +791,7 @@ def tune_fixed(
         if len(study.trials) == 0:
             # Start from the paper's choice, so the search can only improve on it.
             table1 = Table1(bool(env_kwargs.get("per_joint", False))).action
-            study.enqueue_trial({k: float(v) for k, v in zip(space, table1)}, skip_if_exists=True)
+            study.enqueue_trial({k: float(v) for k, v in zip(space, table1, strict=True)}, skip_if_exists=True)
         if n_workers > 1:
             codes = _run_workers(args, n_workers)
             study = optuna.load_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period))

@@ -608,12 +608,11 @@ def config_from_args(args) -> DeployConfig:
 def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
     """The tuner of ``--policy`` or ``--params``, with the env its policy was made for."""
     import gymnasium as gym
+    import torch
 
     import jerkadm_env  # noqa: F401  (registers the env ids)
 
     from .video import _load_policy
-
-    import torch
 
     torch.set_num_threads(TORCH_THREADS)  # a 64x64 MLP gains nothing from threads; they add jitter to the cycle
     policy = _load_policy(policy_dir, params)

@@ -61,7 +61,7 @@ def oracle_search(env_id: str, seed: int, trials: int = DEFAULT_TRIALS, *, env_k
     names = list(space)
     study = optuna.create_study(direction="maximize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
     for a in first:
-        study.enqueue_trial({k: float(v) for k, v in zip(names, np.asarray(a, dtype=np.float64))})
+        study.enqueue_trial({k: float(v) for k, v in zip(names, np.asarray(a, dtype=np.float64), strict=True)})
     own = venv is None
     venv = make_batch_env(env_id, batch, env_kwargs) if own else venv
     steps = 0
@@ -72,7 +72,7 @@ def oracle_search(env_id: str, seed: int, trials: int = DEFAULT_TRIALS, *, env_k
             asked = [study.ask(space) for _ in range(n)]
             actions = np.array([[t.params[k] for k in names] for t in asked], dtype=np.float32)
             returns, played = play_batch(venv, actions, np.full((n, 1), int(seed)))
-            for t, r in zip(asked, returns[:, 0]):
+            for t, r in zip(asked, returns[:, 0], strict=True):
                 study.tell(t, float(r))
             steps += int(played.sum())
             done += n

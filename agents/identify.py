@@ -147,7 +147,7 @@ def _deadtime(session: _Session, joint: int) -> list[float]:
         moved = np.flatnonzero(np.abs(v_r - v_r[0]) > MOVED_SPEED)
         out.append(float(moved[0] * T) if len(moved) else math.nan)
         session.hold(MAX_DEADTIME + lead * T, STEP_ACCELERATION)
-        for k in range(hold):  # undo the step: the same time at -STEP_SPEED
+        for _ in range(hold):  # undo the step: the same time at -STEP_SPEED
             cmd[joint] = -STEP_SPEED
             session.cycle(cmd, STEP_ACCELERATION)
         session.hold(MAX_DEADTIME, STEP_ACCELERATION)

@@ -103,7 +103,7 @@ class PostgresServer:
             return ""
 
     # ------------------------------------------------------------------ lifecycle
-    def start(self) -> "PostgresServer":
+    def start(self) -> PostgresServer:
         """initdb, start, create the database; returns self."""
         self.dir = tempfile.mkdtemp(prefix="jerkadm-pg-")
         os.chmod(self.dir, 0o700)
@@ -139,7 +139,7 @@ class PostgresServer:
         shutil.rmtree(self.dir, ignore_errors=True)
         self.dir = None
 
-    def __enter__(self) -> "PostgresServer":
+    def __enter__(self) -> PostgresServer:
         return self.start()
 
     def __exit__(self, *exc) -> None:

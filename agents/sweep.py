@@ -18,8 +18,16 @@ import os
 import time
 from typing import Any
 
-from .baselines import (GRACE_PERIOD, HEARTBEAT_INTERVAL, STORAGE_POLL_SECONDS, TrialBook, _quiet_optuna, _worker_id,
-                        open_storage, shown_url)
+from .baselines import (
+    GRACE_PERIOD,
+    HEARTBEAT_INTERVAL,
+    STORAGE_POLL_SECONDS,
+    TrialBook,
+    _quiet_optuna,
+    _worker_id,
+    open_storage,
+    shown_url,
+)
 
 __all__ = ["parse_seeds", "sweep", "main"]
 

@@ -37,6 +37,7 @@ writes are atomic (write, then rename), so a kill mid-write leaves the previous 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import subprocess
@@ -459,10 +460,8 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
 def _close_quietly(*venvs) -> None:
     """Close vector envs whose workers a Ctrl-C may have killed already."""
     for v in venvs:
-        try:
+        with contextlib.suppress(EOFError, BrokenPipeError, ConnectionResetError, OSError):
             v.close()
-        except (EOFError, BrokenPipeError, ConnectionResetError, OSError):
-            pass
 
 
 def _seeded_eval_callback(eval_env, **kwargs):

@@ -36,10 +36,9 @@ P = exp(-j omega tau) and a phase lag is a negative argument.
 
 from __future__ import annotations
 
-from typing import Any
-
 import dataclasses
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -224,7 +223,7 @@ def default_settle_time(admittance: AdmittanceParams | None = None) -> float:
     M, B, K = (np.ravel(x).astype(float) for x in _adm_floats(admittance))
     M, B, K = np.broadcast_arrays(M, B, K)
     taus = []
-    for m, b, k in zip(M, B, K):
+    for m, b, k in zip(M, B, K, strict=True):
         roots = np.roots([m, b, k])
         decaying = roots.real[roots.real < -1e-12]
         if decaying.size == 0:

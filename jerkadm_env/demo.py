@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from .controller import Variant, VARIANTS, AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from .controller import VARIANTS, AdmittanceParams, JerkLimitedAdmittance, LimiterParams, Variant
 
 DEMO_DT = 0.002  # s, control period (UR e-series RTDE)
 DEMO_PUSH = 20.0  # Nm, constant push

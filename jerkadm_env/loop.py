@@ -240,7 +240,11 @@ class AdmittanceLoop:
                 example, to move a simulated hand).
         """
         log = self.new_log(ticks)
-        pd_at = pd if callable(pd) else (lambda k, arr=np.asarray(pd): arr[k] if arr.ndim == 2 else arr)
+        if callable(pd):
+            pd_at = pd
+        else:
+            arr = np.asarray(pd)
+            pd_at = (lambda k: arr[k]) if arr.ndim == 2 else (lambda k: arr)
         _, v0, a0, _, _ = self.controller.state_view()
         done = 0
         for k in range(ticks):

@@ -197,7 +197,7 @@ def evaluate_claims(fig6: dict, results: dict[str, dict[str, dict]]) -> list[dic
         stop_proposed=e3["proposed"]["stop_reason"],
         stop_simple=e3["simple"]["stop_reason"],
     )
-    lin, prop = e2["linear"], e2["proposed"]
+    lin = e2["linear"]
     la = _vib(e2, "linear", "contact", "vib_acc_rad_s2")
     pa = _vib(e2, "proposed", "contact", "vib_acc_rad_s2")
     _claim(

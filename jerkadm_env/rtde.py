@@ -168,7 +168,7 @@ class RTDEPlant:
         watchdog_frequency: float = DEFAULT_WATCHDOG_FREQUENCY,
         overrun_streak: int = DEFAULT_OVERRUN_STREAK,
         stop_deceleration: float = DEFAULT_STOP_DECELERATION,
-        guard: Callable[["RTDEPlant", np.ndarray], tuple[Status, str] | None] | None = None,
+        guard: Callable[[RTDEPlant, np.ndarray], tuple[Status, str] | None] | None = None,
     ) -> None:
         if not (math.isfinite(frequency) and frequency > 0):
             raise ValueError(f"frequency must be positive, Hz, got {frequency!r}")

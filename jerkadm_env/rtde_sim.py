@@ -82,13 +82,13 @@ class SimRobot:
         self._world(0)
 
     # ------------------------------------------------------------ the ur_rtde classes
-    def control(self, host: str, frequency: float = -1.0) -> "_Control":
+    def control(self, host: str, frequency: float = -1.0) -> _Control:
         """``RTDEControlInterface(host, frequency)`` on this robot."""
         self._connect(host, frequency)
         self.script_running = True
         return _Control(self)
 
-    def receive(self, host: str, frequency: float = -1.0) -> "_Receive":
+    def receive(self, host: str, frequency: float = -1.0) -> _Receive:
         """``RTDEReceiveInterface(host, frequency)`` on this robot."""
         self._connect(host, frequency)
         return _Receive(self)
@@ -140,11 +140,11 @@ class SimRobot:
 
     def run_cycle(self) -> None:
         """One RTDE cycle of the robot: the physics for T, the watchdog, then the next cycle's world."""
-        if self.watchdog_period is not None and self.script_running:
-            if self.clock.now() - self._last_kick > self.watchdog_period:
-                self.watchdog_tripped = True
-                self.script_running = False
-                self.plant.speedStop()
+        if (self.watchdog_period is not None and self.script_running
+                and self.clock.now() - self._last_kick > self.watchdog_period):
+            self.watchdog_tripped = True
+            self.script_running = False
+            self.plant.speedStop()
         self.plant.advance()
         self.k += 1
         self._world(self.k)

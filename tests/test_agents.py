@@ -55,7 +55,8 @@ def test_training_run_writes_its_directory(trained_run):
         assert os.path.exists(os.path.join(trained_run, name)), name
     assert os.listdir(os.path.join(trained_run, "checkpoints"))
     assert os.listdir(os.path.join(trained_run, "tensorboard"))
-    cfg = yaml.safe_load(open(os.path.join(trained_run, "config.yaml")))
+    with open(os.path.join(trained_run, "config.yaml")) as fh:
+        cfg = yaml.safe_load(fh)
     assert cfg["env_id"] == ENV and cfg["name"] == "tiny" and cfg["n_envs"] == 2  # SubprocVecEnv was used
     evals = np.load(os.path.join(trained_run, "evaluations.npz"))
     assert len(evals["results"]) >= 1

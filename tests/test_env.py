@@ -178,7 +178,7 @@ def test_reset_is_deterministic():
     o2, _ = env.reset(seed=123)
     s2 = [env.step(np.zeros(5, np.float32))[0] for _ in range(3)]
     np.testing.assert_array_equal(o1, o2)
-    for a, b in zip(s1, s2):
+    for a, b in zip(s1, s2, strict=True):
         np.testing.assert_array_equal(a, b)
 
 

@@ -68,7 +68,7 @@ def test_random_preference_is_drawn_per_episode_into_the_last_entry_and_leaves_t
         p, q = play(plain, a, seed), play(pref, a, seed)
         w = q[0][2]["preference"]
         ws.append(w)
-        for (o1, _, i1), (o2, r2, i2) in zip(p, q):
+        for (o1, _, i1), (o2, r2, i2) in zip(p, q, strict=True):
             np.testing.assert_array_equal(o1, o2[:-1])
             assert o2[-1] == pytest.approx(w) and i2["preference"] == w
             assert r2 == pytest.approx(w * i1["reward_vibration"] + (1 - w) * i1["reward_responsiveness"] + i1["reward_stop"])
@@ -96,7 +96,7 @@ def test_linear_reward_of_the_mo_env_is_the_scalar_env_at_that_preference(env_id
     policy = (lambda k: acts[k]) if limiter is None else scalar.unwrapped.params_to_action(limiter)
     a, b = play(lin, policy, 5), play(scalar, policy, 5)
     assert len(a) == len(b)
-    for (_, r1, i1), (_, r2, _) in zip(a, b):
+    for (_, r1, i1), (_, r2, _) in zip(a, b, strict=True):
         assert r1 == pytest.approx(r2, abs=1e-9)
         assert np.all(i1["vector_reward"] <= 0.0)
     if limiter is not None:
@@ -116,7 +116,8 @@ def test_a_run_is_refused_on_another_observation_layout(tiny_run, tmp_path):
 
     from agents.evaluate import ObservationLayoutError, load_run, run_episode
 
-    cfg = yaml.safe_load(open(os.path.join(tiny_run, "config.yaml")))
+    with open(os.path.join(tiny_run, "config.yaml")) as fh:
+        cfg = yaml.safe_load(fh)
     assert cfg["obs_layout"]["size"] == 89 and cfg["obs_layout"]["preference"] is False
     pol = load_run(tiny_run)
     with pytest.raises(ObservationLayoutError, match="size 89.*size 90"):
@@ -124,7 +125,8 @@ def test_a_run_is_refused_on_another_observation_layout(tiny_run, tmp_path):
     old = tmp_path / "old"
     shutil.copytree(tiny_run, old)
     cfg["obs_layout"]["version"] = 0
-    yaml.safe_dump(cfg, open(old / "config.yaml", "w"))
+    with open(old / "config.yaml", "w") as fh:
+        yaml.safe_dump(cfg, fh)
     with pytest.raises(ObservationLayoutError, match="version 0"):
         load_run(str(old))
 

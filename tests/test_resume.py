@@ -115,7 +115,8 @@ def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
         assert proc.wait(timeout=60) == train_mod.INTERRUPTED_EXIT, log.read_text()[-3000:]
     ckpt = latest_checkpoint(run_dir)
     assert ckpt is not None and "resume with: jerkadm train --resume" in log.read_text()
-    steps = json.load(open(os.path.join(ckpt, "state.json")))["num_timesteps"]
+    with open(os.path.join(ckpt, "state.json")) as fh:
+        steps = json.load(fh)["num_timesteps"]
     assert steps >= 2 * ROLLOUT and steps % ROLLOUT == 0  # the unfinished rollout is dropped
     again = subprocess.run(_cli("--resume", run_dir), cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
     assert again.returncode == 0, again.stderr[-3000:]

@@ -55,7 +55,9 @@ def test_deadtime_from_step_command(deadtime):
 @pytest.mark.parametrize("accel", [0.1, 1.0, 5.0, 10.0])
 def test_target_velocity_rate_limited(accel):
     plant = _plant()
-    square = lambda t: 0.8 if (t % 0.6) < 0.3 else -0.8  # large steps both ways
+    def square(t):  # large steps both ways
+        return 0.8 if (t % 0.6) < 0.3 else -0.8
+
     _, _, vr, _ = _run(plant, square, accel, 1.2)
     rate = np.abs(np.diff(np.concatenate([[0.0], vr]))) / T
     assert rate.max() <= accel * (1 + 1e-9)
@@ -89,7 +91,9 @@ def test_fig6b_parabola():
 def test_fig6cd_delay_with_large_acceleration():
     # Fig. 6(c)/(d): A* = 10 rad/s^2, v_r is v shifted by the ~6 ms deadtime.
     plant = _plant()
-    ramp = lambda t: 0.0 if t < 0.05 else min(0.3, 2.0 * (t - 0.05))  # 2 rad/s^2 < A*
+    def ramp(t):  # 2 rad/s^2 < A*
+        return 0.0 if t < 0.05 else min(0.3, 2.0 * (t - 0.05))
+
     t, v, vr, vs = _run(plant, ramp, 10.0, 0.4)
     # v_r after the period ending at t + T: compare with v commanded 6 ms earlier.
     lags = np.arange(0, 8)

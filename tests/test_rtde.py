@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from jerkadm_env.rtde import RTDE_PORT, ROBOT_EXTRA, MissingRobotExtra, import_ur_rtde
+from jerkadm_env.rtde import ROBOT_EXTRA, RTDE_PORT, MissingRobotExtra, import_ur_rtde
 
 #: A refused connection takes milliseconds; this bounds a hang, s.
 CONNECT_TIMEOUT = 60

@@ -29,7 +29,7 @@ ENV_IDS = {
 
 #: The multi-objective ids (:mod:`.mo`, vector reward): not in ``ENV_IDS``, whose
 #: checkers want a scalar reward.
-MO_ENV_IDS = {env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()}
+MO_ENV_IDS: dict[str, tuple[str, dict]] = {env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()}
 
 
 def register_envs() -> None:

@@ -105,7 +105,7 @@ def _key(**overrides: str) -> tuple[tuple[str, str], ...]:
     return tuple(sorted({**values, **overrides}.items()))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _probe(code: str, key: tuple[tuple[str, str], ...]) -> tuple[bool, str]:
     """Run ``code`` in a child Python with the variables of ``key``; (it exited 0, why not)."""
     env = {**os.environ, **dict(key)}

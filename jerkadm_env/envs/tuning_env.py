@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..controller import IdealAdmittance, LimiterParams
+from ..controller import IdealAdmittance, LimiterParams, Variant
 from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
 from ..status import Status
@@ -115,7 +115,7 @@ def observation_vector(feats: np.ndarray | None, joints: np.ndarray, u: np.ndarr
         full[joints] = feats
     parts = [full.ravel(), mask, 2.0 * u - 1.0]
     if preference is not None:
-        parts.append([preference])
+        parts.append(np.array([preference]))
     obs = np.concatenate(parts)
     return np.clip(np.nan_to_num(obs, nan=0.0, posinf=OBS_CLIP, neginf=-OBS_CLIP), -OBS_CLIP, OBS_CLIP).astype(
         np.float32
@@ -287,7 +287,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         *,
         ticks_per_step: int = DEFAULT_TICKS_PER_STEP,
         per_joint: bool = False,
-        variant: str = "proposed",
+        variant: Variant = "proposed",
         randomize: bool = True,
         vibration_weight: float = 1.0,
         responsiveness_weight: float = 1.0,
@@ -323,7 +323,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.randomize = bool(randomize)
         self.reward_weights = {"vibration": float(vibration_weight), "responsiveness": float(responsiveness_weight)}
         self.preference = check_preference(preference)
-        self._w = 0.5 if self.preference == PREFERENCE_RANDOM else self.preference  # this episode's w
+        # this episode's w (a random preference draws it at each reset)
+        self._w: float | None = 0.5 if self.preference == PREFERENCE_RANDOM else self.preference  # type: ignore[assignment]
         if self._w is not None:
             self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
         self.stop_penalty = float(stop_penalty)
@@ -349,7 +350,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
         base = experiment_config(SCENARIOS.get(scenario, "exp2"), **self.overrides)
         self._set_safety_limits(base)
         self._exp: Experiment | None = None
-        self._ideal: IdealAdmittance | None = None
         self._renderer = None
         self._viewer = None
         self._u = np.zeros(5 * groups)
@@ -407,13 +407,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         previous = self._exp.plant if self._exp is not None else None
         self._exp = Experiment(cfg, self.variant, seed=seed, plant=previous, compiled=self.compiled)
         # rates, derived once per episode from the plant: T, the env step and the episode length
-        self.control_period = T = self._exp.plant.control_period
+        self.control_period = T = self.experiment.plant.control_period
         self.dt = self.ticks_per_step * T
         self._vib_ticks = max(int(round(self._vibration_window / T)), self.ticks_per_step)
-        self.max_episode_steps = math.ceil(self._exp.ticks / self.ticks_per_step)
+        self.max_episode_steps = math.ceil(self.experiment.ticks / self.ticks_per_step)
         self._set_safety_limits(cfg)
-        self.model = self._exp.plant.model
-        self.data = self._exp.plant.data
+        self.model = self.experiment.plant.model
+        self.data = self.experiment.plant.data
         n_c = len(cfg.joints)
         self._joints = np.asarray(cfg.joints, dtype=np.intp)
         self._mask = np.zeros(N_JOINTS)
@@ -445,13 +445,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, info
 
     def _set_limiter(self) -> None:
-        lim = limiter_from_u(self.codec, self._u, self._exp.cfg.joints, self.per_joint)
-        self._exp.controller.set_limiter(lim)
+        lim = limiter_from_u(self.codec, self._u, self.experiment.cfg.joints, self.per_joint)
+        self.experiment.controller.set_limiter(lim)
         self.limiter = lim
 
     def step(self, action):
         self._begin_step(action)
-        log = self._exp.run(self.ticks_per_step)
+        log = self.experiment.run(self.ticks_per_step)
         out = self._finish_step(log)
         if self.render_mode == "human":
             self.render()
@@ -462,7 +462,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._u = next_u(self.codec, action, self._u, self.max_param_rate)
         if self.variant != "linear":
             self._set_limiter()
-        exp = self._exp
+        exp = self.experiment
         q_cmd0, v0 = exp.controller.position, exp.controller.velocity  # copies: the step overwrites the state
         # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
         pd_prev = exp.pd_at(max(exp.k - 1, 0))
@@ -499,7 +499,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _finish_from(self, log, feats, vib_tau, vib_acc):
         """The step's result from the measured features (c, N_FEATURES) and vibration band RMS (c,)."""
-        exp = self._exp
+        exp = self.experiment
         metrics = self._window_metrics(log, *self._before, vib_tau, vib_acc)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
@@ -538,7 +538,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _info(self, terms: dict[str, float], reason: str, metrics: dict | None,
               status: Status = Status.OK) -> dict[str, Any]:
         m = metrics or {}
-        exp = self._exp
+        exp = self.experiment
         return {
             **{f"reward_{k}": float(v) for k, v in terms.items()},
             "vib_tau_Nm": float(m.get("vib_tau_Nm", 0.0)),
@@ -567,7 +567,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         ticks = sum(lg.ticks for lg in logs)
         arrays = {key: np.concatenate([lg.arrays[key][: lg.ticks] for lg in logs]) for key in logs[0].arrays} if logs else {}
         stop = logs[-1].stop_reason if logs else None
-        return self._exp.trace(LoopLog(arrays, ticks, stop)) if logs else None
+        return self.experiment.trace(LoopLog(arrays, ticks, stop)) if logs else None
 
     # ------------------------------------------------------------ rendering
     def render(self):
