@@ -31,8 +31,20 @@ from jerkadm_env.envs import TRAIN_SEED_LIMIT
 from jerkadm_env.envs.codec import ActionCodec
 from jerkadm_env.robot import N_JOINTS
 
-__all__ = ["FixedPolicy", "Table1", "SimpleJerk", "Linear", "BestFixed", "tune_fixed", "BASELINES", "make_batch_env",
-           "play_batch", "open_storage", "TrialBook", "study_progress"]
+__all__ = [
+    "FixedPolicy",
+    "Table1",
+    "SimpleJerk",
+    "Linear",
+    "BestFixed",
+    "tune_fixed",
+    "BASELINES",
+    "make_batch_env",
+    "play_batch",
+    "open_storage",
+    "TrialBook",
+    "study_progress",
+]
 
 
 class FixedPolicy:
@@ -98,8 +110,11 @@ class BestFixed(FixedPolicy):
     def load(cls, path: str) -> BestFixed:
         with open(path) as fh:
             doc = json.load(fh)
-        return cls(np.asarray(doc["action"], dtype=np.float32), name=doc.get("name", "BestFixed"),
-                   env_kwargs=doc.get("env_kwargs") or None)
+        return cls(
+            np.asarray(doc["action"], dtype=np.float32),
+            name=doc.get("name", "BestFixed"),
+            env_kwargs=doc.get("env_kwargs") or None,
+        )
 
 
 BASELINES = {"Table1": Table1, "SimpleJerk": SimpleJerk, "Linear": Linear}
@@ -232,13 +247,17 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
     if url is None:
         return None
     if int(heartbeat_interval) < 1 or int(grace_period) <= int(heartbeat_interval):
-        raise ValueError(f"need heartbeat_interval >= 1 s and grace_period > heartbeat_interval, "
-                         f"got {heartbeat_interval} and {grace_period}")
+        raise ValueError(
+            f"need heartbeat_interval >= 1 s and grace_period > heartbeat_interval, "
+            f"got {heartbeat_interval} and {grace_period}"
+        )
     if url.startswith("sqlite"):
         engine_kwargs = {"connect_args": {"timeout": SQLITE_TIMEOUT}}
     else:
         engine_kwargs = {"pool_pre_ping": True}
-    retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None) or optuna.storages.RetryFailedTrialCallback
+    retry = (
+        getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None) or optuna.storages.RetryFailedTrialCallback
+    )
     import sqlalchemy.exc
 
     with warnings.catch_warnings():
@@ -246,9 +265,13 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
         try:
             for attempt in range(SCHEMA_ATTEMPTS):
                 try:
-                    return optuna.storages.RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=int(heartbeat_interval),
-                                                      grace_period=int(grace_period),
-                                                      heartbeat_stale_trial_callback=retry(max_retry=MAX_RETRY))
+                    return optuna.storages.RDBStorage(
+                        url,
+                        engine_kwargs=engine_kwargs,
+                        heartbeat_interval=int(heartbeat_interval),
+                        grace_period=int(grace_period),
+                        heartbeat_stale_trial_callback=retry(max_retry=MAX_RETRY),
+                    )
                 except (sqlalchemy.exc.IntegrityError, sqlalchemy.exc.ProgrammingError):
                     # Workers that reach a fresh database together race to create Optuna's
                     # tables and types; the losers find them made on the next attempt.
@@ -258,8 +281,11 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
         except ImportError as exc:
             scheme = url.split(":", 1)[0]
             extra = next((e for prefix, e in DRIVER_EXTRAS.items() if scheme.startswith(prefix)), None)
-            hint = (f"install the [{extra}] extra: pip install -e \".[{extra}]\" (psycopg 3)" if extra
-                    else "install the driver SQLAlchemy names for it")
+            hint = (
+                f'install the [{extra}] extra: pip install -e ".[{extra}]" (psycopg 3)'
+                if extra
+                else "install the driver SQLAlchemy names for it"
+            )
             raise ImportError(f"no database driver for the storage URL scheme {scheme!r}: {hint}") from exc
 
 
@@ -302,8 +328,14 @@ class TrialBook:
         outage_seconds: how long storage calls are retried.
     """
 
-    def __init__(self, study, worker: str, distributions: dict, grace_period: float = GRACE_PERIOD,
-                 outage_seconds: float = STORAGE_OUTAGE_SECONDS) -> None:
+    def __init__(
+        self,
+        study,
+        worker: str,
+        distributions: dict,
+        grace_period: float = GRACE_PERIOD,
+        outage_seconds: float = STORAGE_OUTAGE_SECONDS,
+    ) -> None:
         import threading
 
         self.study = study
@@ -315,7 +347,9 @@ class TrialBook:
         self.held: dict[int, Any] = {}
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        interval = getattr(self.storage, "get_heartbeat_interval", lambda: None)()  # RDB storages beat, in-memory ones do not
+        interval = getattr(
+            self.storage, "get_heartbeat_interval", lambda: None
+        )()  # RDB storages beat, in-memory ones do not
         self.heartbeat_interval = interval
         self._beater = None
         if interval:
@@ -334,10 +368,14 @@ class TrialBook:
             except errors as exc:
                 waited = time.monotonic() - t0
                 if waited > self.outage_seconds:
-                    raise RuntimeError(f"the study storage has not answered for {waited:.0f} s ({what}: {exc.__class__.__name__}); "
-                                       f"the trials this worker held are retried when the study is resumed: rerun the same command") from exc
+                    raise RuntimeError(
+                        f"the study storage has not answered for {waited:.0f} s ({what}: {exc.__class__.__name__}); "
+                        f"the trials this worker held are retried when the study is resumed: rerun the same command"
+                    ) from exc
                 if not warned:
-                    _warn(f"worker {self.worker}: storage unreachable during {what}; retrying for up to {self.outage_seconds:.0f} s")
+                    _warn(
+                        f"worker {self.worker}: storage unreachable during {what}; retrying for up to {self.outage_seconds:.0f} s"
+                    )
                     warned = True
                 time.sleep(STORAGE_POLL_SECONDS)
 
@@ -390,7 +428,12 @@ class TrialBook:
         # fail_stale_trials never sees (no heartbeat): its clock starts at datetime_start.
         too_old = datetime.datetime.now() - datetime.timedelta(seconds=self.grace_period)
         for t in self.trials((TrialState.RUNNING,)):
-            if t.user_attrs.get("taken_up") != t.number and t.number not in self.held and t.datetime_start and t.datetime_start < too_old:
+            if (
+                t.user_attrs.get("taken_up") != t.number
+                and t.number not in self.held
+                and t.datetime_start
+                and t.datetime_start < too_old
+            ):
                 self._fail(t, "abandoned before its worker took it up")
 
     def _fail(self, frozen, reason: str) -> None:
@@ -429,8 +472,12 @@ class TrialBook:
         for frozen in self.trials((TrialState.WAITING,)):
             with _sigint_deferred():
                 try:
-                    if not self._call(lambda frozen=frozen: self.storage.set_trial_state_values(frozen._trial_id, state=TrialState.RUNNING),  # noqa: SLF001
-                                      "claiming a trial"):
+                    if not self._call(
+                        lambda frozen=frozen: self.storage.set_trial_state_values(
+                            frozen._trial_id, state=TrialState.RUNNING
+                        ),  # noqa: SLF001
+                        "claiming a trial",
+                    ):
                         continue  # another worker took it
                 except optuna.exceptions.UpdateFinishedTrialError:
                     continue
@@ -455,13 +502,17 @@ class TrialBook:
 
         try:
             if self._call(lambda: self._frozen(trial).user_attrs.get("worker"), "checking a trial") != self.worker:
-                _warn(f"worker {self.worker}: trial {trial.number} was handed to another worker too; leaving it to that one")
+                _warn(
+                    f"worker {self.worker}: trial {trial.number} was handed to another worker too; leaving it to that one"
+                )
                 return False
             self._call(lambda: trial.set_user_attr("env_steps", int(env_steps)), "recording env steps")
             self._call(lambda: self.study.tell(trial, float(value), skip_if_finished=True), "tell")
             return True
         except optuna.exceptions.UpdateFinishedTrialError:
-            _warn(f"worker {self.worker}: trial {trial.number} was failed while it ran (its heartbeat lapsed); its retry plays it again")
+            _warn(
+                f"worker {self.worker}: trial {trial.number} was failed while it ran (its heartbeat lapsed); its retry plays it again"
+            )
             return False
         finally:
             with self._lock:
@@ -475,8 +526,12 @@ class TrialBook:
         with self._lock:
             self.held.pop(trial.number, None)
         try:
-            self._call(lambda: self.storage.set_trial_user_attr(trial._trial_id, "fail_reason", reason), "dropping a trial")  # noqa: SLF001
-            self._call(lambda: self.storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL), "dropping a trial")  # noqa: SLF001
+            self._call(
+                lambda: self.storage.set_trial_user_attr(trial._trial_id, "fail_reason", reason), "dropping a trial"
+            )  # noqa: SLF001
+            self._call(
+                lambda: self.storage.set_trial_state_values(trial._trial_id, state=TrialState.FAIL), "dropping a trial"
+            )  # noqa: SLF001
         except optuna.exceptions.UpdateFinishedTrialError:
             pass
 
@@ -489,8 +544,10 @@ class TrialBook:
             try:
                 self._fail(self._frozen(trial), reason)
             except Exception as exc:  # noqa: BLE001 (the server may be gone; the heartbeat then does it)
-                _warn(f"worker {self.worker}: could not fail trial {trial.number} ({exc.__class__.__name__}); "
-                      f"it is failed and retried once its heartbeat is older than the grace period")
+                _warn(
+                    f"worker {self.worker}: could not fail trial {trial.number} ({exc.__class__.__name__}); "
+                    f"it is failed and retried once its heartbeat is older than the grace period"
+                )
 
     def close(self) -> None:
         self._stop.set()
@@ -551,23 +608,37 @@ def _load_study(study_name: str, storage: str | None, heartbeat_interval: int, g
     sampler = optuna.samplers.TPESampler(seed=sampler_seed, constant_liar=True)
     if storage is None:  # one worker, in this process: the study keeps the sampler it was made with
         return _MEMORY_STUDIES[study_name]
-    return optuna.load_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period), sampler=sampler)
+    return optuna.load_study(
+        study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period), sampler=sampler
+    )
 
 
 def _play(book: TrialBook, venv, trials: list, seed: int, episodes_per_trial: int) -> None:
     """Play ``trials`` in one batch and tell each its mean episode return."""
     names = list(book.distributions)
     actions = np.array([[t.params[k] for k in names] for t in trials], dtype=np.float32)
-    seeds = np.stack([trial_episode_seeds(seed, int(t.user_attrs.get("episodes_of", t.number)), episodes_per_trial)
-                      for t in trials])
+    seeds = np.stack(
+        [trial_episode_seeds(seed, int(t.user_attrs.get("episodes_of", t.number)), episodes_per_trial) for t in trials]
+    )
     returns, steps = play_batch(venv, actions, seeds)
     for t, r, n in zip(trials, returns, steps, strict=True):
         book.tell(t, float(np.mean(r)), int(n))
 
 
-def _search(env_id: str, env_kwargs: dict[str, Any], budget_steps: int, episodes_per_trial: int, seed: int,
-            storage: str | None, study_name: str, worker: int, batch: int, heartbeat_interval: int,
-            grace_period: int, verbose: bool) -> None:
+def _search(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    budget_steps: int,
+    episodes_per_trial: int,
+    seed: int,
+    storage: str | None,
+    study_name: str,
+    worker: int,
+    batch: int,
+    heartbeat_interval: int,
+    grace_period: int,
+    verbose: bool,
+) -> None:
     """One search worker: ask a batch, play it, tell, until the study's env steps reach the budget.
 
     Past the budget it still plays the WAITING retries, and waits until no other worker holds
@@ -591,8 +662,11 @@ def _search(env_id: str, env_kwargs: dict[str, Any], budget_steps: int, episodes
                 continue
             _play(book, venv, book.ask(batch if used < budget_steps else min(batch, waiting)), seed, episodes_per_trial)
             if verbose and worker == 0:
-                print(f"  tune-fixed: {len(study.trials)} trials, {book.used_steps()}/{budget_steps} env steps "
-                      f"({time.time() - t0:.0f} s)", flush=True)
+                print(
+                    f"  tune-fixed: {len(study.trials)} trials, {book.used_steps()}/{budget_steps} env steps "
+                    f"({time.time() - t0:.0f} s)",
+                    flush=True,
+                )
     except BaseException as exc:
         with _sigint_ignored():
             book.fail_held("interrupted" if isinstance(exc, KeyboardInterrupt) else f"{exc.__class__.__name__}: {exc}")
@@ -654,8 +728,9 @@ def study_progress(study) -> dict[str, int]:
 
     trials = study.get_trials(deepcopy=False)
     out = {s.name: sum(t.state == s for t in trials) for s in TrialState}
-    out["env_steps"] = sum(int(t.user_attrs.get("env_steps", 0)) for t in trials
-                           if t.state in (TrialState.COMPLETE, TrialState.FAIL))
+    out["env_steps"] = sum(
+        int(t.user_attrs.get("env_steps", 0)) for t in trials if t.state in (TrialState.COMPLETE, TrialState.FAIL)
+    )
     return out
 
 
@@ -778,15 +853,30 @@ def tune_fixed(
         raise ValueError("n_workers > 1 needs a storage (an RDB URL or an out file)")
     study_name = study_name or f"best_fixed_{env_id.replace('/', '_')}_{seed}"
     _quiet_optuna()
-    study = optuna.create_study(direction="maximize", storage=open_storage(storage, heartbeat_interval, grace_period),
-                                study_name=study_name, load_if_exists=True,
-                                sampler=optuna.samplers.TPESampler(seed=seed, constant_liar=True))
+    study = optuna.create_study(
+        direction="maximize",
+        storage=open_storage(storage, heartbeat_interval, grace_period),
+        study_name=study_name,
+        load_if_exists=True,
+        sampler=optuna.samplers.TPESampler(seed=seed, constant_liar=True),
+    )
     if storage is None:
         _MEMORY_STUDIES[study_name] = study
     t0 = time.time()
     space = _action_space(env_id, env_kwargs)
-    args = (env_id, env_kwargs, budget_steps, episodes_per_trial, seed, storage, study_name, batch,
-            heartbeat_interval, grace_period, verbose)
+    args = (
+        env_id,
+        env_kwargs,
+        budget_steps,
+        episodes_per_trial,
+        seed,
+        storage,
+        study_name,
+        batch,
+        heartbeat_interval,
+        grace_period,
+        verbose,
+    )
     try:
         if len(study.trials) == 0:
             # Start from the paper's choice, so the search can only improve on it.
@@ -794,7 +884,9 @@ def tune_fixed(
             study.enqueue_trial({k: float(v) for k, v in zip(space, table1, strict=True)}, skip_if_exists=True)
         if n_workers > 1:
             codes = _run_workers(args, n_workers)
-            study = optuna.load_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period))
+            study = optuna.load_study(
+                study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period)
+            )
             progress = study_progress(study)
             if any(codes) and (progress["env_steps"] < budget_steps or progress["RUNNING"] or progress["WAITING"]):
                 _warn(f"workers ended with exit codes {codes}; finishing the study in this process")
@@ -804,7 +896,9 @@ def tune_fixed(
         else:
             _search(*args[:7], 0, *args[7:])
         if storage is not None:  # what a fresh reader of the storage sees
-            study = optuna.load_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period))
+            study = optuna.load_study(
+                study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period)
+            )
         progress = study_progress(study)
         best_trial = study.best_trial
     finally:

@@ -60,11 +60,25 @@ def _cmd_tune_fixed(args: argparse.Namespace) -> int:
 
     check_storage(args.storage)
     check_env_config(args.env)
-    res = tune_fixed(args.env, args.budget, episodes_per_trial=args.episodes_per_trial, seed=args.seed,
-                     storage=args.storage, study_name=args.study_name, out=args.out, n_workers=args.workers,
-                     env_kwargs=json.loads(args.env_kwargs), batch=args.batch,
-                     heartbeat_interval=args.heartbeat_interval, grace_period=args.grace_period)
-    print(json.dumps({k: res[k] for k in ("action", "limiter", "train_return", "trials", "env_steps", "storage")}, indent=2))
+    res = tune_fixed(
+        args.env,
+        args.budget,
+        episodes_per_trial=args.episodes_per_trial,
+        seed=args.seed,
+        storage=args.storage,
+        study_name=args.study_name,
+        out=args.out,
+        n_workers=args.workers,
+        env_kwargs=json.loads(args.env_kwargs),
+        batch=args.batch,
+        heartbeat_interval=args.heartbeat_interval,
+        grace_period=args.grace_period,
+    )
+    print(
+        json.dumps(
+            {k: res[k] for k in ("action", "limiter", "train_return", "trials", "env_steps", "storage")}, indent=2
+        )
+    )
     return 0
 
 
@@ -76,47 +90,111 @@ def _cmd_video(args: argparse.Namespace) -> int:
     from .video import record_episode
 
     kwargs = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
-    res = record_episode(args.out, policy=args.policy, params=args.params, env_id=args.env, seed=args.seed,
-                         fps=args.fps, seconds=args.seconds, env_kwargs=kwargs)
+    res = record_episode(
+        args.out,
+        policy=args.policy,
+        params=args.params,
+        env_id=args.env,
+        seed=args.seed,
+        fps=args.fps,
+        seconds=args.seconds,
+        env_kwargs=kwargs,
+    )
     end = f", ended by {res.termination_reason}" if res.termination_reason else ""
     print(f"wrote {res.path}: {res.frames} frames at {res.fps:g} fps, {res.seconds:.2f} s of the episode{end}")
     return 0
 
 
 #: Subcommands whose own argument parser takes the rest of the command line.
-PASSTHROUGH = {"train": "agents.train", "evaluate": "agents.evaluate", "sweep": "agents.sweep", "headroom": "agents.headroom"}
+PASSTHROUGH = {
+    "train": "agents.train",
+    "evaluate": "agents.evaluate",
+    "sweep": "agents.sweep",
+    "headroom": "agents.headroom",
+}
 #: Every subcommand (the prefix of its error lines).
-COMMANDS = ("quickstart", "train", "evaluate", "tune-fixed", "demo", "reproduce", "video", "sweep", "deploy", "identify",
-            "headroom")
+COMMANDS = (
+    "quickstart",
+    "train",
+    "evaluate",
+    "tune-fixed",
+    "demo",
+    "reproduce",
+    "video",
+    "sweep",
+    "deploy",
+    "identify",
+    "headroom",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = CliParser(prog="jerkadm", description="Jerk-limited admittance control on a simulated UR3e.",
-                       epilog=f"{DEBUG_FLAG}: show the traceback of an error (anywhere on the command line)")
+    parser = CliParser(
+        prog="jerkadm",
+        description="Jerk-limited admittance control on a simulated UR3e.",
+        epilog=f"{DEBUG_FLAG}: show the traceback of an error (anywhere on the command line)",
+    )
     parser.add_argument(DEBUG_FLAG, action="store_true", help="show the traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("quickstart", help="train a small tuner, evaluate it against every baseline (a few minutes)")
     p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
-    p.add_argument("--timesteps", type=positive_int, default=None, help="env steps of training and of the BestFixed search (default 40000)")
+    p.add_argument(
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help="env steps of training and of the BestFixed search (default 40000)",
+    )
     p.add_argument("--episodes", type=positive_int, default=20, help="held-out evaluation episodes (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_quickstart)
     sub.add_parser("train", help="train a tuning policy from a YAML config (jerkadm train --help)")
     sub.add_parser("evaluate", help="evaluate runs and baselines on the held-out seeds (jerkadm evaluate --help)")
-    sub.add_parser("headroom", help="per-episode oracle (Optuna per held-out seed) against BestFixed, Table 1 and a tuner (jerkadm headroom --help)")
-    sub.add_parser("sweep", help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)")
+    sub.add_parser(
+        "headroom",
+        help="per-episode oracle (Optuna per held-out seed) against BestFixed, Table 1 and a tuner (jerkadm headroom --help)",
+    )
+    sub.add_parser(
+        "sweep",
+        help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)",
+    )
     from . import baselines
 
     p = sub.add_parser("tune-fixed", help="search the best fixed limiter parameters with Optuna")
     p.add_argument("--env", default="jerkadm/PoleContact-v0")
-    p.add_argument("--budget", type=positive_int, default=20000, help="env steps for the whole search (match the RL run)")
-    p.add_argument("--episodes-per-trial", type=positive_int, default=baselines.DEFAULT_EPISODES_PER_TRIAL, help="episodes averaged per trial (default %(default)s)")
-    p.add_argument("--batch", type=positive_int, default=baselines.DEFAULT_BATCH, help="trials a worker plays at once in one vector env (default %(default)s)")
+    p.add_argument(
+        "--budget", type=positive_int, default=20000, help="env steps for the whole search (match the RL run)"
+    )
+    p.add_argument(
+        "--episodes-per-trial",
+        type=positive_int,
+        default=baselines.DEFAULT_EPISODES_PER_TRIAL,
+        help="episodes averaged per trial (default %(default)s)",
+    )
+    p.add_argument(
+        "--batch",
+        type=positive_int,
+        default=baselines.DEFAULT_BATCH,
+        help="trials a worker plays at once in one vector env (default %(default)s)",
+    )
     p.add_argument("--env-kwargs", default="{}", help="JSON object of env keyword arguments")
-    p.add_argument("--heartbeat-interval", type=positive_int, default=baselines.HEARTBEAT_INTERVAL, help="s between a worker's heartbeats (default %(default)s)")
-    p.add_argument("--grace-period", type=positive_int, default=baselines.GRACE_PERIOD, help="s without a heartbeat before a worker's trials are failed and retried (default %(default)s)")
+    p.add_argument(
+        "--heartbeat-interval",
+        type=positive_int,
+        default=baselines.HEARTBEAT_INTERVAL,
+        help="s between a worker's heartbeats (default %(default)s)",
+    )
+    p.add_argument(
+        "--grace-period",
+        type=positive_int,
+        default=baselines.GRACE_PERIOD,
+        help="s without a heartbeat before a worker's trials are failed and retried (default %(default)s)",
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--storage", default=None, help="Optuna RDB URL (default: an SQLite file beside --out); an existing study of the same name is resumed and its env steps count against --budget")
+    p.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna RDB URL (default: an SQLite file beside --out); an existing study of the same name is resumed and its env steps count against --budget",
+    )
     p.add_argument("--study-name", default=None)
     p.add_argument("--workers", type=positive_int, default=1, help="parallel search processes sharing the storage")
     p.add_argument("--out", default="runs/best_fixed.json")
@@ -126,9 +204,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce Fig. 6 and Experiments I-III; writes PNGs and claims.json")
     p.add_argument("--out", default="out/reproduce", help="output directory (default: out/reproduce)")
     p.add_argument("--seed", type=int, default=0, help="seed of the current noise (default 0)")
-    p.add_argument("--plant-config", default=None, help="a plant config from jerkadm identify: your robot's deadtime and current noise")
+    p.add_argument(
+        "--plant-config",
+        default=None,
+        help="a plant config from jerkadm identify: your robot's deadtime and current noise",
+    )
     p.set_defaults(func=_cmd_reproduce)
-    p = sub.add_parser("video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it")
+    p = sub.add_parser(
+        "video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it"
+    )
     who = p.add_mutually_exclusive_group(required=True)
     who.add_argument("--policy", help="a training run directory (it holds pickles: only runs you trust)")
     who.add_argument("--params", help="constant parameters: table1, simplejerk, linear or a tune-fixed result JSON")

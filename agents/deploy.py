@@ -52,8 +52,19 @@ from jerkadm_env.sensing import ForceEstimator
 from jerkadm_env.status import Status
 from jerkadm_env.tasks import EXP1_DEADZONE
 
-__all__ = ["DeployConfig", "Tuner", "SafetyEnvelope", "DeployResult", "preflight", "run_deploy", "write_log",
-           "plot_log", "EXIT_REFUSED", "EXIT_STOPPED", "timing_summary"]
+__all__ = [
+    "DeployConfig",
+    "Tuner",
+    "SafetyEnvelope",
+    "DeployResult",
+    "preflight",
+    "run_deploy",
+    "write_log",
+    "plot_log",
+    "EXIT_REFUSED",
+    "EXIT_STOPPED",
+    "timing_summary",
+]
 
 #: Exit status when the pre-flight refused to move the robot.
 EXIT_REFUSED = 3
@@ -201,25 +212,32 @@ class SafetyEnvelope:
         q, qd, current = plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent()
         for name, x in (("q", q), ("qd", qd), ("current", current), ("speedJ command", qd_cmd)):
             if not np.all(np.isfinite(x)):
-                return Status.NONFINITE_READING, f"non-finite {name} from the robot or controller: {np.round(x, 4).tolist()}"
+                return (
+                    Status.NONFINITE_READING,
+                    f"non-finite {name} from the robot or controller: {np.round(x, 4).tolist()}",
+                )
         out = np.flatnonzero((q < self.lo) | (q > self.hi))
         if out.size:
             j = int(out[0])
-            return Status.SAFETY_STOP, (f"joint window: joint {j} at {q[j]:.4f} rad, outside "
-                                        f"[{self.lo[j]:.4f}, {self.hi[j]:.4f}] rad")
+            return Status.SAFETY_STOP, (
+                f"joint window: joint {j} at {q[j]:.4f} rad, outside [{self.lo[j]:.4f}, {self.hi[j]:.4f}] rad"
+            )
         for name, v in (("measured", qd), ("commanded", qd_cmd)):
             fast = np.flatnonzero(np.abs(v) > self.speed_limit)
             if fast.size:
                 j = int(fast[0])
-                return Status.SAFETY_STOP, (f"speed limit: joint {j} {name} |qd| = {abs(v[j]):.4f} rad/s > "
-                                            f"{self.speed_limit:.4f} rad/s")
+                return Status.SAFETY_STOP, (
+                    f"speed limit: joint {j} {name} |qd| = {abs(v[j]):.4f} rad/s > {self.speed_limit:.4f} rad/s"
+                )
         tau = self.torque_estimate(q, current)
         j_c = self.joints
         over = np.flatnonzero(np.abs(tau[j_c]) > self.torque_limits[j_c])
         if over.size:
             j = int(j_c[over[0]])
-            return Status.SAFETY_STOP, (f"torque-estimate limit: joint {j} |f_g - k_c c| = {abs(tau[j]):.2f} Nm > "
-                                        f"{self.torque_limits[j]:.2f} Nm")
+            return Status.SAFETY_STOP, (
+                f"torque-estimate limit: joint {j} |f_g - k_c c| = {abs(tau[j]):.2f} Nm > "
+                f"{self.torque_limits[j]:.2f} Nm"
+            )
         return None
 
 
@@ -251,15 +269,23 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
             plant.advance()
     q, qd, tau = np.mean(qs, axis=0), np.max(np.abs(qds), axis=0), np.mean(taus, axis=0)
     F = cfg.per_joint(cfg.deadzone)
-    report = {"q": q.tolist(), "max_abs_qd": qd.tolist(), "torque_estimate": tau.tolist(),
-              "window_lo": envelope.lo.tolist(), "window_hi": envelope.hi.tolist(), "deadzone": F.tolist()}
+    report = {
+        "q": q.tolist(),
+        "max_abs_qd": qd.tolist(),
+        "torque_estimate": tau.tolist(),
+        "window_lo": envelope.lo.tolist(),
+        "window_hi": envelope.hi.tolist(),
+        "deadzone": F.tolist(),
+    }
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
         return report, "pre-flight: non-finite readings from the robot"
     out = np.flatnonzero((q < envelope.lo) | (q > envelope.hi))
     if out.size:
         j = int(out[0])
-        return report, (f"pre-flight: joint {j} at {q[j]:.4f} rad is outside its window "
-                        f"[{envelope.lo[j]:.4f}, {envelope.hi[j]:.4f}] rad")
+        return report, (
+            f"pre-flight: joint {j} at {q[j]:.4f} rad is outside its window "
+            f"[{envelope.lo[j]:.4f}, {envelope.hi[j]:.4f}] rad"
+        )
     moving = np.flatnonzero(qd > REST_SPEED)
     if moving.size:
         j = int(moving[0])
@@ -268,8 +294,10 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
     loaded = np.flatnonzero(np.abs(tau[j_c]) > F[j_c])
     if loaded.size:
         j = int(j_c[loaded[0]])
-        return report, (f"pre-flight: joint {j} torque estimate |f_g - k_c c| = {abs(tau[j]):.2f} Nm at rest exceeds the "
-                        f"deadzone F = {F[j]:.2f} Nm (a payload? give --payload-mass and --payload-com)")
+        return report, (
+            f"pre-flight: joint {j} torque estimate |f_g - k_c c| = {abs(tau[j]):.2f} Nm at rest exceeds the "
+            f"deadzone F = {F[j]:.2f} Nm (a payload? give --payload-mass and --payload-com)"
+        )
     return report, None
 
 
@@ -310,17 +338,32 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     """
     T = plant.control_period
     joints = np.asarray(cfg.joints, dtype=np.intp)
-    estimator = ForceEstimator(cfg.per_joint(cfg.torque_constants), cfg.per_joint(cfg.deadzone),
-                               GravityModel(cfg.payload_mass, cfg.payload_com), gravity_scale=cfg.gravity_scale)
+    estimator = ForceEstimator(
+        cfg.per_joint(cfg.torque_constants),
+        cfg.per_joint(cfg.deadzone),
+        GravityModel(cfg.payload_mass, cfg.payload_com),
+        gravity_scale=cfg.gravity_scale,
+    )
     ticks = int(round(cfg.duration / T))
     full = {name: np.zeros((0, len(joints) if axis == "c" else 6)) for name, axis in LOG_FIELDS.items()}
     status, reason, done, report = Status.OK, None, 0, {}
 
     def result(refused: bool = False) -> DeployResult:
         plant.stop(status, reason)
-        return DeployResult(status, reason, refused, done, T, {name: full[name][:done] for name in full},
-                            np.asarray(plant.compute_times), np.asarray(plant.busy_times), plant.overruns, report,
-                            tuner, list(plant.stop_errors))
+        return DeployResult(
+            status,
+            reason,
+            refused,
+            done,
+            T,
+            {name: full[name][:done] for name in full},
+            np.asarray(plant.compute_times),
+            np.asarray(plant.busy_times),
+            plant.overruns,
+            report,
+            tuner,
+            list(plant.stop_errors),
+        )
 
     try:  # the first decision needs no reading (there is no window yet): made before anything moves
         first = tuner.decide(None, T)
@@ -344,8 +387,9 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
         return result(refused=True)
     plant.reset_timing()
     plant.guard = envelope.check
-    ctrl = JerkLimitedAdmittance(tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant,
-                                 backend=cfg.controller_backend)
+    ctrl = JerkLimitedAdmittance(
+        tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
+    )
     loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
     pd = np.asarray(report["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
     loop.reset(pd0=pd)
@@ -356,11 +400,13 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     def classify(log: dict, v0: np.ndarray, a0: np.ndarray, n: int):
         def piece() -> None:  # the window's bound codes, with the limiter that was in force
             loop.classify_bounds(log, v0, a0, n)
+
         return piece
 
     def observe(log: dict, n: int):
         def piece() -> None:  # the window's features and the observation
             pending["obs"] = tuner.observe(LoopLog(log, n), T)
+
         return piece
 
     def act() -> None:  # the policy's inference and the limiter
@@ -370,6 +416,7 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
         def piece() -> None:
             for p in pieces:
                 p()
+
         return piece
 
     previous = None  # (log, n) of the last whole window
@@ -382,15 +429,18 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
                     ctrl.set_limiter(lim)
             n = min(tuner.ticks_per_step, ticks - done)
             last = done + n >= ticks
-            log = {name: full[name][done: done + n] for name in full}  # views: the ticks write the full log
+            log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the full log
             v0, a0 = ctrl.velocity, ctrl.acceleration
             if lagged and previous is not None and not last:
                 plant.between(observe(*previous), act)  # cycles 0 and 1 of this window; in force from the next
             ran = 0
             while ran < n:
                 if ran == n - 1 and not last:  # this window's last cycle, after its speedJ
-                    plant.between(slack(classify(log, v0, a0, n)) if lagged else
-                                  slack(classify(log, v0, a0, n), observe(log, n), act))  # in force from the next
+                    plant.between(
+                        slack(classify(log, v0, a0, n))
+                        if lagged
+                        else slack(classify(log, v0, a0, n), observe(log, n), act)
+                    )  # in force from the next
                 ok = loop.tick(pd, 0.0, log, ran)
                 if not ok:
                     break
@@ -422,10 +472,17 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
 def timing_summary(result: DeployResult) -> dict[str, float]:
     """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (with the tuner's work in
     the slack), the policy's inference time (each ms: p50, p99, max), and the overruns (busy > T)."""
-    out: dict[str, float] = {"ticks": float(len(result.compute_s)), "overruns": float(result.overruns),
-                             "period_ms": result.dt * MS}
-    for label, xs in (("compute", result.compute_s), ("busy", result.busy_s),
-                      ("inference", np.asarray(result.tuner.inference_s)), ("observe", np.asarray(result.tuner.observe_s))):
+    out: dict[str, float] = {
+        "ticks": float(len(result.compute_s)),
+        "overruns": float(result.overruns),
+        "period_ms": result.dt * MS,
+    }
+    for label, xs in (
+        ("compute", result.compute_s),
+        ("busy", result.busy_s),
+        ("inference", np.asarray(result.tuner.inference_s)),
+        ("observe", np.asarray(result.tuner.observe_s)),
+    ):
         if len(xs):
             for p in TIMING_PERCENTILES:
                 out[f"{label}_p{p}_ms"] = float(np.percentile(xs, p) * MS)
@@ -435,14 +492,20 @@ def timing_summary(result: DeployResult) -> dict[str, float]:
 
 def format_timing(summary: dict[str, float]) -> str:
     """The timing summary as one line for the screen."""
+
     def part(label: str) -> str:
         if f"{label}_max_ms" not in summary:
             return f"{label}: none"
-        return (f"{label} p50 {summary[f'{label}_p50_ms']:.3f} ms, p99 {summary[f'{label}_p99_ms']:.3f} ms, "
-                f"max {summary[f'{label}_max_ms']:.3f} ms")
-    return (f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: tick {part('compute')}; cycle "
-            f"{part('busy')} ({int(summary['overruns'])} overruns); policy {part('inference')}, "
-            f"observation {part('observe')}")
+        return (
+            f"{label} p50 {summary[f'{label}_p50_ms']:.3f} ms, p99 {summary[f'{label}_p99_ms']:.3f} ms, "
+            f"max {summary[f'{label}_max_ms']:.3f} ms"
+        )
+
+    return (
+        f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: tick {part('compute')}; cycle "
+        f"{part('busy')} ({int(summary['overruns'])} overruns); policy {part('inference')}, "
+        f"observation {part('observe')}"
+    )
 
 
 def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[str, Any] | None = None) -> str:
@@ -452,9 +515,17 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
     tuner = result.tuner
     lims = tuner.limiters[: len(tuner.applied_at)]  # the decisions that came into force
     windows = {k: np.array([d[k] for d in lims]) for k in ("J", "Jy", "Js", "P", "H")}
-    meta = {"status": result.status.name, "reason": result.reason, "refused": result.refused,
-            "exit_code": result.exit_code, "config": dataclasses.asdict(cfg), "preflight": result.preflight,
-            "timing": timing_summary(result), "stop_errors": result.stop_errors, **(extra or {})}
+    meta = {
+        "status": result.status.name,
+        "reason": result.reason,
+        "refused": result.refused,
+        "exit_code": result.exit_code,
+        "config": dataclasses.asdict(cfg),
+        "preflight": result.preflight,
+        "timing": timing_summary(result),
+        "stop_errors": result.stop_errors,
+        **(extra or {}),
+    }
     np.savez(
         path,
         t=np.arange(result.ticks) * result.dt,
@@ -464,10 +535,12 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         window_t=np.array(tuner.applied_at, dtype=np.float64) * result.dt,
         window_applied_tick=np.array(tuner.applied_at, dtype=np.int64),
         **{f"window_{k}": v for k, v in windows.items()},
-        actions=np.array(tuner.actions), observations=np.array(tuner.observations),
+        actions=np.array(tuner.actions),
+        observations=np.array(tuner.observations),
         inference_s=np.array(tuner.inference_s),
         observe_s=np.array(tuner.observe_s),
-        status=np.int64(result.status), reason=np.str_(result.reason or ""),
+        status=np.int64(result.status),
+        reason=np.str_(result.reason or ""),
         meta=np.str_(json.dumps(meta, default=float)),
     )
     return path
@@ -543,9 +616,12 @@ def add_parser(sub) -> None:
     """Register ``jerkadm deploy`` on the subcommands ``sub``."""
     p = sub.add_parser("deploy", help="run the controller with a tuner on a UR e-series arm over RTDE (or --sim)")
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--host", help="the robot's IP address (needs the [robot] extra: pip install \"jerkadm[robot]\")")
-    where.add_argument("--sim", action="store_true",
-                       help="the same path on the MuJoCo UR3e with real-time pacing (Exp I's hand pushes): a dry run")
+    where.add_argument("--host", help='the robot\'s IP address (needs the [robot] extra: pip install "jerkadm[robot]")')
+    where.add_argument(
+        "--sim",
+        action="store_true",
+        help="the same path on the MuJoCo UR3e with real-time pacing (Exp I's hand pushes): a dry run",
+    )
     who = p.add_mutually_exclusive_group(required=True)
     who.add_argument("--policy", help="a training run directory (it holds pickles: only runs you trust)")
     who.add_argument("--params", help="constant parameters: table1, simplejerk, linear or a tune-fixed result JSON")
@@ -553,25 +629,59 @@ def add_parser(sub) -> None:
     p.add_argument("--duration", type=float, default=DEFAULT_DURATION, help="s (default %(default)s)")
     p.add_argument("--log", default=DEFAULT_LOG, help="the log to write (.npz; a .png figure beside it)")
     p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz (default %(default)s)")
-    p.add_argument("--deadzone", default=str(EXP1_DEADZONE), help="F of (34), Nm: one number or six (default Exp I's 28)")
+    p.add_argument(
+        "--deadzone", default=str(EXP1_DEADZONE), help="F of (34), Nm: one number or six (default Exp I's 28)"
+    )
     p.add_argument("--pd", default=None, help="desired position of the controlled joints, rad (default the start pose)")
-    p.add_argument("--window-center", default=None, help="centre of the joint window, six angles in rad (default the start pose)")
+    p.add_argument(
+        "--window-center", default=None, help="centre of the joint window, six angles in rad (default the start pose)"
+    )
     p.add_argument("--window-halfwidth", type=float, default=DEFAULT_WINDOW_HALFWIDTH, help="rad (default %(default)s)")
-    p.add_argument("--speed-limit", type=float, default=DEFAULT_SPEED_LIMIT, help="largest joint speed, measured or commanded, rad/s (default %(default)s)")
-    p.add_argument("--torque-limit", default=None, help="largest |f_g - k_c c| of a controlled joint, Nm: one number or six "
-                   f"(default {TORQUE_LIMIT_FRACTION:g} x the UR3e's joint torque limits)")
-    p.add_argument("--overrun-streak", type=int, default=DEFAULT_OVERRUN_STREAK, help="ticks in a row over T that stop the run (default %(default)s)")
-    p.add_argument("--payload-mass", type=float, default=0.0, help="kg on the flange, for the gravity model (default 0)")
+    p.add_argument(
+        "--speed-limit",
+        type=float,
+        default=DEFAULT_SPEED_LIMIT,
+        help="largest joint speed, measured or commanded, rad/s (default %(default)s)",
+    )
+    p.add_argument(
+        "--torque-limit",
+        default=None,
+        help="largest |f_g - k_c c| of a controlled joint, Nm: one number or six "
+        f"(default {TORQUE_LIMIT_FRACTION:g} x the UR3e's joint torque limits)",
+    )
+    p.add_argument(
+        "--overrun-streak",
+        type=int,
+        default=DEFAULT_OVERRUN_STREAK,
+        help="ticks in a row over T that stop the run (default %(default)s)",
+    )
+    p.add_argument(
+        "--payload-mass", type=float, default=0.0, help="kg on the flange, for the gravity model (default 0)"
+    )
     p.add_argument("--payload-com", default="0,0,0", help="its centre of mass in the flange frame, m (x,y,z)")
-    p.add_argument("--gravity-scale", type=float, default=1.0, help="gravity-model calibration factor (jerkadm identify)")
-    p.add_argument("--preflight-ticks", type=int, default=DEFAULT_PREFLIGHT_TICKS, help="cycles the pre-flight averages at rest")
-    p.add_argument("--controller", choices=("compiled", "numpy"), default="compiled", help="controller backend (default compiled)")
-    p.add_argument("--tuner-timing", choices=("slack", "lagged"), default="slack",
-                   help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
-                        "and its limiter is in force from the next window, as in the env; lagged: observation and "
-                        "inference in the first two cycles of the next window, in force one window later (a slow PC)")
-    p.add_argument("--plant-config", default=None, help="a plant config from jerkadm identify: its gravity_scale enters the "
-                   "force estimate; with --sim its deadtime and current noise make the simulated robot")
+    p.add_argument(
+        "--gravity-scale", type=float, default=1.0, help="gravity-model calibration factor (jerkadm identify)"
+    )
+    p.add_argument(
+        "--preflight-ticks", type=int, default=DEFAULT_PREFLIGHT_TICKS, help="cycles the pre-flight averages at rest"
+    )
+    p.add_argument(
+        "--controller", choices=("compiled", "numpy"), default="compiled", help="controller backend (default compiled)"
+    )
+    p.add_argument(
+        "--tuner-timing",
+        choices=("slack", "lagged"),
+        default="slack",
+        help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
+        "and its limiter is in force from the next window, as in the env; lagged: observation and "
+        "inference in the first two cycles of the next window, in force one window later (a slow PC)",
+    )
+    p.add_argument(
+        "--plant-config",
+        default=None,
+        help="a plant config from jerkadm identify: its gravity_scale enters the "
+        "force estimate; with --sim its deadtime and current noise make the simulated robot",
+    )
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise (default 0)")
     p.set_defaults(func=command)
 
@@ -583,8 +693,12 @@ def config_from_args(args) -> DeployConfig:
     joints = tuple(int(x) for x in _floats(args.joints, "--joints", tuple(range(1, 7))))
     if len(set(joints)) != len(joints) or not all(0 <= j < 6 for j in joints):
         raise UsageError(f"--joints takes distinct joints 0..5, got {args.joints!r}")
-    for flag, value in (("--duration", args.duration), ("--window-halfwidth", args.window_halfwidth),
-                        ("--speed-limit", args.speed_limit), ("--frequency", args.frequency)):
+    for flag, value in (
+        ("--duration", args.duration),
+        ("--window-halfwidth", args.window_halfwidth),
+        ("--speed-limit", args.speed_limit),
+        ("--frequency", args.frequency),
+    ):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{flag} must be positive, got {value!r}")
     if args.overrun_streak < 1 or args.preflight_ticks < 1:
@@ -594,13 +708,24 @@ def config_from_args(args) -> DeployConfig:
     deadzone = _floats(args.deadzone, "--deadzone", (1, 6))
     pd = _floats(args.pd, "--pd", (len(joints),)) if args.pd is not None else None
     center = _floats(args.window_center, "--window-center", (6,)) if args.window_center is not None else None
-    torque = _floats(args.torque_limit, "--torque-limit", (1, 6)) if args.torque_limit is not None else DEFAULT_TORQUE_LIMITS
+    torque = (
+        _floats(args.torque_limit, "--torque-limit", (1, 6)) if args.torque_limit is not None else DEFAULT_TORQUE_LIMITS
+    )
     return DeployConfig(
-        joints=joints, duration=args.duration, deadzone=deadzone if len(deadzone) > 1 else deadzone[0], pd=pd,
-        window_center=center, window_halfwidth=args.window_halfwidth, speed_limit=args.speed_limit,
-        torque_limits=tuple(np.broadcast_to(torque, (6,)).tolist()), overrun_streak=args.overrun_streak,
-        payload_mass=args.payload_mass, payload_com=_floats(args.payload_com, "--payload-com", (3,)),
-        gravity_scale=args.gravity_scale, preflight_ticks=args.preflight_ticks, controller_backend=args.controller,
+        joints=joints,
+        duration=args.duration,
+        deadzone=deadzone if len(deadzone) > 1 else deadzone[0],
+        pd=pd,
+        window_center=center,
+        window_halfwidth=args.window_halfwidth,
+        speed_limit=args.speed_limit,
+        torque_limits=tuple(np.broadcast_to(torque, (6,)).tolist()),
+        overrun_streak=args.overrun_streak,
+        payload_mass=args.payload_mass,
+        payload_com=_floats(args.payload_com, "--payload-com", (3,)),
+        gravity_scale=args.gravity_scale,
+        preflight_ticks=args.preflight_ticks,
+        controller_backend=args.controller,
         tuner_timing=args.tuner_timing,
     )
 
@@ -667,8 +792,9 @@ def command(args, clock=None) -> int:
     where = "the simulated UR3e (real-time pacing)" if args.sim else f"the robot at {host}"
     print(f"deploy: {where}, joints {list(cfg.joints)}, {cfg.duration:g} s; Ctrl-C stops it")
     result = run_deploy(plant, cfg, tuner)
-    path = write_log(args.log, result, cfg, {"host": host, "sim": bool(args.sim), "policy": args.policy,
-                                             "params": args.params})
+    path = write_log(
+        args.log, result, cfg, {"host": host, "sim": bool(args.sim), "policy": args.policy, "params": args.params}
+    )
     png = plot_log(os.path.splitext(path)[0] + ".png", result)
     if result.refused:
         print(f"deploy: refused to move: {result.reason}")

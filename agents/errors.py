@@ -85,4 +85,6 @@ def check_storage(url: str | None) -> None:
         where = parsed.render_as_string(hide_password=True)
         module = getattr(exc, "name", None) or parsed.get_driver_name()
         fix = POSTGRES_EXTRA if parsed.get_backend_name() == "postgresql" else f"install the driver {module!r}"
-        raise UsageError(f"the storage {where} needs the database driver {module!r}, which is not installed: {fix}") from None
+        raise UsageError(
+            f"the storage {where} needs the database driver {module!r}, which is not installed: {fix}"
+        ) from None

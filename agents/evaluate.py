@@ -50,8 +50,20 @@ import jerkadm_env  # noqa: F401
 from jerkadm_env.envs import EVAL_SEEDS
 from jerkadm_env.metrics import contact_losses
 
-__all__ = ["TrainedPolicy", "evaluate", "summarize", "paired_differences", "write_outputs", "load_run", "SUITES",
-           "evaluate_suite", "suite_table", "evaluate_front", "plot_front", "ObservationLayoutError"]
+__all__ = [
+    "TrainedPolicy",
+    "evaluate",
+    "summarize",
+    "paired_differences",
+    "write_outputs",
+    "load_run",
+    "SUITES",
+    "evaluate_suite",
+    "suite_table",
+    "evaluate_front",
+    "plot_front",
+    "ObservationLayoutError",
+]
 
 METRICS = ("return", "vibration", "responsiveness", "vib_tau_Nm", "resp_err_rad", "bounces", "stops", "diverged")
 #: Bootstrap resamples for the 95% intervals (seeded).
@@ -69,8 +81,15 @@ class TrainedPolicy:
     ``predict`` takes raw env observations, like the baselines' does.
     """
 
-    def __init__(self, name: str, model, obs_normalizer=None, env_id: str | None = None, env_kwargs: dict | None = None,
-                 obs_layout: dict | None = None):
+    def __init__(
+        self,
+        name: str,
+        model,
+        obs_normalizer=None,
+        env_id: str | None = None,
+        env_kwargs: dict | None = None,
+        obs_layout: dict | None = None,
+    ):
         from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
 
         self.name = name
@@ -84,22 +103,26 @@ class TrainedPolicy:
         size = int(np.prod(model.observation_space.shape))
         self.obs_layout = dict(obs_layout or {"version": OBS_LAYOUT_VERSION, "size": size})
         if self.obs_layout["size"] != size:
-            raise ObservationLayoutError(f"{name}: config.yaml records an observation of size {self.obs_layout['size']}, "
-                                         f"the model takes {size}")
+            raise ObservationLayoutError(
+                f"{name}: config.yaml records an observation of size {self.obs_layout['size']}, the model takes {size}"
+            )
 
     def check_env(self, env) -> None:
         """Raise ObservationLayoutError unless ``env``'s observation is the one the model was trained on."""
         from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
 
         base = getattr(env, "unwrapped", env)
-        want = getattr(base, "obs_layout", {"version": OBS_LAYOUT_VERSION, "size": int(np.prod(env.observation_space.shape))})
+        want = getattr(
+            base, "obs_layout", {"version": OBS_LAYOUT_VERSION, "size": int(np.prod(env.observation_space.shape))}
+        )
         have = self.obs_layout
         if have["version"] != want["version"] or have["size"] != want["size"]:
             raise ObservationLayoutError(
                 f"{self.name}: trained on observation layout version {have['version']} of size {have['size']}"
                 f"{' with w' if have.get('preference') else ''}, but the env gives version {want['version']} of size "
                 f"{want['size']}{' with w' if want.get('preference') else ''}; retrain it, or evaluate it on the env "
-                f"kwargs it was trained with")
+                f"kwargs it was trained with"
+            )
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(observation, dtype=np.float32)
@@ -108,8 +131,9 @@ class TrainedPolicy:
         return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
 
 
-def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip",
-             sha256: Mapping[str, str] | None = None) -> TrainedPolicy:
+def load_run(
+    run_dir: str, name: str | None = None, model_file: str = "model.zip", sha256: Mapping[str, str] | None = None
+) -> TrainedPolicy:
     """Load ``runs/<name>/``: its model, VecNormalize statistics and config.
 
     The model (cloudpickle inside SB3's zip) and ``vecnormalize.pkl`` are
@@ -141,13 +165,21 @@ def load_run(run_dir: str, name: str | None = None, model_file: str = "model.zip
         normalizer = pickle.loads(read("vecnormalize.pkl"))
         normalizer.training = False
         normalizer.norm_reward = False
-    policy = TrainedPolicy(name or cfg.get("name") or os.path.basename(run_dir), model, normalizer, cfg["env_id"],
-                           cfg.get("env_kwargs"), cfg.get("obs_layout"))
+    policy = TrainedPolicy(
+        name or cfg.get("name") or os.path.basename(run_dir),
+        model,
+        normalizer,
+        cfg["env_id"],
+        cfg.get("env_kwargs"),
+        cfg.get("obs_layout"),
+    )
     from jerkadm_env.envs.tuning_env import OBS_LAYOUT_VERSION
 
     if policy.obs_layout["version"] != OBS_LAYOUT_VERSION:
-        raise ObservationLayoutError(f"{run_dir}: trained on observation layout version {policy.obs_layout['version']}, "
-                                     f"this jerkadm has version {OBS_LAYOUT_VERSION}; retrain it")
+        raise ObservationLayoutError(
+            f"{run_dir}: trained on observation layout version {policy.obs_layout['version']}, "
+            f"this jerkadm has version {OBS_LAYOUT_VERSION}; retrain it"
+        )
     return policy
 
 
@@ -222,8 +254,11 @@ def evaluate(
                 )
             if verbose:
                 mine = [e for e in episodes if e.policy == pol.name and e.env_id == env_id]
-                print(f"  evaluated {pol.name:>12} on {env_id}: mean return "
-                      f"{np.mean([e.values['return'] for e in mine]):.2f} over {len(mine)} episodes", flush=True)
+                print(
+                    f"  evaluated {pol.name:>12} on {env_id}: mean return "
+                    f"{np.mean([e.values['return'] for e in mine]):.2f} over {len(mine)} episodes",
+                    flush=True,
+                )
     return episodes
 
 
@@ -278,12 +313,23 @@ def paired_differences(episodes: Sequence[Episode], metric: str = "return") -> l
                 by.setdefault(e.policy, {})[e.seed] = e.values[metric]
         names = list(by)
         for i, a in enumerate(names):
-            for b in names[i + 1:]:
+            for b in names[i + 1 :]:
                 seeds = sorted(set(by[a]) & set(by[b]))
                 d = np.array([by[a][s] - by[b][s] for s in seeds])
                 lo, hi = bootstrap_ci(d, rng)
-                rows.append({"env": env_id, "policy": a, "versus": b, "metric": metric, "mean_difference": float(d.mean()),
-                             "lo": lo, "hi": hi, "higher_on": int((d > 0).sum()), "seeds": len(seeds)})
+                rows.append(
+                    {
+                        "env": env_id,
+                        "policy": a,
+                        "versus": b,
+                        "metric": metric,
+                        "mean_difference": float(d.mean()),
+                        "lo": lo,
+                        "hi": hi,
+                        "higher_on": int((d > 0).sum()),
+                        "seeds": len(seeds),
+                    }
+                )
     return rows
 
 
@@ -291,8 +337,10 @@ def paired_table(rows: Sequence[dict[str, Any]]) -> str:
     """Paired differences as markdown."""
     out = "| env | policy | versus | mean difference of return [95%] | higher on |\n|---|---|---|---|---|\n"
     for r in rows:
-        out += (f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['versus']} | {r['mean_difference']:+.2f} "
-                f"[{r['lo']:+.2f}, {r['hi']:+.2f}] | {r['higher_on']}/{r['seeds']} seeds |\n")
+        out += (
+            f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['versus']} | {r['mean_difference']:+.2f} "
+            f"[{r['lo']:+.2f}, {r['hi']:+.2f}] | {r['higher_on']}/{r['seeds']} seeds |\n"
+        )
     return out
 
 
@@ -397,8 +445,12 @@ POLE_STIFFNESS_NOMINAL = 5.0e4
 SUITES: dict[str, tuple[Condition, ...]] = {
     "ood": (
         Condition("PoleContact deadtime 9 ms", "jerkadm/PoleContact-v0", {"deadtime": 0.009}),
-        Condition("PoleContact pole 2.5x (1.25e5 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 2.5}}),
-        Condition("PoleContact pole 0.3x (1.5e4 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 0.3}}),
+        Condition(
+            "PoleContact pole 2.5x (1.25e5 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 2.5}}
+        ),
+        Condition(
+            "PoleContact pole 0.3x (1.5e4 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 0.3}}
+        ),
         Condition("HandGuide grasp 5000 N/m", "jerkadm/HandGuide-v0", {"overrides": {"grasp_stiffness": 5000.0}}),
     ),
 }
@@ -412,8 +464,14 @@ def _merge_kwargs(common: dict | None, extra: dict) -> dict:
     return out
 
 
-def evaluate_suite(policies: Sequence, suite: str, seeds: Sequence[int] = EVAL_SEEDS, *, env_kwargs: dict | None = None,
-                   verbose: bool = True) -> list[Episode]:
+def evaluate_suite(
+    policies: Sequence,
+    suite: str,
+    seeds: Sequence[int] = EVAL_SEEDS,
+    *,
+    env_kwargs: dict | None = None,
+    verbose: bool = True,
+) -> list[Episode]:
     """Every policy under every condition of ``SUITES[suite]``; each episode's ``env_id`` becomes
     ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
 
@@ -440,9 +498,13 @@ def suite_table(episodes: Sequence[Episode], tuner: str | None = None) -> str:
     for r in rows:
         stops = int(round(r["stops"] * r["episodes"]))
         d = paired.get((r["env"], r["policy"]))
-        cell = f"{d['mean_difference']:+.2f} [{d['lo']:+.2f}, {d['hi']:+.2f}] ({d['higher_on']}/{d['seeds']})" if d else ""
-        out += (f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}] "
-                f"| {stops}/{r['episodes']} | {cell} |\n")
+        cell = (
+            f"{d['mean_difference']:+.2f} [{d['lo']:+.2f}, {d['hi']:+.2f}] ({d['higher_on']}/{d['seeds']})" if d else ""
+        )
+        out += (
+            f"| {r['env'].split('/', 1)[-1]} | {r['policy']} | {r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}] "
+            f"| {stops}/{r['episodes']} | {cell} |\n"
+        )
     return out
 
 
@@ -451,9 +513,17 @@ def suite_table(episodes: Sequence[Episode], tuner: str | None = None) -> str:
 FRONT_WEIGHTS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
-def evaluate_front(tuners: Sequence, best_fixed: Mapping[float, Any], fixed_points: Sequence, env_id: str,
-                   weights: Sequence[float] = FRONT_WEIGHTS, seeds: Sequence[int] = EVAL_SEEDS, *,
-                   env_kwargs: dict | None = None, verbose: bool = True) -> list[Episode]:
+def evaluate_front(
+    tuners: Sequence,
+    best_fixed: Mapping[float, Any],
+    fixed_points: Sequence,
+    env_id: str,
+    weights: Sequence[float] = FRONT_WEIGHTS,
+    seeds: Sequence[int] = EVAL_SEEDS,
+    *,
+    env_kwargs: dict | None = None,
+    verbose: bool = True,
+) -> list[Episode]:
     """The tuners at each ``preference`` w (their label gets `` w=<w>``), the BestFixed searched at w
     (``best_fixed[w]``, if any) and the w-free fixed points (Table 1, cN: their costs do not depend on w)."""
     from jerkadm_env.envs.tuning_env import check_preference
@@ -467,7 +537,9 @@ def evaluate_front(tuners: Sequence, best_fixed: Mapping[float, Any], fixed_poin
             e.policy = f"{e.policy} w={w:g}"
             episodes.append(e)
     if fixed_points:
-        episodes += evaluate(fixed_points, [env_id], seeds, env_kwargs={**(env_kwargs or {}), "preference": 0.5}, verbose=verbose)
+        episodes += evaluate(
+            fixed_points, [env_id], seeds, env_kwargs={**(env_kwargs or {}), "preference": 0.5}, verbose=verbose
+        )
     return episodes
 
 
@@ -488,15 +560,25 @@ def plot_front(rows: Sequence[dict[str, Any]], path: str) -> None:
         members.sort(key=lambda m: -1.0 if m[0] is None else m[0])
         x = [m[1]["responsiveness"] for m in members]
         y = [m[1]["vibration"] for m in members]
-        xerr = [[m[1]["responsiveness"] - m[1]["responsiveness_lo"] for m in members],
-                [m[1]["responsiveness_hi"] - m[1]["responsiveness"] for m in members]]
-        yerr = [[m[1]["vibration"] - m[1]["vibration_lo"] for m in members],
-                [m[1]["vibration_hi"] - m[1]["vibration"] for m in members]]
+        xerr = [
+            [m[1]["responsiveness"] - m[1]["responsiveness_lo"] for m in members],
+            [m[1]["responsiveness_hi"] - m[1]["responsiveness"] for m in members],
+        ]
+        yerr = [
+            [m[1]["vibration"] - m[1]["vibration_lo"] for m in members],
+            [m[1]["vibration_hi"] - m[1]["vibration"] for m in members],
+        ]
         line = ax.errorbar(x, y, xerr=xerr, yerr=yerr, fmt="o-" if len(members) > 1 else "s", capsize=3, label=name)
         for w, r in members:
             if w is not None:
-                ax.annotate(f"w={w:g}", (r["responsiveness"], r["vibration"]), fontsize=7, color=line[0].get_color(),
-                            xytext=(3, 3), textcoords="offset points")
+                ax.annotate(
+                    f"w={w:g}",
+                    (r["responsiveness"], r["vibration"]),
+                    fontsize=7,
+                    color=line[0].get_color(),
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
     ax.set_xlabel("responsiveness cost per step (lower is better)")
     ax.set_ylabel("vibration cost per step (lower is better)")
     ax.set_title("preference front: w weights vibration, 1 - w responsiveness")
@@ -512,17 +594,34 @@ def main(argv: list[str] | None = None) -> int:
     from .validate import check_env_config, check_file, check_run_dir, json_dict
 
     p = CliParser(prog="jerkadm evaluate", description="Evaluate tuners and baselines on held-out seeds.")
-    p.add_argument("--run", action="append", default=[], help="a training run directory (repeatable); it holds pickles: load only runs you trust")
+    p.add_argument(
+        "--run",
+        action="append",
+        default=[],
+        help="a training run directory (repeatable); it holds pickles: load only runs you trust",
+    )
     p.add_argument("--best-fixed", action="append", default=[], help="a tune-fixed result JSON (repeatable)")
     p.add_argument("--env", action="append", default=[], help="env id (repeatable; default: the runs' env)")
-    p.add_argument("--episodes", type=positive_int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})")
+    p.add_argument(
+        "--episodes", type=positive_int, default=len(EVAL_SEEDS), help=f"seeds from EVAL_SEEDS (max {len(EVAL_SEEDS)})"
+    )
     p.add_argument("--no-baselines", action="store_true")
     p.add_argument("--env-kwargs", default=None, help="JSON dict for every env (default: the first run's env_kwargs)")
-    p.add_argument("--suite", choices=sorted(SUITES), default=None,
-                   help="evaluate under a named suite of conditions instead of --env (ood: outside the training randomisation)")
-    p.add_argument("--preference", type=float, nargs="+", default=None, metavar="W",
-                   help="evaluate the runs at these w in [0, 1] and draw the front (front.png); a --best-fixed file "
-                        "searched at a w (its env_kwargs' preference) joins that w")
+    p.add_argument(
+        "--suite",
+        choices=sorted(SUITES),
+        default=None,
+        help="evaluate under a named suite of conditions instead of --env (ood: outside the training randomisation)",
+    )
+    p.add_argument(
+        "--preference",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="W",
+        help="evaluate the runs at these w in [0, 1] and draw the front (front.png); a --best-fixed file "
+        "searched at a w (its env_kwargs' preference) joins that w",
+    )
     p.add_argument("--out", default="out/evaluate")
     args = p.parse_args(argv)
     if args.episodes > len(EVAL_SEEDS):
@@ -544,7 +643,11 @@ def main(argv: list[str] | None = None) -> int:
         policies += [make() for make in BASELINES.values()]
     if not policies:
         raise UsageError("nothing to evaluate: give --run or --best-fixed, or leave out --no-baselines")
-    envs = args.env or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)}) or ["jerkadm/PoleContact-v0"]
+    envs = (
+        args.env
+        or sorted({pol.env_id for pol in policies if getattr(pol, "env_id", None)})
+        or ["jerkadm/PoleContact-v0"]
+    )
     if common is None:
         common = _run_kwargs(runs)
     seeds = EVAL_SEEDS[: args.episodes]
@@ -565,8 +668,10 @@ def main(argv: list[str] | None = None) -> int:
         with open(os.path.join(args.out, f"suite_{args.suite}.md"), "w") as fh:
             fh.write(table)
         print(table)
-    print(f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png"
-          + (f", suite_{args.suite}.md" if args.suite else ""))
+    print(
+        f"wrote {args.out}/summary.md, summary.csv, results.csv, traces_*.png, pareto.png"
+        + (f", suite_{args.suite}.md" if args.suite else "")
+    )
     return 0
 
 
@@ -578,8 +683,15 @@ def _write_provenance(out_dir: str, argv: list[str] | None, env_kwargs: dict | N
     from .train import _git_commit
 
     with open(os.path.join(out_dir, "command.json"), "w") as fh:
-        json.dump({"command": "jerkadm evaluate " + " ".join(sys.argv[2:] if argv is None else argv),
-                   "env_kwargs": env_kwargs, "commit": _git_commit()}, fh, indent=1)
+        json.dump(
+            {
+                "command": "jerkadm evaluate " + " ".join(sys.argv[2:] if argv is None else argv),
+                "env_kwargs": env_kwargs,
+                "commit": _git_commit(),
+            },
+            fh,
+            indent=1,
+        )
 
 
 def _run_kwargs(runs: Sequence[TrainedPolicy]) -> dict:

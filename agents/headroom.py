@@ -39,8 +39,17 @@ ORACLE_BATCH = 8
 MIN_GAIN = 1e-6
 
 
-def oracle_search(env_id: str, seed: int, trials: int = DEFAULT_TRIALS, *, env_kwargs: dict | None = None,
-                  first: Sequence[np.ndarray] = (), sampler_seed: int = 0, venv=None, batch: int = ORACLE_BATCH) -> dict[str, Any]:
+def oracle_search(
+    env_id: str,
+    seed: int,
+    trials: int = DEFAULT_TRIALS,
+    *,
+    env_kwargs: dict | None = None,
+    first: Sequence[np.ndarray] = (),
+    sampler_seed: int = 0,
+    venv=None,
+    batch: int = ORACLE_BATCH,
+) -> dict[str, Any]:
     """The best constant action for the single episode ``reset(seed=seed)`` of ``env_id``.
 
     Args:
@@ -80,12 +89,25 @@ def oracle_search(env_id: str, seed: int, trials: int = DEFAULT_TRIALS, *, env_k
         if own:
             venv.close()
     best = study.best_trial
-    return {"return": float(best.value), "action": [float(best.params[k]) for k in names], "trials": len(study.trials),
-            "env_steps": steps}
+    return {
+        "return": float(best.value),
+        "action": [float(best.params[k]) for k in names],
+        "trials": len(study.trials),
+        "env_steps": steps,
+    }
 
 
-def headroom(env_id: str, seeds: Sequence[int], *, tuner=None, best_fixed=None, trials: int = DEFAULT_TRIALS,
-             env_kwargs: dict | None = None, sampler_seed: int = 0, verbose: bool = True) -> dict[str, Any]:
+def headroom(
+    env_id: str,
+    seeds: Sequence[int],
+    *,
+    tuner=None,
+    best_fixed=None,
+    trials: int = DEFAULT_TRIALS,
+    env_kwargs: dict | None = None,
+    sampler_seed: int = 0,
+    verbose: bool = True,
+) -> dict[str, Any]:
     """The oracle, BestFixed, Table 1 and the tuner on each of ``seeds``; the captured fractions.
 
     Args:
@@ -110,10 +132,22 @@ def headroom(env_id: str, seeds: Sequence[int], *, tuner=None, best_fixed=None, 
     rows = []
     try:
         for seed in seeds:
-            oracle = oracle_search(env_id, int(seed), trials, env_kwargs=kwargs, first=[p.action for p in fixed],
-                                   sampler_seed=sampler_seed, venv=venv)
-            row: dict[str, Any] = {"seed": int(seed), "oracle": oracle["return"], "oracle_action": oracle["action"],
-                                   "oracle_env_steps": oracle["env_steps"], "Table1": ret[(table1.name, seed)]}
+            oracle = oracle_search(
+                env_id,
+                int(seed),
+                trials,
+                env_kwargs=kwargs,
+                first=[p.action for p in fixed],
+                sampler_seed=sampler_seed,
+                venv=venv,
+            )
+            row: dict[str, Any] = {
+                "seed": int(seed),
+                "oracle": oracle["return"],
+                "oracle_action": oracle["action"],
+                "oracle_env_steps": oracle["env_steps"],
+                "Table1": ret[(table1.name, seed)],
+            }
             if best_fixed is not None:
                 row["BestFixed"] = ret[(best_fixed.name, seed)]
             if tuner is not None:
@@ -124,13 +158,26 @@ def headroom(env_id: str, seeds: Sequence[int], *, tuner=None, best_fixed=None, 
                 row["captured_fraction"] = (row["tuner"] - row["BestFixed"]) / gain if gain > MIN_GAIN else None
             rows.append(row)
             if verbose:
-                print("  headroom: " + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
-                                                     for k, v in row.items() if k != "oracle_action"), flush=True)
+                print(
+                    "  headroom: "
+                    + ", ".join(
+                        f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}"
+                        for k, v in row.items()
+                        if k != "oracle_action"
+                    ),
+                    flush=True,
+                )
     finally:
         venv.close()
-    out: dict[str, Any] = {"env_id": env_id, "env_kwargs": kwargs, "seeds": [int(s) for s in seeds], "trials_per_seed": trials,
-                           "per_seed": rows, "oracle_env_steps": int(sum(r["oracle_env_steps"] for r in rows)),
-                           "seconds": round(time.time() - t0, 1)}
+    out: dict[str, Any] = {
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "seeds": [int(s) for s in seeds],
+        "trials_per_seed": trials,
+        "per_seed": rows,
+        "oracle_env_steps": int(sum(r["oracle_env_steps"] for r in rows)),
+        "seconds": round(time.time() - t0, 1),
+    }
     if best_fixed is not None and tuner is not None:
         gain = sum(r["oracle"] - r["BestFixed"] for r in rows)
         out["pooled_fraction"] = sum(r["tuner"] - r["BestFixed"] for r in rows) / gain if gain > MIN_GAIN else None
@@ -140,18 +187,25 @@ def headroom(env_id: str, seeds: Sequence[int], *, tuner=None, best_fixed=None, 
 
 def headroom_table(doc: dict[str, Any]) -> str:
     """The per-seed table (returns, tuner - oracle, captured fraction) and the pooled fraction, as markdown."""
-    cols = [c for c in ("oracle", "BestFixed", "Table1", "tuner", "tuner_minus_oracle", "captured_fraction")
-            if any(c in r for r in doc["per_seed"])]
+    cols = [
+        c
+        for c in ("oracle", "BestFixed", "Table1", "tuner", "tuner_minus_oracle", "captured_fraction")
+        if any(c in r for r in doc["per_seed"])
+    ]
     fmt = lambda v: "n/a" if v is None else f"{v:+.2f}" if isinstance(v, float) else str(v)  # noqa: E731
     out = "| seed | " + " | ".join(cols) + " |\n|---|" + "---|" * len(cols) + "\n"
     for r in doc["per_seed"]:
         out += f"| {r['seed']} | " + " | ".join(fmt(r.get(c)) for c in cols) + " |\n"
-    means = [np.mean([r[c] for r in doc["per_seed"]]) if all(isinstance(r.get(c), float) for r in doc["per_seed"]) else None
-             for c in cols]
+    means = [
+        np.mean([r[c] for r in doc["per_seed"]]) if all(isinstance(r.get(c), float) for r in doc["per_seed"]) else None
+        for c in cols
+    ]
     out += "| mean | " + " | ".join(fmt(None if m is None else float(m)) for m in means) + " |\n"
     if "pooled_fraction" in doc:
-        out += (f"\npooled captured fraction: {fmt(doc['pooled_fraction'])}; tuner above the oracle on "
-                f"{doc['tuner_above_oracle_on']}/{len(doc['per_seed'])} seeds\n")
+        out += (
+            f"\npooled captured fraction: {fmt(doc['pooled_fraction'])}; tuner above the oracle on "
+            f"{doc['tuner_above_oracle_on']}/{len(doc['per_seed'])} seeds\n"
+        )
     return out
 
 
@@ -165,10 +219,14 @@ def main(argv: list[str] | None = None) -> int:
 
     p = CliParser(prog="jerkadm headroom", description="Per-episode oracle against BestFixed, Table 1 and a tuner.")
     p.add_argument("--env", default="jerkadm/PoleContact-v0")
-    p.add_argument("--seeds", type=positive_int, default=len(EVAL_SEEDS), help=f"the first K of EVAL_SEEDS (max {len(EVAL_SEEDS)})")
+    p.add_argument(
+        "--seeds", type=positive_int, default=len(EVAL_SEEDS), help=f"the first K of EVAL_SEEDS (max {len(EVAL_SEEDS)})"
+    )
     p.add_argument("--run", default=None, help="a training run directory (it holds pickles: only runs you trust)")
     p.add_argument("--best-fixed", default=None, help="a tune-fixed result JSON")
-    p.add_argument("--trials", type=positive_int, default=DEFAULT_TRIALS, help="oracle trials per seed (default %(default)s)")
+    p.add_argument(
+        "--trials", type=positive_int, default=DEFAULT_TRIALS, help="oracle trials per seed (default %(default)s)"
+    )
     p.add_argument("--env-kwargs", default=None, help="JSON dict (default: the run's env_kwargs)")
     p.add_argument("--seed", type=int, default=0, help="the oracle sampler's seed")
     p.add_argument("--out", default="out/headroom")
@@ -188,10 +246,24 @@ def main(argv: list[str] | None = None) -> int:
         bf = BestFixed.load(args.best_fixed)
     kwargs = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
     if kwargs is None:
-        kwargs = {**tuner.env_kwargs, **({"preference": tuner.trained_preference} if tuner and tuner.trained_preference is not None else {})} if tuner else {}
+        kwargs = (
+            {
+                **tuner.env_kwargs,
+                **({"preference": tuner.trained_preference} if tuner and tuner.trained_preference is not None else {}),
+            }
+            if tuner
+            else {}
+        )
     check_env_config(args.env, kwargs)
-    doc = headroom(args.env, EVAL_SEEDS[: args.seeds], tuner=tuner, best_fixed=bf, trials=args.trials, env_kwargs=kwargs,
-                   sampler_seed=args.seed)
+    doc = headroom(
+        args.env,
+        EVAL_SEEDS[: args.seeds],
+        tuner=tuner,
+        best_fixed=bf,
+        trials=args.trials,
+        env_kwargs=kwargs,
+        sampler_seed=args.seed,
+    )
     doc["command"] = "jerkadm headroom " + " ".join(argv if argv is not None else __import__("sys").argv[2:])
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "headroom.json"), "w") as fh:

@@ -282,8 +282,14 @@ def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None) -> RTDEP
     from jerkadm_env.rtde_sim import SimRobot
     from jerkadm_env.scenarios import Experiment, experiment_config
 
-    exp = Experiment(experiment_config("exp1", deadtime=deadtime, current_noise_std=noise, t_push=math.inf,
-                                       t_grasp=math.inf, t_release=math.inf), "proposed", seed=seed, compiled=False)
+    exp = Experiment(
+        experiment_config(
+            "exp1", deadtime=deadtime, current_noise_std=noise, t_push=math.inf, t_grasp=math.inf, t_release=math.inf
+        ),
+        "proposed",
+        seed=seed,
+        compiled=False,
+    )
     clock = clock or VirtualClock()
     robot = SimRobot(exp, clock=clock, current_noise_std=noise, seed=seed)
     return RTDEPlant("sim", control_factory=robot.control, receive_factory=robot.receive, clock=clock)
@@ -305,8 +311,11 @@ def command(args) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from exc
     try:
-        plant = (sim_plant(args.sim_deadtime, args.sim_noise, args.seed) if args.sim
-                 else RTDEPlant(args.host, args.frequency))
+        plant = (
+            sim_plant(args.sim_deadtime, args.sim_noise, args.seed)
+            if args.sim
+            else RTDEPlant(args.host, args.frequency)
+        )
     except (MissingRobotExtra, RobotConnectionError, ValueError) as exc:
         raise UsageError(str(exc)) from exc
     try:
@@ -317,8 +326,10 @@ def command(args) -> int:
     doc["source"] = "sim" if args.sim else args.host
     path = write_plant_config(args.out, doc)
     m, kw = doc["measured"], doc["env_kwargs"]
-    print(f"identify: deadtime {kw['deadtime'] * 1e3:.1f} ms (steps: {[round(d * 1e3, 1) for d in m['deadtime_s']]} ms); "
-          f"current noise {[round(x, 4) for x in m['current_noise_std_A']]} A; gravity scale {m['gravity']['scale']:.4f}, "
-          f"model error RMS {[round(x, 3) for x in m['gravity']['model_error_rms_Nm']]} Nm")
+    print(
+        f"identify: deadtime {kw['deadtime'] * 1e3:.1f} ms (steps: {[round(d * 1e3, 1) for d in m['deadtime_s']]} ms); "
+        f"current noise {[round(x, 4) for x in m['current_noise_std_A']]} A; gravity scale {m['gravity']['scale']:.4f}, "
+        f"model error RMS {[round(x, 3) for x in m['gravity']['model_error_rms_Nm']]} Nm"
+    )
     print(f"identify: wrote {path} (train with env_kwargs from it; jerkadm reproduce --plant-config {path})")
     return 0

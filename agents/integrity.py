@@ -28,8 +28,18 @@ from collections.abc import Iterable, Mapping
 
 from .errors import UsageError
 
-__all__ = ["IntegrityError", "sha256_hex", "file_sha256", "load_verified", "read_manifest", "write_manifest",
-           "load_shipped", "MANIFEST_NAME", "RUN_MODEL_FILES", "MODEL_SUFFIXES"]
+__all__ = [
+    "IntegrityError",
+    "sha256_hex",
+    "file_sha256",
+    "load_verified",
+    "read_manifest",
+    "write_manifest",
+    "load_shipped",
+    "MANIFEST_NAME",
+    "RUN_MODEL_FILES",
+    "MODEL_SUFFIXES",
+]
 
 #: File name of a directory's hash record.
 MANIFEST_NAME = "SHA256SUMS"
@@ -73,7 +83,9 @@ def load_verified(path: str, sha256: str) -> bytes:
         data = fh.read()
     got = sha256_hex(data)
     if got != sha256.strip().lower():
-        raise IntegrityError(f"{path}: SHA-256 {got} does not match the recorded {sha256.strip().lower()}; not loading it")
+        raise IntegrityError(
+            f"{path}: SHA-256 {got} does not match the recorded {sha256.strip().lower()}; not loading it"
+        )
     return data
 
 

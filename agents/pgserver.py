@@ -38,7 +38,11 @@ def find_pg_bin() -> str | None:
         d = os.path.dirname(os.path.realpath(found))
         if os.path.exists(os.path.join(d, "pg_ctl")):
             return d
-    for d in sorted(glob.glob(DEBIAN_PG_BINS), key=lambda p: int(p.split("/")[-2]) if p.split("/")[-2].isdigit() else 0, reverse=True):
+    for d in sorted(
+        glob.glob(DEBIAN_PG_BINS),
+        key=lambda p: int(p.split("/")[-2]) if p.split("/")[-2].isdigit() else 0,
+        reverse=True,
+    ):
         if os.path.exists(os.path.join(d, "initdb")) and os.path.exists(os.path.join(d, "pg_ctl")):
             return d
     return None
@@ -64,8 +68,10 @@ class PostgresServer:
     def __init__(self, database: str = "jerkadm", bin_dir: str | None = None) -> None:
         self.bin_dir = bin_dir or find_pg_bin()
         if self.bin_dir is None:
-            raise RuntimeError("PostgreSQL is not installed (no initdb/pg_ctl on PATH or in /usr/lib/postgresql/*/bin); "
-                               "on Debian: apt-get install -y postgresql")
+            raise RuntimeError(
+                "PostgreSQL is not installed (no initdb/pg_ctl on PATH or in /usr/lib/postgresql/*/bin); "
+                "on Debian: apt-get install -y postgresql"
+            )
         self.database = database
         self.root = os.geteuid() == 0
         self.user = PG_USER if self.root else None
@@ -79,7 +85,9 @@ class PostgresServer:
             cmd = ["runuser", "-u", PG_USER, "--", *cmd]
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=PG_CTL_TIMEOUT + 30)
         if check and res.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stdout}\n{res.stderr}\n{self.log_tail()}")
+            raise RuntimeError(
+                f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stdout}\n{res.stderr}\n{self.log_tail()}"
+            )
         return res
 
     @property
@@ -124,7 +132,9 @@ class PostgresServer:
 
     def _pg_ctl_start(self) -> None:
         opts = f"-h 127.0.0.1 -p {self.port} -k {self.dir} -c fsync=off"
-        self._run("pg_ctl", "-D", self.data_dir, "-l", self.log_file, "-o", opts, "-t", str(PG_CTL_TIMEOUT), "-w", "start")
+        self._run(
+            "pg_ctl", "-D", self.data_dir, "-l", self.log_file, "-o", opts, "-t", str(PG_CTL_TIMEOUT), "-w", "start"
+        )
 
     def restart(self) -> None:
         """Stop (fast: clients are disconnected) and start again on the same port and data."""

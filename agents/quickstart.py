@@ -55,7 +55,9 @@ QUICKSTART_CONFIG = dict(
 )
 
 
-def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0) -> dict:
+def quickstart(
+    out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0
+) -> dict:
     """Run the three stages; return a summary (also written to ``out_dir/quickstart.json``)."""
     t_all = time.time()
     if os.path.isdir(out_dir):
@@ -63,9 +65,15 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
         # otherwise be resumed with its budget already spent.
         print(f"replacing the previous run in {out_dir}", flush=True)
         shutil.rmtree(out_dir)
-    cfg = TrainConfig(**{**QUICKSTART_CONFIG, "seed": seed, "runs_dir": os.path.dirname(out_dir) or ".",
-                         "name": os.path.basename(out_dir),
-                         **({"total_timesteps": timesteps} if timesteps else {})})
+    cfg = TrainConfig(
+        **{
+            **QUICKSTART_CONFIG,
+            "seed": seed,
+            "runs_dir": os.path.dirname(out_dir) or ".",
+            "name": os.path.basename(out_dir),
+            **({"total_timesteps": timesteps} if timesteps else {}),
+        }
+    )
     print(f"[1/3] training PPO on {cfg.env_id} for {cfg.total_timesteps} env steps ({cfg.n_envs} envs) ...", flush=True)
     t0 = time.time()
     run_dir = train(cfg, verbose=0)
@@ -74,8 +82,14 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
 
     print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps ...", flush=True)
     t0 = time.time()
-    best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"),
-                      n_workers=BEST_FIXED_WORKERS, batch=BEST_FIXED_BATCH)
+    best = tune_fixed(
+        cfg.env_id,
+        cfg.total_timesteps,
+        seed=seed,
+        out=os.path.join(run_dir, "best_fixed.json"),
+        n_workers=BEST_FIXED_WORKERS,
+        batch=BEST_FIXED_BATCH,
+    )
     t_search = time.time() - t0
     print(f"      done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
 
@@ -98,8 +112,12 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
         "train_timesteps": cfg.total_timesteps,
         "best_fixed_env_steps": best["env_steps"],
         "eval_episodes": episodes,
-        "seconds": {"train": round(t_train, 1), "best_fixed": round(t_search, 1), "evaluate": round(t_eval, 1),
-                    "total": round(time.time() - t_all, 1)},
+        "seconds": {
+            "train": round(t_train, 1),
+            "best_fixed": round(t_search, 1),
+            "evaluate": round(t_eval, 1),
+            "total": round(time.time() - t_all, 1),
+        },
         "summary": rows,
         "paired": paired,
     }

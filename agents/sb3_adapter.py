@@ -42,7 +42,9 @@ class SB3VecEnv(VecEnv):
 
     def reset(self) -> np.ndarray:
         seeds = [None if s is None else int(s) for s in self._seeds]
-        obs, _ = self.venv.reset(seed=seeds if any(s is not None for s in seeds) else None, options=self._options[0] or None)
+        obs, _ = self.venv.reset(
+            seed=seeds if any(s is not None for s in seeds) else None, options=self._options[0] or None
+        )
         self._reset_seeds()
         self._reset_options()
         self._obs = obs
@@ -106,8 +108,9 @@ class SB3VecEnv(VecEnv):
         return list(self.venv.render())
 
 
-def make_sb3_vec_env(env_id: str, n_envs: int, env_kwargs: dict | None = None, *, monitor: bool = True,
-                     num_threads: int | None = None) -> VecEnv:
+def make_sb3_vec_env(
+    env_id: str, n_envs: int, env_kwargs: dict | None = None, *, monitor: bool = True, num_threads: int | None = None
+) -> VecEnv:
     """One process, ``n_envs`` robots: the native vector env of ``env_id`` under SB3 (and VecMonitor)."""
     import jerkadm_env  # noqa: F401  (registers the ids)
 

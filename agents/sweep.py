@@ -61,8 +61,14 @@ def validation_return(run_dir: str, env_id: str, env_kwargs: dict, episodes: int
     from .evaluate import load_run, run_episode
 
     policy = load_run(run_dir)
-    return float(np.mean([run_episode(policy, env_id, s, env_kwargs=env_kwargs).values["return"]
-                          for s in VALIDATION_SEEDS[:episodes]]))
+    return float(
+        np.mean(
+            [
+                run_episode(policy, env_id, s, env_kwargs=env_kwargs).values["return"]
+                for s in VALIDATION_SEEDS[:episodes]
+            ]
+        )
+    )
 
 
 def _seed_of(trial) -> int | None:
@@ -82,8 +88,17 @@ def _first_of_seed(book: TrialBook, seed: int) -> int:
     return min(t.number for t in live if _seed_of(t) == seed)
 
 
-def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None = None, runs_dir: str | None = None,
-          heartbeat_interval: int = HEARTBEAT_INTERVAL, grace_period: int = GRACE_PERIOD, verbose: bool = True) -> dict[str, Any]:
+def sweep(
+    config: str,
+    seeds: list[int],
+    storage: str,
+    *,
+    study_name: str | None = None,
+    runs_dir: str | None = None,
+    heartbeat_interval: int = HEARTBEAT_INTERVAL,
+    grace_period: int = GRACE_PERIOD,
+    verbose: bool = True,
+) -> dict[str, Any]:
     """Train ``config`` once per seed, the seeds shared through ``storage`` by every worker.
 
     Returns when no seed is left to take and none is held by another worker.
@@ -104,8 +119,12 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
     runs_dir = runs_dir or base.runs_dir
     study_name = study_name or f"sweep_{os.path.splitext(os.path.basename(config))[0]}"
     _quiet_optuna()
-    study = optuna.create_study(study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period),
-                                direction="maximize", load_if_exists=True)
+    study = optuna.create_study(
+        study_name=study_name,
+        storage=open_storage(storage, heartbeat_interval, grace_period),
+        direction="maximize",
+        load_if_exists=True,
+    )
     book = TrialBook(study, _worker_id(), {}, grace_period=grace_period)
     have = {_seed_of(t) for t in book.trials()}
     for s in seeds:
@@ -121,7 +140,9 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
                 waiting, running = book.pending()
                 if waiting == running == 0:
                     break
-                time.sleep(STORAGE_POLL_SECONDS)  # seeds others hold: they finish, or come back when their worker is gone
+                time.sleep(
+                    STORAGE_POLL_SECONDS
+                )  # seeds others hold: they finish, or come back when their worker is gone
                 continue
             seed = trial.suggest_int("seed", space.low, space.high)
             first = _first_of_seed(book, seed)
@@ -132,7 +153,9 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
             run_dir = os.path.join(runs_dir, name)
             again = latest_checkpoint(run_dir) is not None
             if verbose:
-                print(f"sweep: seed {seed} ({'resuming ' + run_dir if again else 'training into ' + run_dir})", flush=True)
+                print(
+                    f"sweep: seed {seed} ({'resuming ' + run_dir if again else 'training into ' + run_dir})", flush=True
+                )
             cfg = load_config(config, seed=seed, name=name, runs_dir=runs_dir, progress_bar=False)
             train(cfg, verbose=0, resume=again)
             trial.set_user_attr("run_dir", os.path.abspath(run_dir))
@@ -145,22 +168,36 @@ def sweep(config: str, seeds: list[int], storage: str, *, study_name: str | None
     finally:
         book.close()
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-    return {"seeds": {int(t.params["seed"]): float(t.value) for t in done}, "trained": trained,
-            "study_name": study_name, "storage": shown_url(storage)}
+    return {
+        "seeds": {int(t.params["seed"]): float(t.value) for t in done},
+        "trained": trained,
+        "study_name": study_name,
+        "storage": shown_url(storage),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
     import json
 
-    p = argparse.ArgumentParser(prog="jerkadm sweep", description="Train one config for many seeds, shared through an Optuna storage.")
+    p = argparse.ArgumentParser(
+        prog="jerkadm sweep", description="Train one config for many seeds, shared through an Optuna storage."
+    )
     p.add_argument("--config", required=True, help="YAML training config (see agents/train.py)")
     p.add_argument("--seeds", required=True, help="seeds to train: 0-9, 0,3,5 or 0-4,8")
-    p.add_argument("--storage", default=None, help="Optuna RDB URL shared by the machines (postgresql://..., "
-                   "with the [distributed] extra); default: an SQLite file in the runs directory")
+    p.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna RDB URL shared by the machines (postgresql://..., "
+        "with the [distributed] extra); default: an SQLite file in the runs directory",
+    )
     p.add_argument("--study-name", default=None, help="default: sweep_<config name>")
-    p.add_argument("--runs-dir", default=None, help="where the runs go (default: the config's runs_dir); "
-                   "on a filesystem all machines share, a retried seed resumes instead of starting over")
+    p.add_argument(
+        "--runs-dir",
+        default=None,
+        help="where the runs go (default: the config's runs_dir); "
+        "on a filesystem all machines share, a retried seed resumes instead of starting over",
+    )
     p.add_argument("--heartbeat-interval", type=int, default=HEARTBEAT_INTERVAL)
     p.add_argument("--grace-period", type=int, default=GRACE_PERIOD)
     args = p.parse_args(argv)
@@ -175,7 +212,14 @@ def main(argv: list[str] | None = None) -> int:
         runs_dir = args.runs_dir or load_config(args.config).runs_dir
         os.makedirs(runs_dir, exist_ok=True)
         storage = f"sqlite:///{os.path.abspath(os.path.join(runs_dir, 'sweep.db'))}"
-    res = sweep(args.config, seeds, storage, study_name=args.study_name, runs_dir=args.runs_dir,
-                heartbeat_interval=args.heartbeat_interval, grace_period=args.grace_period)
+    res = sweep(
+        args.config,
+        seeds,
+        storage,
+        study_name=args.study_name,
+        runs_dir=args.runs_dir,
+        heartbeat_interval=args.heartbeat_interval,
+        grace_period=args.grace_period,
+    )
     print(json.dumps(res, indent=2))
     return 0

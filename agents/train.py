@@ -99,6 +99,8 @@ def run_obs_layout(env_kwargs: dict | None) -> dict:
 
     kw = env_kwargs or {}
     return observation_layout(bool(kw.get("per_joint", False)), kw.get("preference"))
+
+
 VEC_ENVS = ("native", "subproc")
 #: Exit code of a run stopped with Ctrl-C (128 + SIGINT, as shells report it).
 INTERRUPTED_EXIT = 130
@@ -169,7 +171,12 @@ def make_train_env(cfg: TrainConfig, seed: int | None = None):
 def _git_commit() -> str:
     try:
         here = os.path.dirname(os.path.abspath(__file__))
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10).stdout.strip() or "unknown"
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10
+            ).stdout.strip()
+            or "unknown"
+        )
     except (OSError, subprocess.TimeoutExpired):
         return "unknown"
 
@@ -200,8 +207,11 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
-        yaml.safe_dump({**dataclasses.asdict(cfg), "name": name, OBS_LAYOUT_KEY: run_obs_layout(cfg.env_kwargs)},
-                       fh, sort_keys=False)
+        yaml.safe_dump(
+            {**dataclasses.asdict(cfg), "name": name, OBS_LAYOUT_KEY: run_obs_layout(cfg.env_kwargs)},
+            fh,
+            sort_keys=False,
+        )
     with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
         fh.write(_git_commit() + "\n")
 
@@ -224,7 +234,9 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     algo_cls = {"ppo": PPO, "sac": SAC}[cfg.algo]
     tb_dir = os.path.join(run_dir, "tensorboard")
     if ckpt:
-        model = algo_cls.load(os.path.join(ckpt, "model.zip"), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose)
+        model = algo_cls.load(
+            os.path.join(ckpt, "model.zip"), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose
+        )
         if os.path.exists(os.path.join(ckpt, REPLAY_BUFFER)):
             model.load_replay_buffer(os.path.join(ckpt, REPLAY_BUFFER))
     else:
@@ -257,8 +269,12 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     remaining = cfg.total_timesteps - model.num_timesteps
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining if ckpt else cfg.total_timesteps, callback=CallbackList(callbacks),
-                        progress_bar=cfg.progress_bar, reset_num_timesteps=not ckpt)
+            model.learn(
+                total_timesteps=remaining if ckpt else cfg.total_timesteps,
+                callback=CallbackList(callbacks),
+                progress_bar=cfg.progress_bar,
+                reset_num_timesteps=not ckpt,
+            )
     except KeyboardInterrupt:
         saver.save_interrupted(model)
         _close_quietly(venv, eval_env)
@@ -269,9 +285,16 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     if cfg.normalize:
         venv.save(os.path.join(run_dir, "vecnormalize.pkl"))
     with open(os.path.join(run_dir, "train_info.yaml"), "w") as fh:
-        yaml.safe_dump({"wall_seconds": round(time.time() - t0, 1), "total_timesteps": cfg.total_timesteps,
-                        "num_timesteps": int(model.num_timesteps), "resumed_from": int(state.get("num_timesteps", 0)),
-                        "resumes": resumes}, fh)
+        yaml.safe_dump(
+            {
+                "wall_seconds": round(time.time() - t0, 1),
+                "total_timesteps": cfg.total_timesteps,
+                "num_timesteps": int(model.num_timesteps),
+                "resumed_from": int(state.get("num_timesteps", 0)),
+                "resumes": resumes,
+            },
+            fh,
+        )
     venv.close()
     eval_env.close()
     return run_dir
@@ -302,7 +325,9 @@ def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
     if not os.path.exists(path):
         raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
     run_dir = os.path.normpath(run_dir)
-    cfg = load_config(path, **{**overrides, "runs_dir": os.path.dirname(run_dir) or ".", "name": os.path.basename(run_dir)})
+    cfg = load_config(
+        path, **{**overrides, "runs_dir": os.path.dirname(run_dir) or ".", "name": os.path.basename(run_dir)}
+    )
     return train(cfg, verbose=verbose, resume=True)
 
 
@@ -390,8 +415,11 @@ def write_checkpoint(run_dir: str, model, state: dict, eval_history: dict | None
 def _eval_history(eval_cb) -> dict | None:
     if eval_cb is None:
         return None
-    return {"timesteps": eval_cb.evaluations_timesteps, "results": eval_cb.evaluations_results,
-            "ep_lengths": eval_cb.evaluations_length}
+    return {
+        "timesteps": eval_cb.evaluations_timesteps,
+        "results": eval_cb.evaluations_results,
+        "ep_lengths": eval_cb.evaluations_length,
+    }
 
 
 def _restore_eval_history(eval_cb, ckpt: str, state: dict, n_calls: int) -> None:
@@ -439,7 +467,9 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
             self.last_saved = model.num_timesteps
             state = {"num_timesteps": int(model.num_timesteps), "resumes": resumes}
             if eval_cb is not None:
-                state.update(best_mean_reward=float(eval_cb.best_mean_reward), last_mean_reward=float(eval_cb.last_mean_reward))
+                state.update(
+                    best_mean_reward=float(eval_cb.best_mean_reward), last_mean_reward=float(eval_cb.last_mean_reward)
+                )
             return write_checkpoint(run_dir, model, state, _eval_history(eval_cb))
 
         def save_interrupted(self, model) -> str:
@@ -450,8 +480,11 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
             if isinstance(model, OnPolicyAlgorithm) and self.rollout_start is not None:
                 model.num_timesteps = self.rollout_start
             path = self.save(model)
-            print(f"interrupted at {model.num_timesteps} env steps; checkpoint {path}\n"
-                  f"resume with: jerkadm train --resume {run_dir}", flush=True)
+            print(
+                f"interrupted at {model.num_timesteps} env steps; checkpoint {path}\n"
+                f"resume with: jerkadm train --resume {run_dir}",
+                flush=True,
+            )
             return path
 
     return Checkpointer()
@@ -487,7 +520,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--total-timesteps", type=int, dest="total_timesteps")
     p.add_argument("--seed", type=int)
     p.add_argument("--runs-dir", dest="runs_dir")
-    p.add_argument("--resume", metavar="RUN_DIR", help="continue runs/NAME from its last checkpoint (--total-timesteps may extend it)")
+    p.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue runs/NAME from its last checkpoint (--total-timesteps may extend it)",
+    )
     args = p.parse_args(argv)
     try:
         if args.resume:
@@ -495,10 +532,15 @@ def main(argv: list[str] | None = None) -> int:
                 p.error("--resume takes the run's own config; only --total-timesteps may go with it")
             run = resume(args.resume, total_timesteps=args.total_timesteps)
         else:
-            cfg = checked_train_config(args.config, name=args.name, total_timesteps=args.total_timesteps, seed=args.seed, runs_dir=args.runs_dir)
+            cfg = checked_train_config(
+                args.config,
+                name=args.name,
+                total_timesteps=args.total_timesteps,
+                seed=args.seed,
+                runs_dir=args.runs_dir,
+            )
             run = train(cfg)
     except KeyboardInterrupt:
         return INTERRUPTED_EXIT
     print(f"run: {run}")
     return 0
-

@@ -83,7 +83,9 @@ def check_algo_kwargs(algo_cls: type, algo_kwargs: dict[str, Any]) -> None:
     valid = sorted(k for k, p in params.items() if k not in ("self", "policy", "env") and p.kind in named)
     taken = sorted(set(algo_kwargs) & set(TRAIN_SETS))
     if taken:
-        raise UsageError(f"algo_kwargs {taken} are set by jerkadm train itself; use the config keys seed and policy_kwargs")
+        raise UsageError(
+            f"algo_kwargs {taken} are set by jerkadm train itself; use the config keys seed and policy_kwargs"
+        )
     unknown = sorted(set(algo_kwargs) - set(valid))
     if unknown:
         raise UsageError(f"algo_kwargs {unknown} are not keywords of {algo_cls.__name__}; valid: {valid}")

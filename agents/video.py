@@ -105,7 +105,9 @@ def _load_policy(policy: str | None, params: str | None):
     if params.lower() in by_name:
         return by_name[params.lower()]()
     if not params.endswith(".json"):
-        raise UsageError(f"--params must be one of {', '.join(PARAM_SETS)} or a tune-fixed result .json, got {params!r}")
+        raise UsageError(
+            f"--params must be one of {', '.join(PARAM_SETS)} or a tune-fixed result .json, got {params!r}"
+        )
     check_file(params, "--params file")
     return BestFixed.load(params)
 
@@ -116,7 +118,9 @@ def _ticks_per_frame(fps: float) -> int:
 
     ticks = 1.0 / (fps * CONTROL_PERIOD)
     if fps <= 0 or abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
-        raise UsageError(f"--fps must divide {1.0 / CONTROL_PERIOD:.0f} Hz (the control rate) into whole ticks, got {fps}")
+        raise UsageError(
+            f"--fps must divide {1.0 / CONTROL_PERIOD:.0f} Hz (the control rate) into whole ticks, got {fps}"
+        )
     return int(round(ticks))
 
 
@@ -171,8 +175,15 @@ def record_episode(
     if seconds is not None:
         kwargs["episode_seconds"] = float(seconds)
     check_env_config(env_id, kwargs)
-    env = gym.make(env_id, disable_env_checker=True, render_mode="rgb_array", width=FRAME_WIDTH, height=FRAME_HEIGHT,
-                   record_trace=True, **kwargs).unwrapped  # the experiment's own end stops the episode
+    env = gym.make(
+        env_id,
+        disable_env_checker=True,
+        render_mode="rgb_array",
+        width=FRAME_WIDTH,
+        height=FRAME_HEIGHT,
+        record_trace=True,
+        **kwargs,
+    ).unwrapped  # the experiment's own end stops the episode
     try:
         return _play(env, pol, env_id, seed, out, writer_cls)
     finally:
@@ -208,8 +219,9 @@ def _play(env, pol, env_id: str, seed: int, out: str, imageio) -> VideoResult:
     panel = _Panel(env, env_id, getattr(pol, "name", "policy"), seed)
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     frames, reason = 0, ""
-    with imageio.get_writer(out, fps=fps, codec="libx264", quality=VIDEO_QUALITY, macro_block_size=MACRO_BLOCK,
-                            ffmpeg_log_level="error") as writer:
+    with imageio.get_writer(
+        out, fps=fps, codec="libx264", quality=VIDEO_QUALITY, macro_block_size=MACRO_BLOCK, ffmpeg_log_level="error"
+    ) as writer:
         while True:
             action, _ = pol.predict(obs, deterministic=True)
             obs, _, terminated, truncated, info = env.step(action)
@@ -235,12 +247,15 @@ class _Panel:
         self.env = env
         self.fig = Figure(figsize=(PANEL_WIDTH / PANEL_DPI, FRAME_HEIGHT / PANEL_DPI), dpi=PANEL_DPI)
         self.canvas = FigureCanvasAgg(self.fig)
-        grid = self.fig.add_gridspec(3, 1, height_ratios=(0.8, 1, 1), hspace=0.45, left=0.16, right=0.97, top=0.97, bottom=0.09)
+        grid = self.fig.add_gridspec(
+            3, 1, height_ratios=(0.8, 1, 1), hspace=0.45, left=0.16, right=0.97, top=0.97, bottom=0.09
+        )
         self.text_ax = self.fig.add_subplot(grid[0])
         self.text_ax.axis("off")
         self.title = f"{env_id.split('/')[-1]}  {policy_name}  seed {seed}"
-        self.text = self.text_ax.text(0.0, 1.0, "", va="top", ha="left", family="monospace", fontsize=8.5,
-                                      transform=self.text_ax.transAxes)
+        self.text = self.text_ax.text(
+            0.0, 1.0, "", va="top", ha="left", family="monospace", fontsize=8.5, transform=self.text_ax.transAxes
+        )
         self.tau_ax = self.fig.add_subplot(grid[1])
         self.acc_ax = self.fig.add_subplot(grid[2], sharex=self.tau_ax)
         self.tau_ax.set_ylabel("f_hat_c [Nm]", fontsize=8)

@@ -261,8 +261,7 @@ def _simulate_psi(
     out = np.empty(U.shape, dtype=np.complex128)
     for gid in np.unique(group):
         sel = group == gid
-        out[sel] = _simulate_batch(U[sel], omega[sel], n_window[sel], n_settle[sel],
-                                   admittance, limiter, dt, variant)
+        out[sel] = _simulate_batch(U[sel], omega[sel], n_window[sel], n_settle[sel], admittance, limiter, dt, variant)
     return out
 
 
@@ -309,9 +308,7 @@ def _simulate_batch(
     if not np.all(np.isfinite(r)):
         raise FloatingPointError("the controller's output was not finite")
     cc, ss, cs, c, s, n = np.moveaxis(g[..., 0, :], -1, 0)
-    gram = np.stack(
-        [np.stack([cc, cs, c], -1), np.stack([cs, ss, s], -1), np.stack([c, s, n], -1)], -2
-    )
+    gram = np.stack([np.stack([cc, cs, c], -1), np.stack([cs, ss, s], -1), np.stack([c, s, n], -1)], -2)
     coef = np.linalg.solve(gram, r[..., 0, :, None])[..., 0]
     # q_k ~ a cos + b sin + c0 = Re(U Psi e^{j k theta}) + c0  =>  Psi = (a - j b)/U
     return (coef[..., 0] - 1j * coef[..., 1]) / U
@@ -440,8 +437,9 @@ def limit_cycles(
     if w_grid.ndim != 1 or u_grid.ndim != 1 or w_grid.size < 2 or u_grid.size < 2:
         raise ValueError("omega_grid and U_grid must be 1-D with at least two points")
     w_grid = w_grid[w_grid < np.pi / dt]
-    kw: dict[str, Any] = dict(admittance=admittance, limiter=limiter, dt=dt, variant=variant,
-              settle_time=settle_time, periods=periods)
+    kw: dict[str, Any] = dict(
+        admittance=admittance, limiter=limiter, dt=dt, variant=variant, settle_time=settle_time, periods=periods
+    )
 
     # 1. Grid: h = -Ke P Psi on (U, omega); (33) is h = 1, i.e. r = (log|h|, arg h) = 0.
     psi = describing_function(u_grid[:, None], w_grid[None, :], **kw)
@@ -458,21 +456,28 @@ def limit_cycles(
     if cells.size == 0:
         return ()
     # 3. Refine each bracketed cell by a damped Newton iteration on (log U, omega).
-    x = np.stack([0.5 * (np.log(u_grid[cells[:, 0]]) + np.log(u_grid[cells[:, 0] + 1])),
-                  0.5 * (w_grid[cells[:, 1]] + w_grid[cells[:, 1] + 1])], -1)
+    x = np.stack(
+        [
+            0.5 * (np.log(u_grid[cells[:, 0]]) + np.log(u_grid[cells[:, 0] + 1])),
+            0.5 * (w_grid[cells[:, 1]] + w_grid[cells[:, 1] + 1]),
+        ],
+        -1,
+    )
     sols = _newton(plant_response, Ke, x, kw, max_iter)
     found: list[LimitCycle] = []
     for (logu, w), _, stable in sols:
         if not stable:
             continue
         u = float(np.exp(logu))
-        res = float(np.abs(Ke * plant_response(np.array([w]))[0]
-                           * describing_function(u, w, **kw) + 1.0))
+        res = float(np.abs(Ke * plant_response(np.array([w]))[0] * describing_function(u, w, **kw) + 1.0))
         if res > RESIDUAL_TOL:
             continue
         cycle = LimitCycle(U=u, omega=float(w), frequency_hz=float(w / (2 * np.pi)), residual=res)
-        same = [i for i, c in enumerate(found)
-                if abs(np.log(c.U / u)) < DUPLICATE_LOG_U and abs(c.omega - w) < DUPLICATE_REL_OMEGA * w]
+        same = [
+            i
+            for i, c in enumerate(found)
+            if abs(np.log(c.U / u)) < DUPLICATE_LOG_U and abs(c.omega - w) < DUPLICATE_REL_OMEGA * w
+        ]
         if same:  # the same solution reached from two cells: keep the better one
             if res < found[same[0]].residual:
                 found[same[0]] = cycle
@@ -518,10 +523,12 @@ def _newton(plant_response, Ke, x0: np.ndarray, kw: dict, max_iter: int):
         m = idx.size
         xa = x[idx]
         n_win = _window_lengths(xa[:, 1], dt, periods)
-        rr = evaluate(np.concatenate([xa[:, 0], xa[:, 0] + hu, xa[:, 0]]),
-                      np.concatenate([xa[:, 1], xa[:, 1], xa[:, 1] * (1 + hw)]),
-                      np.concatenate([n_win] * 3))
-        r0, ru, rw = rr[:m], rr[m:2 * m], rr[2 * m:]
+        rr = evaluate(
+            np.concatenate([xa[:, 0], xa[:, 0] + hu, xa[:, 0]]),
+            np.concatenate([xa[:, 1], xa[:, 1], xa[:, 1] * (1 + hw)]),
+            np.concatenate([n_win] * 3),
+        )
+        r0, ru, rw = rr[:m], rr[m : 2 * m], rr[2 * m :]
         jac = np.stack([(ru - r0) / hu, (rw - r0) / (xa[:, 1:2] * hw)], -1)  # (m, 2, 2)
         norm[idx] = np.linalg.norm(r0, axis=-1)
         det = np.linalg.det(jac)
@@ -551,10 +558,12 @@ def _newton(plant_response, Ke, x0: np.ndarray, kw: dict, max_iter: int):
         active[gi[~accepted]] = False  # no descent along the Newton direction: stop there
     # Residual and Jacobian at the final points, for the stability test.
     n_win = _window_lengths(x[:, 1], dt, periods)
-    rr = evaluate(np.concatenate([x[:, 0], x[:, 0] + hu, x[:, 0]]),
-                  np.concatenate([x[:, 1], x[:, 1], x[:, 1] * (1 + hw)]),
-                  np.concatenate([n_win] * 3))
-    r0, ru, rw = rr[:n], rr[n:2 * n], rr[2 * n:]
+    rr = evaluate(
+        np.concatenate([x[:, 0], x[:, 0] + hu, x[:, 0]]),
+        np.concatenate([x[:, 1], x[:, 1], x[:, 1] * (1 + hw)]),
+        np.concatenate([n_win] * 3),
+    )
+    r0, ru, rw = rr[:n], rr[n : 2 * n], rr[2 * n :]
     jac = np.stack([(ru - r0) / hu, (rw - r0) / (x[:, 1:2] * hw)], -1)
     norm = np.linalg.norm(r0, axis=-1)
     det = np.linalg.det(jac)
@@ -617,7 +626,16 @@ def harmonic_balance(
         (|Ke P Psi| < 1 at the phase crossover for every U), or the variant is
         "linear" (Psi does not depend on U, so there is no isolated solution).
     """
-    sols = limit_cycles(plant_response, Ke, omega_grid=omega_grid, U_grid=U_grid,
-                        admittance=admittance, limiter=limiter, dt=dt, variant=variant,
-                        settle_time=settle_time, periods=periods)
+    sols = limit_cycles(
+        plant_response,
+        Ke,
+        omega_grid=omega_grid,
+        U_grid=U_grid,
+        admittance=admittance,
+        limiter=limiter,
+        dt=dt,
+        variant=variant,
+        settle_time=settle_time,
+        periods=periods,
+    )
     return sols[0] if sols else None

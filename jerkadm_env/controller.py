@@ -644,13 +644,11 @@ class JerkLimitedAdmittance:
             status = step_reference(self.state, self.coeffs, self.variant_code, f, pd, fd, self.state)
         if status < 0:
             raise ValueError(
-                "non-finite input or command: f, pd and fd must be finite "
-                f"(f={f!r}, pd={pd!r}, fd={fd!r})"
+                f"non-finite input or command: f, pd and fd must be finite (f={f!r}, pd={pd!r}, fd={fd!r})"
             )
         self.empty_set_count += status
         self.steps += 1
         return self.state[S_Q].copy()
-
 
     def _step_compiled(self, f, pd, fd) -> int:
         """The compiled kernel, with scalars and matching arrays passed without copies."""
@@ -764,8 +762,7 @@ def _check_broadcast(what: str, values: Mapping[str, ArrayLike], shape: tuple[in
             ok = False
         if not ok:
             raise ValueError(
-                f"{what} parameter {name} of shape {np.shape(value)} does not broadcast "
-                f"to the state shape {shape}"
+                f"{what} parameter {name} of shape {np.shape(value)} does not broadcast to the state shape {shape}"
             )
 
 

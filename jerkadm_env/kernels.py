@@ -206,8 +206,11 @@ def _load_mj_step():
     import llvmlite.binding
 
     here = os.path.dirname(mujoco.__file__)
-    libs = [p for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll")
-            for p in sorted(glob.glob(os.path.join(here, pattern)))]
+    libs = [
+        p
+        for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco*.dll")
+        for p in sorted(glob.glob(os.path.join(here, pattern)))
+    ]
     if not libs:
         raise ImportError(f"libmujoco not found beside {mujoco.__file__}")
     llvmlite.binding.load_library_permanently(libs[0])
@@ -292,8 +295,26 @@ def plant_schedule(istate, fstate, icfg, line_due, line_vr, v, step):
 
 
 @numba.njit(nogil=True, cache=True)
-def plant_advance(m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, qpos, qvel, qref, ctrl,
-                  sensordata, limits, ki_t, actuator_force, gravcomp, warnings):
+def plant_advance(
+    m_ptr,
+    d_ptr,
+    istate,
+    fstate,
+    icfg,
+    pcfg,
+    line_due,
+    line_vr,
+    qpos,
+    qvel,
+    qref,
+    ctrl,
+    sensordata,
+    limits,
+    ki_t,
+    actuator_force,
+    gravcomp,
+    warnings,
+):
     """Advance the physics by one control period T: URPlant.advance.
 
     Returns a status code: ST_OK, ST_PROTECTIVE_STOP (this period's limit
@@ -337,14 +358,28 @@ def plant_advance(m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, q
         if abs(sensordata[i]) > limits[i]:
             flagged = True
     if istate[I_OVERLOADING] or flagged:
-        return _check_limits(istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensordata, limits,
-                             actuator_force, gravcomp, end * pcfg[P_TIMESTEP])
+        return _check_limits(
+            istate,
+            fstate,
+            pcfg,
+            line_due,
+            qpos,
+            qvel,
+            qref,
+            ctrl,
+            sensordata,
+            limits,
+            actuator_force,
+            gravcomp,
+            end * pcfg[P_TIMESTEP],
+        )
     return ST_OK
 
 
 @numba.njit(nogil=True, cache=True)
-def _check_limits(istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensordata, limits,
-                  actuator_force, gravcomp, time_now):
+def _check_limits(
+    istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensordata, limits, actuator_force, gravcomp, time_now
+):
     """The slow path of the limit check: speed limits, overload timers, protective stops."""
     for j in range(6):
         if abs(sensordata[j]) > limits[j]:
@@ -438,13 +473,44 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
     Returns:
         (ticks completed, status code).
     """
-    (m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, qpos, qvel, qref, ctrl_arr,
-     sensordata, limits, ki_t, actuator_force, gravcomp, warnings) = plant
+    (
+        m_ptr,
+        d_ptr,
+        istate,
+        fstate,
+        icfg,
+        pcfg,
+        line_due,
+        line_vr,
+        qpos,
+        qvel,
+        qref,
+        ctrl_arr,
+        sensordata,
+        limits,
+        ki_t,
+        actuator_force,
+        gravcomp,
+        warnings,
+    ) = plant
     mocap_pos, site_xpos, ten_velocity, hand_kd = hand
     tau_view, kt, deadzone, gscale, g_dh, g_mass, g_com, g_vec = est
     cstate, ccoeffs, counters = ctrl
-    (log_pd, log_q_cmd, log_v_cmd, log_a_cmd, log_j_cmd, log_j_star, log_f, log_q, log_qd,
-     log_target_qd, log_tau, log_contact, log_hand_force) = log
+    (
+        log_pd,
+        log_q_cmd,
+        log_v_cmd,
+        log_a_cmd,
+        log_j_cmd,
+        log_j_star,
+        log_f,
+        log_q,
+        log_qd,
+        log_target_qd,
+        log_tau,
+        log_contact,
+        log_hand_force,
+    ) = log
     n_c = joints.shape[0]
     variant = wcfg[W_VARIANT]
     mocap = wcfg[W_MOCAP]
@@ -522,8 +588,26 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
         if istate[I_STOPPED]:
             return k, ST_PROTECTIVE_STOP
         plant_schedule(istate, fstate, icfg, line_due, line_vr, command, accel_step)
-        code = plant_advance(m_ptr, d_ptr, istate, fstate, icfg, pcfg, line_due, line_vr, qpos, qvel, qref,
-                             ctrl_arr, sensordata, limits, ki_t, actuator_force, gravcomp, warnings)
+        code = plant_advance(
+            m_ptr,
+            d_ptr,
+            istate,
+            fstate,
+            icfg,
+            pcfg,
+            line_due,
+            line_vr,
+            qpos,
+            qvel,
+            qref,
+            ctrl_arr,
+            sensordata,
+            limits,
+            ki_t,
+            actuator_force,
+            gravcomp,
+            warnings,
+        )
         if code == ST_DIVERGED:
             return k + 1, ST_DIVERGED
     return n_ticks, ST_OK

@@ -113,7 +113,7 @@ def contact_losses(contact: np.ndarray, debounce: int = CONTACT_DEBOUNCE_TICKS) 
     c = np.asarray(contact, dtype=bool)
     if not c.any():
         return 0
-    c = c[int(np.argmax(c)):]
+    c = c[int(np.argmax(c)) :]
     losses = 0
     gap = 0
     for touching in c:

@@ -255,7 +255,9 @@ def _plot_experiment(traces: dict[str, Trace], path: str, title: str) -> None:
     joints = list(first.joints)
     show = joints[:3] if len(joints) > 1 else joints
     rows = ["q", "tau", "a"] + (["contact"] if first.name == "exp2" else [])
-    fig, axes = plt.subplots(len(rows), len(traces), figsize=(5 * len(traces), 2.4 * len(rows)), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(rows), len(traces), figsize=(5 * len(traces), 2.4 * len(rows)), sharex=True, squeeze=False
+    )
     for c, (variant, tr) in enumerate(traces.items()):
         name, color = VARIANT_STYLE[variant]
         ax = axes[0, c]
@@ -287,8 +289,13 @@ def _plot_experiment(traces: dict[str, Trace], path: str, title: str) -> None:
     plt.close(fig)
 
 
-def reproduce(out_dir: str, seed: int = 0, variants: tuple[Variant, ...] = ("simple", "proposed", "linear"), verbose: bool = True,
-              plant: dict[str, Any] | None = None) -> dict:
+def reproduce(
+    out_dir: str,
+    seed: int = 0,
+    variants: tuple[Variant, ...] = ("simple", "proposed", "linear"),
+    verbose: bool = True,
+    plant: dict[str, Any] | None = None,
+) -> dict:
     """Run everything, write the figures and claims.json into ``out_dir``; return the claims document.
 
     ``plant``: env kwargs of a plant config (``jerkadm identify``): ``deadtime`` (s) and ``overrides``
@@ -305,7 +312,11 @@ def reproduce(out_dir: str, seed: int = 0, variants: tuple[Variant, ...] = ("sim
     fig6 = measure_fig6(overrides.get("deadtime", DEFAULT_DEADTIME))
     _plot_fig6(fig6, os.path.join(out_dir, "fig6.png"))
     results: dict[str, dict[str, dict]] = {}
-    figure_names = {"exp1": ("fig8_exp1.png", "Exp I"), "exp2": ("fig9_exp2.png", "Exp II"), "exp3": ("fig10_exp3.png", "Exp III")}
+    figure_names = {
+        "exp1": ("fig8_exp1.png", "Exp I"),
+        "exp2": ("fig9_exp2.png", "Exp II"),
+        "exp3": ("fig10_exp3.png", "Exp III"),
+    }
     for name, (fname, title) in figure_names.items():
         traces: dict[str, Trace] = {}
         for variant in variants:

@@ -263,8 +263,11 @@ class URPlant:
         self._act_v = np.array([m.actuator(f"servo_v_j{i}").id for i in range(N_JOINTS)])
         self._act_i = np.array([m.actuator(f"servo_i_j{i}").id for i in range(N_JOINTS)])
         expected = np.arange(3 * N_JOINTS).reshape(3, N_JOINTS)
-        if not (np.array_equal(self._act_p, expected[0]) and np.array_equal(self._act_v, expected[1])
-                and np.array_equal(self._act_i, expected[2])):
+        if not (
+            np.array_equal(self._act_p, expected[0])
+            and np.array_equal(self._act_v, expected[1])
+            and np.array_equal(self._act_i, expected[2])
+        ):
             raise ValueError("servo actuators must be ordered servo_p_j0..5, servo_v_j0..5, servo_i_j0..5")
         self._ee_site = m.site(EE_SITE).id
         self._flange_site = m.site(FLANGE_SITE).id
@@ -310,29 +313,36 @@ class URPlant:
         d = self.data
         self._qpos = d.qpos[:N_JOINTS]
         self._qvel = d.qvel[:N_JOINTS]
-        self._qref = d.act[:N_JOINTS]                      # activations of servo_p_j*: q_ref (rad)
-        self._ctrl = d.ctrl[: 3 * N_JOINTS]                # v_r (servo_p, servo_v), integral torque (Nm)
-        self._ctrl_i = d.ctrl[2 * N_JOINTS: 3 * N_JOINTS]
+        self._qref = d.act[:N_JOINTS]  # activations of servo_p_j*: q_ref (rad)
+        self._ctrl = d.ctrl[: 3 * N_JOINTS]  # v_r (servo_p, servo_v), integral torque (Nm)
+        self._ctrl_i = d.ctrl[2 * N_JOINTS : 3 * N_JOINTS]
         self._tau = d.qfrc_actuator[:N_JOINTS]
         self._limits = np.concatenate([self.max_speeds, self.torque_limits - SATURATION_MARGIN])
         self._ki_T = self.servo_ki * self.control_period
         self._icfg = np.array([self.n_substeps, self._deadtime_steps], dtype=np.int64)
         # what the world may change in the model, as compiled (see restore_world)
         self._world_defaults = {name: getattr(m, name).copy() for name in WORLD_MODEL_FIELDS}
-        self._pcfg = np.array([self.control_period, self.torque_overload_time,
-                               self.stop_deceleration * self.control_period, RATIO_TOLERANCE, dt])
+        self._pcfg = np.array(
+            [
+                self.control_period,
+                self.torque_overload_time,
+                self.stop_deceleration * self.control_period,
+                RATIO_TOLERANCE,
+                dt,
+            ]
+        )
         self._make_line()
         self._istate = np.zeros(kernels.N_ISTATE, dtype=np.int64)
         self._fstate = np.zeros((kernels.N_FSTATE, N_JOINTS))
-        self._warnings = d.warning.number                  # MuJoCo's warning counters (a view)
+        self._warnings = d.warning.number  # MuJoCo's warning counters (a view)
         self._step_buf = np.empty(N_JOINTS)
         self.reset(np.zeros(N_JOINTS) if q0 is None else q0)
 
     def _make_line(self) -> None:
         """The deadtime ring buffer, sized for the commands in flight at most, plus room."""
         capacity = self._deadtime_steps // self.n_substeps + 4
-        self._line_due = np.zeros(capacity, dtype=np.int64)      # due substep of each pending v_r
-        self._line_vr = np.zeros((capacity, N_JOINTS))           # the pending v_r (rad/s)
+        self._line_due = np.zeros(capacity, dtype=np.int64)  # due substep of each pending v_r
+        self._line_vr = np.zeros((capacity, N_JOINTS))  # the pending v_r (rad/s)
 
     def set_deadtime(self, deadtime: float) -> None:
         """A new deadtime D (s, an integer multiple of the timestep); takes effect at the next :meth:`reset`."""
@@ -458,9 +468,26 @@ class URPlant:
         """The arguments of :func:`jerkadm_env.kernels.plant_advance`, in order:
         model and data addresses, the bookkeeping arrays and views of MjData."""
         d = self.data
-        return (self.model._address, d._address, self._istate, self._fstate, self._icfg, self._pcfg,
-                self._line_due, self._line_vr, self._qpos, self._qvel, self._qref, self._ctrl,
-                d.sensordata, self._limits, self._ki_T, d.actuator_force, d.qfrc_gravcomp, self._warnings)
+        return (
+            self.model._address,
+            d._address,
+            self._istate,
+            self._fstate,
+            self._icfg,
+            self._pcfg,
+            self._line_due,
+            self._line_vr,
+            self._qpos,
+            self._qvel,
+            self._qref,
+            self._ctrl,
+            d.sensordata,
+            self._limits,
+            self._ki_T,
+            d.actuator_force,
+            d.qfrc_gravcomp,
+            self._warnings,
+        )
 
     @property
     def status(self) -> Status:
@@ -477,10 +504,14 @@ class URPlant:
             return None
         j = int(ist[kernels.I_STOP_JOINT])
         if ist[kernels.I_STOP_KIND] == kernels.STOP_SPEED:
-            return (f"joint {j} ({JOINT_NAMES[j]}) speed limit: |qd| = {info[0]:.3f} rad/s"
-                    f" > {self.max_speeds[j]:.3f} rad/s at t = {info[3]:.4f} s")
-        return (f"joint {j} ({JOINT_NAMES[j]}) torque limit: servo demand {info[0]:.2f} Nm beyond"
-                f" +-{self.torque_limits[j]:.1f} Nm for {info[2] * 1e3:.1f} ms at t = {info[3]:.4f} s")
+            return (
+                f"joint {j} ({JOINT_NAMES[j]}) speed limit: |qd| = {info[0]:.3f} rad/s"
+                f" > {self.max_speeds[j]:.3f} rad/s at t = {info[3]:.4f} s"
+            )
+        return (
+            f"joint {j} ({JOINT_NAMES[j]}) torque limit: servo demand {info[0]:.2f} Nm beyond"
+            f" +-{self.torque_limits[j]:.1f} Nm for {info[2] * 1e3:.1f} ms at t = {info[3]:.4f} s"
+        )
 
     # --------------------------------------------------------- named readings
     @property

@@ -45,8 +45,18 @@ import numpy as np
 
 from .status import Status
 
-__all__ = ["RTDEPlant", "RobotConnectionError", "MissingRobotExtra", "Clock", "MonotonicClock", "VirtualClock",
-           "import_ur_rtde", "RTDE_PORT", "DEFAULT_FREQUENCY", "ROBOT_EXTRA"]
+__all__ = [
+    "RTDEPlant",
+    "RobotConnectionError",
+    "MissingRobotExtra",
+    "Clock",
+    "MonotonicClock",
+    "VirtualClock",
+    "import_ur_rtde",
+    "RTDE_PORT",
+    "DEFAULT_FREQUENCY",
+    "ROBOT_EXTRA",
+]
 
 #: The RTDE port of a UR controller (both interfaces connect there first).
 RTDE_PORT = 30004
@@ -74,8 +84,10 @@ class RobotConnectionError(ConnectionError):
     """The robot did not answer at host:port; the message names both."""
 
     def __init__(self, host: str, port: int, cause: BaseException | str) -> None:
-        super().__init__(f"could not connect to the UR robot at {host}:{port} (RTDE): {cause}. "
-                         "Check the IP, that the robot is on and in remote control, and the network")
+        super().__init__(
+            f"could not connect to the UR robot at {host}:{port} (RTDE): {cause}. "
+            "Check the IP, that the robot is on and in remote control, and the network"
+        )
         self.host, self.port = host, port
 
 
@@ -89,8 +101,9 @@ def import_ur_rtde():
         import rtde_control
         import rtde_receive
     except ImportError as exc:
-        raise MissingRobotExtra(f"the robot backend needs the ur-rtde package, which is not installed: {ROBOT_EXTRA} "
-                                f"({exc})") from exc
+        raise MissingRobotExtra(
+            f"the robot backend needs the ur-rtde package, which is not installed: {ROBOT_EXTRA} ({exc})"
+        ) from exc
     return rtde_control, rtde_receive
 
 
@@ -252,8 +265,11 @@ class RTDEPlant:
             self.overruns += 1
             self._streak += 1
             if self._streak >= self.overrun_streak:
-                self.stop(Status.SAFETY_STOP, f"deadline overrun: {self._streak} cycles in a row took longer than "
-                          f"T = {self.control_period * 1e3:.3f} ms (the last {busy * 1e3:.3f} ms)")
+                self.stop(
+                    Status.SAFETY_STOP,
+                    f"deadline overrun: {self._streak} cycles in a row took longer than "
+                    f"T = {self.control_period * 1e3:.3f} ms (the last {busy * 1e3:.3f} ms)",
+                )
                 return self._status
         else:
             self._streak = 0
@@ -309,10 +325,12 @@ class RTDEPlant:
             return
         self._stopped = True
         self._status, self._reason = Status(status), reason
-        steps = (("speedStop", lambda: self._control.speedStop(self.stop_deceleration)),
-                 ("stopScript", self._control.stopScript),
-                 ("disconnect control", self._control.disconnect),
-                 ("disconnect receive", self._receive.disconnect))
+        steps = (
+            ("speedStop", lambda: self._control.speedStop(self.stop_deceleration)),
+            ("stopScript", self._control.stopScript),
+            ("disconnect control", self._control.disconnect),
+            ("disconnect receive", self._receive.disconnect),
+        )
         for name, call in steps:
             try:
                 call()

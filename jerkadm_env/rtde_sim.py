@@ -53,8 +53,15 @@ class SimRobot:
             events only (as a whole-run Experiment).
     """
 
-    def __init__(self, experiment, *, clock: Clock | None = None, current_noise_std: float | np.ndarray = 0.0,
-                 seed: int = 0, window_ticks: int | None = None) -> None:
+    def __init__(
+        self,
+        experiment,
+        *,
+        clock: Clock | None = None,
+        current_noise_std: float | np.ndarray = 0.0,
+        seed: int = 0,
+        window_ticks: int | None = None,
+    ) -> None:
         self.experiment = experiment
         self.plant = experiment.plant
         self.task = experiment.task
@@ -63,8 +70,13 @@ class SimRobot:
         self.calls: list[tuple[str, int]] = []  # (call, cycle)
         self.k = 0  # cycles the robot has run
         self.window_ticks = window_ticks
-        self._noise = ForceEstimator(self.plant.torque_constants, 0.0, lambda q: np.zeros(6),
-                                     current_noise_std=current_noise_std, rng=np.random.default_rng(seed))
+        self._noise = ForceEstimator(
+            self.plant.torque_constants,
+            0.0,
+            lambda q: np.zeros(6),
+            current_noise_std=current_noise_std,
+            rng=np.random.default_rng(seed),
+        )
         self._noise_k = -1
         self._noise_row = np.zeros(6)
         self._faults: dict[str, list[tuple[int, Any]]] = {}
@@ -140,8 +152,11 @@ class SimRobot:
 
     def run_cycle(self) -> None:
         """One RTDE cycle of the robot: the physics for T, the watchdog, then the next cycle's world."""
-        if (self.watchdog_period is not None and self.script_running
-                and self.clock.now() - self._last_kick > self.watchdog_period):
+        if (
+            self.watchdog_period is not None
+            and self.script_running
+            and self.clock.now() - self._last_kick > self.watchdog_period
+        ):
             self.watchdog_tripped = True
             self.script_running = False
             self.plant.speedStop()

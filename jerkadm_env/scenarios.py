@@ -137,7 +137,6 @@ def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
     return foot
 
 
-
 class Experiment:
     """One run of an experiment that can be advanced window by window.
 
@@ -160,8 +159,16 @@ class Experiment:
             tick by tick, with the numpy controller. Both give the same trace.
     """
 
-    def __init__(self, cfg: ExperimentConfig, variant: Variant, seed: int = 0, limiter: LimiterParams | None = None,
-                 *, compiled: bool = True, plant: URPlant | None = None):
+    def __init__(
+        self,
+        cfg: ExperimentConfig,
+        variant: Variant,
+        seed: int = 0,
+        limiter: LimiterParams | None = None,
+        *,
+        compiled: bool = True,
+        plant: URPlant | None = None,
+    ):
         self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
         scene = EXPERIMENT_SCENES[cfg.name]
         if plant is not None and plant.scene == scene and not cfg.plant_kwargs:
@@ -181,8 +188,9 @@ class Experiment:
             gravity_scale=cfg.gravity_scale,
             rng=np.random.default_rng(seed),
         )
-        ctrl = JerkLimitedAdmittance(cfg.admittance(), limiter or cfg.limiter(), self.T, n_dof=len(cfg.joints),
-                                     variant=variant)
+        ctrl = JerkLimitedAdmittance(
+            cfg.admittance(), limiter or cfg.limiter(), self.T, n_dof=len(cfg.joints), variant=variant
+        )
         self.controller = ctrl
         self.loop = AdmittanceLoop(plant, ctrl, self.estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
         self.ticks = self.task.ticks
@@ -203,13 +211,16 @@ class Experiment:
         self._touched = False
         self._accel_step = np.full(6, cfg.speedj_acceleration * self.T)
         m = plant.model
-        self._wcfg = np.array([
-            VARIANT_CODES[variant],
-            plant.hand_mocap_id,
-            plant.ee_site_id,
-            plant.hand_tendon_id,
-            plant.contact_sensor_index,
-        ], dtype=np.int64)
+        self._wcfg = np.array(
+            [
+                VARIANT_CODES[variant],
+                plant.hand_mocap_id,
+                plant.ee_site_id,
+                plant.hand_tendon_id,
+                plant.contact_sensor_index,
+            ],
+            dtype=np.int64,
+        )
         self._hand_kd = np.zeros(2)
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
@@ -248,8 +259,8 @@ class Experiment:
                 break
         self.loop.classify_bounds(log, v0, a0, done)
         if self.cfg.name == "exp2" and done:
-            touched = np.logical_or.accumulate(self.contact[k0: k0 + done]) | self._touched
-            self.phase[k0: k0 + done] = np.where(touched, "contact", "approach")
+            touched = np.logical_or.accumulate(self.contact[k0 : k0 + done]) | self._touched
+            self.phase[k0 : k0 + done] = np.where(touched, "contact", "approach")
             self._touched = bool(touched[-1])
         return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
 
@@ -282,7 +293,10 @@ class Experiment:
             self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
         d = plant.data
         rows = slice(row, row + m)
-        logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (self.contact[k: k + m], self.hand_force[k: k + m])
+        logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (
+            self.contact[k : k + m],
+            self.hand_force[k : k + m],
+        )
         counters = np.zeros(1, dtype=np.int64)
         gm = est.gravity
         if not isinstance(gm, GravityModel):
@@ -291,8 +305,16 @@ class Experiment:
             m,
             plant.kernel_arrays(),
             (d.mocap_pos, d.site_xpos, d.ten_velocity, self._hand_kd),
-            (plant.motor_torque_view, est.torque_constants, est.deadzone, est.gravity_scale, gm.dh, gm.masses,
-             gm.coms, gm.g),
+            (
+                plant.motor_torque_view,
+                est.torque_constants,
+                est.deadzone,
+                est.gravity_scale,
+                gm.dh,
+                gm.masses,
+                gm.coms,
+                gm.g,
+            ),
             (ctrl.state, ctrl.coeffs, counters),
             self._wcfg,
             self._joints,

@@ -105,7 +105,7 @@ class ForceEstimator:
                 self._noise *= self.current_noise_std
                 self._noise_next = 0
             take = min(n - done, len(self._noise) - self._noise_next)
-            out[done: done + take] = self._noise[self._noise_next: self._noise_next + take]
+            out[done : done + take] = self._noise[self._noise_next : self._noise_next + take]
             self._noise_next += take
             done += take
         return out

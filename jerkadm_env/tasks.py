@@ -146,7 +146,6 @@ def experiment_config(name: str, **overrides: Any) -> ExperimentConfig:
     return ExperimentConfig(name=name, **fields)
 
 
-
 #: The randomised family of each experiment: field -> (low, high), drawn
 #: uniformly (deadtime on a DEADTIME_STEP grid, the pole stiffness
 #: log-uniformly) by :func:`draw_config`.
@@ -271,13 +270,19 @@ class Task:
         cfg = self.cfg
         t = np.arange(k0, k0 + n) * self.dt
         if cfg.name == "exp1" and n and self.phase_names[k0] == "A":
-            return rotate_z(self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t])
+            return rotate_z(
+                self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t]
+            )
         if cfg.name == "exp3":
             omega = 2.0 * math.pi / cfg.circle_period
             center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
             out = np.empty((n, 3))
             for i, tk in enumerate(t.tolist()):
-                angle = omega * tk * tk / (2.0 * cfg.circle_ramp) if tk < cfg.circle_ramp else omega * (tk - cfg.circle_ramp / 2.0)
+                angle = (
+                    omega * tk * tk / (2.0 * cfg.circle_ramp)
+                    if tk < cfg.circle_ramp
+                    else omega * (tk - cfg.circle_ramp / 2.0)
+                )
                 out[i] = center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0])
             return out
         return np.zeros((0, 3))

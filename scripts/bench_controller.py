@@ -104,7 +104,8 @@ def main() -> None:
         res[f"single_6dof_us_{variant}"] = round(_best_of(args.repeats, bench_single(args.steps, variant)), 3)
     for variant in ("proposed", "simple", "linear"):
         res[f"single_6dof_us_{variant}_compiled"] = round(
-            _best_of(args.repeats, bench_single(args.steps, variant, "compiled")), 3)
+            _best_of(args.repeats, bench_single(args.steps, variant, "compiled")), 3
+        )
     res["single_6dof_us_numpy"] = res["single_6dof_us_proposed"]
     res["single_6dof_us"] = res["single_6dof_us_proposed_compiled"]  # the compiled step is the one targeted
     res["batch_us_per_env_step"] = round(_best_of(args.repeats, bench_batch(max(args.steps // 20, 200))), 4)

@@ -48,9 +48,17 @@ def stand_in_run(runs_dir: str) -> str:
 
     with open(os.path.join(os.path.dirname(__file__), "..", "configs", "ppo_pole.yaml")) as fh:
         doc = yaml.safe_load(fh)
-    cfg = TrainConfig(env_id=doc["env_id"], n_envs=1, total_timesteps=STAND_IN_TIMESTEPS,
-                      policy_kwargs=doc["policy_kwargs"], algo_kwargs={"n_steps": STAND_IN_TIMESTEPS, "batch_size": 32},
-                      eval_freq=0, progress_bar=False, runs_dir=runs_dir, name="bench_ppo")
+    cfg = TrainConfig(
+        env_id=doc["env_id"],
+        n_envs=1,
+        total_timesteps=STAND_IN_TIMESTEPS,
+        policy_kwargs=doc["policy_kwargs"],
+        algo_kwargs={"n_steps": STAND_IN_TIMESTEPS, "batch_size": 32},
+        eval_freq=0,
+        progress_bar=False,
+        runs_dir=runs_dir,
+        name="bench_ppo",
+    )
     return train(cfg, verbose=0)
 
 
@@ -60,8 +68,9 @@ def bench(run: str, seconds: float, timing: str, tmp: str) -> dict:
     from agents.cli import build_parser
 
     log = os.path.join(tmp, f"bench_{timing}.npz")
-    parsed = build_parser().parse_args(["deploy", "--sim", "--policy", run, "--duration", str(seconds),
-                                        "--tuner-timing", timing, "--log", log])
+    parsed = build_parser().parse_args(
+        ["deploy", "--sim", "--policy", run, "--duration", str(seconds), "--tuner-timing", timing, "--log", log]
+    )
     code = deploy.command(parsed)
     data = np.load(log)
     meta = json.loads(str(data["meta"]))
@@ -72,7 +81,8 @@ def bench(run: str, seconds: float, timing: str, tmp: str) -> dict:
         "status": meta["status"],
         "timing": meta["timing"],
         "tuner_cycle_busy_ms": {"p50": float(np.percentile(slack_cycles, 50)), "max": float(np.max(slack_cycles))}
-        if len(slack_cycles) else None,
+        if len(slack_cycles)
+        else None,
         "cycles_busy_over_1ms_fraction": float(np.mean(busy > TARGET_P99_MS)),
         "tick_compute_p99_meets_target": meta["timing"]["compute_p99_ms"] < TARGET_P99_MS,
         "cycle_busy_p99_meets_target": meta["timing"]["busy_p99_ms"] < TARGET_P99_MS,
@@ -90,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         modes = {timing: bench(run, args.seconds, timing, tmp) for timing in TUNER_TIMINGS}
     doc = {
         "what": "jerkadm deploy --sim, real-time pacing, PPO (64x64 MLP, VecNormalize) every 50 ticks; "
-                "tick compute = cycle start to advance (speedJ sent); cycle busy = to waitPeriod (with tuner work)",
+        "tick compute = cycle start to advance (speedJ sent); cycle busy = to waitPeriod (with tuner work)",
         "seconds": args.seconds,
         "target_p99_ms": TARGET_P99_MS,
         "tuner_timing": modes,

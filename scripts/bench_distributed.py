@@ -31,15 +31,34 @@ TIMEOUT = 600.0
 
 def throughput(url: str, workers: int, budget: int) -> dict:
     res = tune_fixed(ENV, budget, storage=url, study_name=f"throughput_{workers}", n_workers=workers, verbose=False)
-    return {"workers": workers, "trials": res["trials"], "env_steps": res["env_steps"], "seconds": round(res["seconds"], 1),
-            "trials_per_minute": round(60.0 * res["trials"] / res["seconds"], 1)}
+    return {
+        "workers": workers,
+        "trials": res["trials"],
+        "env_steps": res["env_steps"],
+        "seconds": round(res["seconds"], 1),
+        "trials_per_minute": round(60.0 * res["trials"] / res["seconds"], 1),
+    }
 
 
 def retry_after_kill(url: str, budget: int) -> dict:
     """Kill one of two workers mid-trial; time until its trials are FAIL and until a retry is COMPLETE."""
     name = "killed"
-    cmd = [sys.executable, "-m", "agents.cli", "tune-fixed", "--storage", url, "--study-name", name, "--budget", str(budget),
-           "--workers", "2", "--out", os.devnull]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "tune-fixed",
+        "--storage",
+        url,
+        "--study-name",
+        name,
+        "--budget",
+        str(budget),
+        "--workers",
+        "2",
+        "--out",
+        os.devnull,
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
     def trials(*states):
@@ -63,25 +82,43 @@ def retry_after_kill(url: str, budget: int) -> dict:
         ts = trials()
         if t_fail is None and all(t.state == TrialState.FAIL for t in ts if t.number in victim_trials):
             t_fail = time.monotonic() - t_kill
-        done = [t for t in ts if t.state == TrialState.COMPLETE and set(t.system_attrs.get("retry_history", [])) & victim_trials]
+        done = [
+            t
+            for t in ts
+            if t.state == TrialState.COMPLETE and set(t.system_attrs.get("retry_history", [])) & victim_trials
+        ]
         if t_retry is None and done:
             t_retry = time.monotonic() - t_kill
         time.sleep(POLL)
     _, err = proc.communicate(timeout=TIMEOUT)
     progress = study_progress(optuna.load_study(study_name=name, storage=url))
-    return {"killed_trials": len(victim_trials), "seconds_to_fail": round(t_fail, 1), "seconds_to_retried_complete": round(t_retry, 1),
-            "exit_code": proc.returncode, "env_steps": progress["env_steps"], "budget": budget,
-            "left_running": progress["RUNNING"], "left_waiting": progress["WAITING"]}
+    return {
+        "killed_trials": len(victim_trials),
+        "seconds_to_fail": round(t_fail, 1),
+        "seconds_to_retried_complete": round(t_retry, 1),
+        "exit_code": proc.returncode,
+        "env_steps": progress["env_steps"],
+        "budget": budget,
+        "left_running": progress["RUNNING"],
+        "left_waiting": progress["WAITING"],
+    }
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--budget", type=int, default=6400, help="env steps per search (default 6400: 5 batches of 8 trials)")
+    p.add_argument(
+        "--budget", type=int, default=6400, help="env steps per search (default 6400: 5 batches of 8 trials)"
+    )
     p.add_argument("--out", default=None, help="also write the JSON here")
     args = p.parse_args()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    doc = {"env_id": ENV, "cpus": os.cpu_count(), "load_average_at_start": [round(x, 2) for x in os.getloadavg()],
-           "heartbeat_interval_s": HEARTBEAT_INTERVAL, "grace_period_s": GRACE_PERIOD}
+    doc = {
+        "env_id": ENV,
+        "cpus": os.cpu_count(),
+        "load_average_at_start": [round(x, 2) for x in os.getloadavg()],
+        "heartbeat_interval_s": HEARTBEAT_INTERVAL,
+        "grace_period_s": GRACE_PERIOD,
+    }
     with PostgresServer() as pg:
         doc["throughput"] = [throughput(pg.url, w, args.budget) for w in (1, 2)]
         doc["killed_worker"] = retry_after_kill(pg.url, args.budget)

@@ -87,16 +87,32 @@ _MEMORY_PROBE = (
 
 def memory_per_subenv(n: int = 64) -> float:
     """RSS growth (MB) per sub-env: a fresh process with n sub-envs against one with none."""
-    rss = [float(subprocess.run([sys.executable, "-c", _MEMORY_PROBE, str(k)], capture_output=True, text=True,
-                                check=True).stdout.split()[-1]) / 1024.0 for k in (0, n)]
+    rss = [
+        float(
+            subprocess.run(
+                [sys.executable, "-c", _MEMORY_PROBE, str(k)], capture_output=True, text=True, check=True
+            ).stdout.split()[-1]
+        )
+        / 1024.0
+        for k in (0, n)
+    ]
     return (rss[1] - rss[0]) / n
 
 
 def compile_seconds() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        run = lambda: float(subprocess.run([sys.executable, "-c", _COMPILE_PROBE], env=env, capture_output=True,  # noqa: E731
-                                           text=True, check=True).stdout.strip().splitlines()[-1])
+        run = lambda: float(
+            subprocess.run(
+                [sys.executable, "-c", _COMPILE_PROBE],
+                env=env,
+                capture_output=True,  # noqa: E731
+                text=True,
+                check=True,
+            )
+            .stdout.strip()
+            .splitlines()[-1]
+        )
         cold = run()
         warm = run()
     return {"first_use_cold_s": round(cold, 2), "first_use_cached_s": round(warm, 2)}
@@ -124,13 +140,24 @@ def main() -> None:
         raw = best(lambda n=n, steps=steps: raw_ticks_per_s(model, n, n_sub, steps * TICKS_PER_STEP))
         one = best(lambda n=n, steps=steps: vec_ticks_per_s(n, 1, steps))
         two = best(lambda n=n, steps=steps: vec_ticks_per_s(n, 2, steps))
-        res["vector_env"].append({"num_envs": n, "raw_ticks_per_s": round(raw), "one_thread_ticks_per_s": round(one),
-                                  "two_threads_ticks_per_s": round(two), "one_thread_ratio": round(one / raw, 3),
-                                  "two_threads_ratio": round(two / raw, 3)})
+        res["vector_env"].append(
+            {
+                "num_envs": n,
+                "raw_ticks_per_s": round(raw),
+                "one_thread_ticks_per_s": round(one),
+                "two_threads_ticks_per_s": round(two),
+                "one_thread_ratio": round(one / raw, 3),
+                "two_threads_ratio": round(two / raw, 3),
+            }
+        )
     res["memory_mb_per_subenv"] = round(memory_per_subenv(), 2)
     res.update(compile_seconds())
-    res["targets"] = {"single_env_ratio": 0.5, "vector_16_one_thread_ratio": 0.8, "vector_16_two_threads_ratio": 1.25,
-                      "memory_mb_per_subenv": 30}
+    res["targets"] = {
+        "single_env_ratio": 0.5,
+        "vector_16_one_thread_ratio": 0.8,
+        "vector_16_two_threads_ratio": 1.25,
+        "memory_mb_per_subenv": 30,
+    }
     print(json.dumps(res, indent=2))
 
 

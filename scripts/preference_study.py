@@ -27,14 +27,20 @@ def table(path: str) -> str:
     """The front as markdown: per policy (and w) the mean [95 %] vibration and responsiveness costs."""
     with open(path) as fh:
         doc = json.load(fh)
-    out = "| policy | vibration cost / step | responsiveness cost / step | return | tuner's costs both <= BestFixed's |\n"
+    out = (
+        "| policy | vibration cost / step | responsiveness cost / step | return | tuner's costs both <= BestFixed's |\n"
+    )
     out += "|---|---|---|---|---|\n"
     ok = doc["tuner_costs_both_le_best_fixed"]
     for r in doc["summary"]:
         w = r["policy"].rpartition(" w=")[2] if r["policy"].startswith("PPO tuner w=") else None
         cells = [f"{r[m]:.3f} [{r[m + '_lo']:.3f}, {r[m + '_hi']:.3f}]" for m in ("vibration", "responsiveness")]
-        cells.append(f"{r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}]" if " w=" in r["policy"] else "(w-free)")
-        out += f"| {r['policy']} | " + " | ".join(cells) + f" | {('yes' if ok[w] else 'no') if w is not None else ''} |\n"
+        cells.append(
+            f"{r['return']:.2f} [{r['return_lo']:.2f}, {r['return_hi']:.2f}]" if " w=" in r["policy"] else "(w-free)"
+        )
+        out += (
+            f"| {r['policy']} | " + " | ".join(cells) + f" | {('yes' if ok[w] else 'no') if w is not None else ''} |\n"
+        )
     return out
 
 
@@ -57,14 +63,24 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bf-episodes-per-trial", type=int, default=4)
     p.add_argument("--runs-dir", default="runs/study")
     args = p.parse_args(argv)
-    cfg = load_config(args.config, seed=args.seed, name=f"{args.name}_s{args.seed}", runs_dir=args.runs_dir,
-                      **({"total_timesteps": args.timesteps} if args.timesteps else {}))
+    cfg = load_config(
+        args.config,
+        seed=args.seed,
+        name=f"{args.name}_s{args.seed}",
+        runs_dir=args.runs_dir,
+        **({"total_timesteps": args.timesteps} if args.timesteps else {}),
+    )
     cfg = dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "preference": "random"}, progress_bar=False)
-    doc = {"command": " ".join([os.path.basename(sys.executable), *sys.argv]), "config": dataclasses.asdict(cfg),
-           "commit": _git("rev-parse", "HEAD"), "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
-           "weights": args.weights, "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
-           "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},
-           "seconds": {}}
+    doc = {
+        "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+        "config": dataclasses.asdict(cfg),
+        "commit": _git("rev-parse", "HEAD"),
+        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "weights": args.weights,
+        "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
+        "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},
+        "seconds": {},
+    }
     t0 = time.time()
     run_dir = train(cfg, verbose=0)
     doc["seconds"]["train"] = round(time.time() - t0, 1)
@@ -72,8 +88,15 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     for w in args.weights:
         path = os.path.join(run_dir, f"best_fixed_w{w:g}.json")
-        res = tune_fixed(cfg.env_id, cfg.total_timesteps, env_kwargs={"preference": w}, seed=args.seed,
-                         episodes_per_trial=args.bf_episodes_per_trial, out=path, verbose=False)
+        res = tune_fixed(
+            cfg.env_id,
+            cfg.total_timesteps,
+            env_kwargs={"preference": w},
+            seed=args.seed,
+            episodes_per_trial=args.bf_episodes_per_trial,
+            out=path,
+            verbose=False,
+        )
         bf = BestFixed.load(path)
         bf.env_kwargs = {}
         best[float(w)] = bf
@@ -82,23 +105,29 @@ def main(argv: list[str] | None = None) -> int:
     doc["seconds"]["best_fixed"] = round(time.time() - t0, 1)
     t0 = time.time()
     tuner = load_run(run_dir, name="PPO tuner")
-    episodes = evaluate_front([tuner], best, [Table1(), SimpleJerk()], cfg.env_id, args.weights,
-                              EVAL_SEEDS[: args.episodes], verbose=False)
+    episodes = evaluate_front(
+        [tuner], best, [Table1(), SimpleJerk()], cfg.env_id, args.weights, EVAL_SEEDS[: args.episodes], verbose=False
+    )
     doc["seconds"]["evaluate"] = round(time.time() - t0, 1)
     rows = summarize(episodes)
     doc["summary"] = rows
     by = {r["policy"]: r for r in rows}
     doc["tuner_costs_both_le_best_fixed"] = {
-        f"{w:g}": (by[f"PPO tuner w={w:g}"]["vibration"] <= by[f"BestFixed w={w:g}"]["vibration"]
-                   and by[f"PPO tuner w={w:g}"]["responsiveness"] <= by[f"BestFixed w={w:g}"]["responsiveness"])
-        for w in args.weights}
+        f"{w:g}": (
+            by[f"PPO tuner w={w:g}"]["vibration"] <= by[f"BestFixed w={w:g}"]["vibration"]
+            and by[f"PPO tuner w={w:g}"]["responsiveness"] <= by[f"BestFixed w={w:g}"]["responsiveness"]
+        )
+        for w in args.weights
+    }
     os.makedirs(RESULTS_DIR, exist_ok=True)
     with open(os.path.join(RESULTS_DIR, f"{args.name}.json"), "w") as fh:
         json.dump(doc, fh, indent=1)
     plot_front(rows, os.path.join(RESULTS_DIR, f"{args.name}.png"))
     for r in rows:
-        print(f"{r['policy']:>22}: vibration {r['vibration']:.3f} [{r['vibration_lo']:.3f}, {r['vibration_hi']:.3f}], "
-              f"responsiveness {r['responsiveness']:.3f} [{r['responsiveness_lo']:.3f}, {r['responsiveness_hi']:.3f}]")
+        print(
+            f"{r['policy']:>22}: vibration {r['vibration']:.3f} [{r['vibration_lo']:.3f}, {r['vibration_hi']:.3f}], "
+            f"responsiveness {r['responsiveness']:.3f} [{r['responsiveness_lo']:.3f}, {r['responsiveness_hi']:.3f}]"
+        )
     print(doc["tuner_costs_both_le_best_fixed"])
     return 0
 

@@ -1,6 +1,6 @@
 """Reproduce the paper's Fig. 6 and Experiments I-III; same as ``jerkadm reproduce``.
 
-    python scripts/reproduce_paper.py [--out DIR] [--seed N]
+python scripts/reproduce_paper.py [--out DIR] [--seed N]
 """
 
 import sys

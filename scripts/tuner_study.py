@@ -52,8 +52,11 @@ def run_study(args: argparse.Namespace) -> dict:
         "config": dataclasses.asdict(base),
         "commit": _git("rev-parse", "HEAD"),
         "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
-        "best_fixed": {"budget_steps": base.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial,
-                       "workers": args.bf_workers},
+        "best_fixed": {
+            "budget_steps": base.total_timesteps,
+            "episodes_per_trial": args.bf_episodes_per_trial,
+            "workers": args.bf_workers,
+        },
         "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
         "machine": {"cpus": os.cpu_count(), "load_at_start": os.getloadavg()[0]},
         "seeds": [],
@@ -61,14 +64,23 @@ def run_study(args: argparse.Namespace) -> dict:
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     baselines = [make() for name, make in BASELINES.items() if name in args.baselines]
     for seed in args.seeds:
-        cfg = dataclasses.replace(base, seed=seed, name=f"{args.name}_s{seed}", runs_dir=args.runs_dir, progress_bar=False)
+        cfg = dataclasses.replace(
+            base, seed=seed, name=f"{args.name}_s{seed}", runs_dir=args.runs_dir, progress_bar=False
+        )
         t0 = time.time()
         run_dir = train(cfg, verbose=0)
         t_train = time.time() - t0
         t0 = time.time()
-        bf = tune_fixed(cfg.env_id, cfg.total_timesteps, env_kwargs=cfg.env_kwargs, seed=seed,
-                        episodes_per_trial=args.bf_episodes_per_trial, n_workers=args.bf_workers,
-                        out=os.path.join(run_dir, "best_fixed.json"), verbose=False)
+        bf = tune_fixed(
+            cfg.env_id,
+            cfg.total_timesteps,
+            env_kwargs=cfg.env_kwargs,
+            seed=seed,
+            episodes_per_trial=args.bf_episodes_per_trial,
+            n_workers=args.bf_workers,
+            out=os.path.join(run_dir, "best_fixed.json"),
+            verbose=False,
+        )
         t_bf = time.time() - t0
         t0 = time.time()
         policies = [load_run(run_dir, name=TUNER), BestFixed.load(os.path.join(run_dir, "best_fixed.json")), *baselines]
@@ -77,25 +89,36 @@ def run_study(args: argparse.Namespace) -> dict:
         t_eval = time.time() - t0
         paired = [r for r in paired_differences(episodes) if r["policy"] == TUNER]
         per_episode = [{"policy": e.policy, "env": e.env_id, "seed": e.seed, **e.values} for e in episodes]
-        doc["seeds"].append({
-            "seed": seed, "run_dir": run_dir,
-            "seconds": {"train": round(t_train, 1), "best_fixed": round(t_bf, 1), "evaluate": round(t_eval, 1)},
-            "best_fixed": {k: bf[k] for k in ("action", "limiter", "train_return", "trials", "env_steps")},
-            "summary": summarize(episodes), "paired": paired, "episodes": per_episode,
-        })
+        doc["seeds"].append(
+            {
+                "seed": seed,
+                "run_dir": run_dir,
+                "seconds": {"train": round(t_train, 1), "best_fixed": round(t_bf, 1), "evaluate": round(t_eval, 1)},
+                "best_fixed": {k: bf[k] for k in ("action", "limiter", "train_return", "trials", "env_steps")},
+                "summary": summarize(episodes),
+                "paired": paired,
+                "episodes": per_episode,
+            }
+        )
         with open(out, "w") as fh:
             json.dump(doc, fh, indent=1)
         for r in paired:
-            print(f"seed {seed} {r['env']}: {TUNER} - {r['versus']}: {r['mean_difference']:+.2f} "
-                  f"[{r['lo']:+.2f}, {r['hi']:+.2f}] ({r['higher_on']}/{r['seeds']}); train {t_train:.0f} s, "
-                  f"BestFixed {t_bf:.0f} s ({bf['trials']} trials), eval {t_eval:.0f} s", flush=True)
+            print(
+                f"seed {seed} {r['env']}: {TUNER} - {r['versus']}: {r['mean_difference']:+.2f} "
+                f"[{r['lo']:+.2f}, {r['hi']:+.2f}] ({r['higher_on']}/{r['seeds']}); train {t_train:.0f} s, "
+                f"BestFixed {t_bf:.0f} s ({bf['trials']} trials), eval {t_eval:.0f} s",
+                flush=True,
+            )
     return doc
 
 
 def table(paths: list[str]) -> str:
     """Markdown: one row per training seed and comparison, then the spread across seeds."""
-    lines = ["| study | env | training seed | tuner − | mean difference of return [95 %] | higher on | "
-             "train s | BestFixed trials |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| study | env | training seed | tuner − | mean difference of return [95 %] | higher on | "
+        "train s | BestFixed trials |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for path in paths:
         with open(path) as fh:
             doc = json.load(fh)
@@ -103,16 +126,20 @@ def table(paths: list[str]) -> str:
         spread: dict[tuple, list] = {}
         for s in doc["seeds"]:
             for r in s["paired"]:
-                lines.append(f"| {name} | {r['env'].split('/')[-1]} | {s['seed']} | {r['versus']} | "
-                             f"{r['mean_difference']:+.2f} [{r['lo']:+.2f}, {r['hi']:+.2f}] | "
-                             f"{r['higher_on']}/{r['seeds']} | {s['seconds']['train']:.0f} | {s['best_fixed']['trials']} |")
+                lines.append(
+                    f"| {name} | {r['env'].split('/')[-1]} | {s['seed']} | {r['versus']} | "
+                    f"{r['mean_difference']:+.2f} [{r['lo']:+.2f}, {r['hi']:+.2f}] | "
+                    f"{r['higher_on']}/{r['seeds']} | {s['seconds']['train']:.0f} | {s['best_fixed']['trials']} |"
+                )
                 spread.setdefault((r["env"], r["versus"]), []).append(r)
         for (env, versus), rows in spread.items():
             means = [r["mean_difference"] for r in rows]
             above = sum(r["lo"] > 0 for r in rows)
-            lines.append(f"| {name} | {env.split('/')[-1]} | all {len(rows)} | {versus} | mean of seeds "
-                         f"{sum(means) / len(means):+.2f} (min {min(means):+.2f}, max {max(means):+.2f}) | "
-                         f"interval above 0 for {above}/{len(rows)} seeds | | |")
+            lines.append(
+                f"| {name} | {env.split('/')[-1]} | all {len(rows)} | {versus} | mean of seeds "
+                f"{sum(means) / len(means):+.2f} (min {min(means):+.2f}, max {max(means):+.2f}) | "
+                f"interval above 0 for {above}/{len(rows)} seeds | | |"
+            )
     return "\n".join(lines) + "\n"
 
 

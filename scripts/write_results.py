@@ -26,8 +26,9 @@ BENCHES = {
 
 def _commit() -> str:
     out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
-                           text=True).stdout.strip()
+    dirty = subprocess.run(
+        ["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True
+    ).stdout.strip()
     return out.stdout.strip() + ("+uncommitted" if dirty else "")
 
 
@@ -64,13 +65,17 @@ def table() -> str:
         f"| single env / raw `mj_step` of one model | {v['single_env']['ratio']} | >= 0.5 |",
     ]
     for r in v["vector_env"]:
-        rows.append(f"| vector env, N = {r['num_envs']}: 1 thread / 2 threads, against raw physics of N models "
-                    f"in 1 thread | {r['one_thread_ratio']} / {r['two_threads_ratio']} "
-                    f"({r['one_thread_ticks_per_s']:,} / {r['two_threads_ticks_per_s']:,} env-ticks/s) | "
-                    + (">= 0.8 / >= 1.25 |" if r["num_envs"] == 16 else "|"))
+        rows.append(
+            f"| vector env, N = {r['num_envs']}: 1 thread / 2 threads, against raw physics of N models "
+            f"in 1 thread | {r['one_thread_ratio']} / {r['two_threads_ratio']} "
+            f"({r['one_thread_ticks_per_s']:,} / {r['two_threads_ticks_per_s']:,} env-ticks/s) | "
+            + (">= 0.8 / >= 1.25 |" if r["num_envs"] == 16 else "|")
+        )
     rows.append(f"| memory per sub-env | {v['memory_mb_per_subenv']} MB | <= 30 MB |")
-    rows.append(f"| numba compile on first use: cold / from the cache | {v['first_use_cold_s']} s / "
-                f"{v['first_use_cached_s']} s | |")
+    rows.append(
+        f"| numba compile on first use: cold / from the cache | {v['first_use_cold_s']} s / "
+        f"{v['first_use_cached_s']} s | |"
+    )
     rows.append("")
     rows.append(f"Commit {vec['commit'][:12]}, {vec['machine']}, {vec['date']}.")
     return "\n".join(rows)

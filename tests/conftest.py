@@ -43,8 +43,16 @@ def tiny_run(tmp_path_factory):
     """A training run directory from a few hundred env steps of PPO (one env, no evaluations)."""
     from agents.train import TrainConfig, train
 
-    cfg = TrainConfig(env_id="jerkadm/PoleContact-v0", n_envs=1, total_timesteps=64, algo_kwargs={"n_steps": 64, "batch_size": 32},
-                      eval_freq=0, progress_bar=False, runs_dir=str(tmp_path_factory.mktemp("runs")), name="tiny")
+    cfg = TrainConfig(
+        env_id="jerkadm/PoleContact-v0",
+        n_envs=1,
+        total_timesteps=64,
+        algo_kwargs={"n_steps": 64, "batch_size": 32},
+        eval_freq=0,
+        progress_bar=False,
+        runs_dir=str(tmp_path_factory.mktemp("runs")),
+        name="tiny",
+    )
     return train(cfg, verbose=0)
 
 

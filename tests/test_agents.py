@@ -152,8 +152,14 @@ def test_tune_fixed_parallel_workers_share_one_study(tmp_path):
 
 
 def test_sac_config_trains_and_loads(tmp_path):
-    cfg = load_config(os.path.join(os.path.dirname(__file__), "..", "configs", "sac_mixed.yaml"),
-                      total_timesteps=200, runs_dir=str(tmp_path), name="sac", progress_bar=False, n_envs=1)
+    cfg = load_config(
+        os.path.join(os.path.dirname(__file__), "..", "configs", "sac_mixed.yaml"),
+        total_timesteps=200,
+        runs_dir=str(tmp_path),
+        name="sac",
+        progress_bar=False,
+        n_envs=1,
+    )
     cfg.algo_kwargs = {**cfg.algo_kwargs, "learning_starts": 100}
     cfg.eval_freq = cfg.checkpoint_freq = 0
     run = train(cfg, verbose=0)

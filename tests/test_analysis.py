@@ -63,9 +63,7 @@ def test_describing_function_is_eq_30_on_whole_periods():
         q = np.array([ctrl.step(U * np.cos(kk * W5 * T), 0.0)[0] for kk in k])
         sl = slice(n_settle, n_settle + 2 * n_period)
         kk = k[sl]
-        eq30 = np.sum(q[sl] * (np.cos(kk * W5 * T) - 1j * np.sin(kk * W5 * T))) / (
-            U * np.sum(np.cos(kk * W5 * T) ** 2)
-        )
+        eq30 = np.sum(q[sl] * (np.cos(kk * W5 * T) - 1j * np.sin(kk * W5 * T))) / (U * np.sum(np.cos(kk * W5 * T) ** 2))
         psi = describing_function(U, W5, settle_time=n_settle * T, periods=2)
         np.testing.assert_allclose(psi, eq30, rtol=1e-9)
 

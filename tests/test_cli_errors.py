@@ -101,10 +101,17 @@ def test_postgresql_storage_without_a_driver(capsys, monkeypatch, tmp_path):
     # None in sys.modules makes the import fail, whether or not a driver is installed
     monkeypatch.setitem(sys.modules, "psycopg", None)
     monkeypatch.setitem(sys.modules, "psycopg2", None)
-    code, err = run_cli(capsys, "tune-fixed", "--storage", "postgresql://user:secret@localhost/jerkadm",
-                        "--out", str(tmp_path / "bf.json"))
-    assert_one_line_error(code, err, "jerkadm tune-fixed", "needs the database driver",
-                          'pip install "jerkadm[distributed]"')
+    code, err = run_cli(
+        capsys,
+        "tune-fixed",
+        "--storage",
+        "postgresql://user:secret@localhost/jerkadm",
+        "--out",
+        str(tmp_path / "bf.json"),
+    )
+    assert_one_line_error(
+        code, err, "jerkadm tune-fixed", "needs the database driver", 'pip install "jerkadm[distributed]"'
+    )
     assert "secret" not in err  # the password is not echoed
     assert not (tmp_path / "bf.json").exists()
 
@@ -116,12 +123,18 @@ def test_storage_that_is_not_a_url(capsys):
 
 def test_env_kwargs_the_env_rejects_are_reported_before_any_worker(tmp_path):
     """The headline case: ``deadtime: -0.004`` with 2 SubprocVecEnv workers, run as a real process."""
-    cfg = write_config(tmp_path, "env_id: jerkadm/PoleContact-v0\nn_envs: 2\nenv_kwargs: {deadtime: -0.004}\n"
-                                 f"runs_dir: {tmp_path / 'runs'}\n")
-    out = subprocess.run([sys.executable, "-m", "agents.cli", "train", "--config", cfg],
-                         cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert_one_line_error(out.returncode, out.stderr, "jerkadm train",
-                          "deadtime must be finite and >= 0 s, got -0.004")
+    cfg = write_config(
+        tmp_path,
+        f"env_id: jerkadm/PoleContact-v0\nn_envs: 2\nenv_kwargs: {{deadtime: -0.004}}\nruns_dir: {tmp_path / 'runs'}\n",
+    )
+    out = subprocess.run(
+        [sys.executable, "-m", "agents.cli", "train", "--config", cfg],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert_one_line_error(out.returncode, out.stderr, "jerkadm train", "deadtime must be finite and >= 0 s, got -0.004")
     assert "ConnectionResetError" not in out.stderr
     assert not (tmp_path / "runs").exists()  # no run directory, no worker
 

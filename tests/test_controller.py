@@ -291,7 +291,9 @@ def test_simple_equals_proposed_with_constant_jerk_interval(lim, adm, forces):
 def test_simple_and_proposed_differ_at_high_acceleration():
     # cP lowers the jerk bound to Jy at high acceleration; cN does not.
     forces = np.full((200, 1), 50.0)
-    qs = {v: run(JerkLimitedAdmittance(TABLE1_ADM, TABLE1_LIM, T, variant=v), forces)["q"] for v in ("simple", "proposed")}
+    qs = {
+        v: run(JerkLimitedAdmittance(TABLE1_ADM, TABLE1_LIM, T, variant=v), forces)["q"] for v in ("simple", "proposed")
+    }
     _, a_p, j_p = finite_differences(qs["proposed"], 0.0)
     _, a_s, j_s = finite_differences(qs["simple"], 0.0)
     assert np.max(np.abs(j_s)) == pytest.approx(300.0, rel=1e-6)

@@ -45,8 +45,9 @@ class LinearTanhPolicy:
 
 
 def _env(seconds: float, **kw) -> JerkAdmittanceTuningEnv:
-    return JerkAdmittanceTuningEnv("hand_guide", randomize=False, episode_seconds=seconds, record_trace=True,
-                                   compiled=False, **kw)
+    return JerkAdmittanceTuningEnv(
+        "hand_guide", randomize=False, episode_seconds=seconds, record_trace=True, compiled=False, **kw
+    )
 
 
 def _robot(cfg, seed: int, clock: VirtualClock, window_ticks: int | None = 50) -> SimRobot:
@@ -75,7 +76,7 @@ def _short(policy=None, config: DeployConfig | None = None, faults=(), seconds: 
 def _sent_after_stop(names: list[str]) -> list[str]:
     """Commands recorded after the first speedStop."""
     stop = names.index("speedStop")
-    return [n for n in names[stop + 1:] if n in ("speedJ", "speedStop", "kickWatchdog")]
+    return [n for n in names[stop + 1 :] if n in ("speedJ", "speedStop", "kickWatchdog")]
 
 
 def test_call_sequence_per_tick_and_speedstop_at_the_end():
@@ -118,8 +119,11 @@ def test_deploy_equals_the_env_on_the_reference_path_with_the_policy_inline():
     assert np.ptp(ref.q[:, 0]) > 0.05  # the hand moved the robot: the comparison is not of a robot at rest
     # the default, compiled controller agrees to round-off
     clock = VirtualClock()
-    fast = run_deploy(_plant(_robot(cfg, seed, clock)), DeployConfig(**wide),
-                      Tuner(LinearTanhPolicy(env.observation_space.shape[0], 5, seed=3), env, cfg.joints))
+    fast = run_deploy(
+        _plant(_robot(cfg, seed, clock)),
+        DeployConfig(**wide),
+        Tuner(LinearTanhPolicy(env.observation_space.shape[0], 5, seed=3), env, cfg.joints),
+    )
     np.testing.assert_allclose(fast.arrays["q"], res.arrays["q"], atol=1e-9)
 
 
@@ -128,6 +132,7 @@ def _offset(index: int, by: float):
         x = np.array(x, dtype=np.float64)
         x[index] += by
         return x
+
     return lambda clock: fault
 
 
@@ -141,18 +146,29 @@ _nan = _returns(lambda x: np.full(len(x), np.nan))
 def _slow(clock):
     return lambda value: clock.advance(0.003)  # each speedJ costs 3 ms of a 2 ms cycle
 
+
 FAULTS = {
     "joint window": (("getActualQ", FAULT_CYCLE, _offset(0, 0.6)), Status.SAFETY_STOP, "joint window: joint 0"),
     "speed": (("getActualQd", FAULT_CYCLE, _offset(0, 2.0)), Status.SAFETY_STOP, "speed limit: joint 0 measured"),
-    "torque": (("getActualCurrent", FAULT_CYCLE, _offset(0, 3.0)), Status.SAFETY_STOP, "torque-estimate limit: joint 0"),
+    "torque": (
+        ("getActualCurrent", FAULT_CYCLE, _offset(0, 3.0)),
+        Status.SAFETY_STOP,
+        "torque-estimate limit: joint 0",
+    ),
     "nan q": (("getActualQ", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite robot readings"),
     "nan qd": (("getActualQd", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite qd"),
     "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.SAFETY_STOP, "deadline overrun: 5 cycles in a row"),
-    "connection lost": (("getActualCurrent", FAULT_CYCLE, _returns(RuntimeError("RTDE receive: connection lost"))),
-                        Status.SAFETY_STOP, "robot connection error: RuntimeError: RTDE receive: connection lost"),
+    "connection lost": (
+        ("getActualCurrent", FAULT_CYCLE, _returns(RuntimeError("RTDE receive: connection lost"))),
+        Status.SAFETY_STOP,
+        "robot connection error: RuntimeError: RTDE receive: connection lost",
+    ),
     "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.SAFETY_STOP, "interrupted (Ctrl-C)"),
-    "protective stop": (("isProtectiveStopped", FAULT_CYCLE, _returns(lambda v: True)), Status.PROTECTIVE_STOP,
-                        "protective stop"),
+    "protective stop": (
+        ("isProtectiveStopped", FAULT_CYCLE, _returns(lambda v: True)),
+        Status.PROTECTIVE_STOP,
+        "protective stop",
+    ),
 }
 
 
@@ -195,8 +211,11 @@ def test_the_tuner_runs_in_the_slack_after_speedj_and_never_delays_a_tick():
     cfg = experiment_config("exp1", duration=SHORT_SECONDS)
     clock = VirtualClock()
     robot = _robot(cfg, 1, clock)
-    res = run_deploy(_plant(robot), DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1),
-                     Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,)))
+    res = run_deploy(
+        _plant(robot),
+        DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1),
+        Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,)),
+    )
     assert res.status == Status.OK and res.overruns == 0
     assert np.all(res.compute_s == 0.0)
     slack = np.flatnonzero(res.busy_s > 0)
@@ -211,8 +230,9 @@ def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_wi
     cfg = experiment_config("exp1", duration=seconds)
     clock = VirtualClock()
     tuner = Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,))
-    res = run_deploy(_plant(_robot(cfg, 1, clock)),
-                     DeployConfig(duration=seconds, preflight_ticks=1, tuner_timing="lagged"), tuner)
+    res = run_deploy(
+        _plant(_robot(cfg, 1, clock)), DeployConfig(duration=seconds, preflight_ticks=1, tuner_timing="lagged"), tuner
+    )
     assert res.status == Status.OK and res.overruns == 0
     np.testing.assert_array_equal(np.flatnonzero(res.busy_s > 0), [51, 101])  # inference: cycle 1 of windows 1, 2
     assert tuner.applied_at == [0, 100, 150]  # window 0's decision from window 2, window 1's from window 3
@@ -226,14 +246,19 @@ def test_preflight_refuses_a_robot_outside_its_window_and_sends_nothing():
     res, robot = _short(config=DeployConfig(duration=SHORT_SECONDS, window_center=tuple(center)))
     assert res.refused and res.exit_code == EXIT_REFUSED and res.ticks == 0
     assert "joint 0 at 0.0000 rad is outside its window [0.1000, 1.1000] rad" in res.reason
-    assert "speedJ" not in robot.names() and robot.names()[-4:] == ["speedStop", "stopScript", "disconnect",
-                                                                     "disconnect receive"]
+    assert "speedJ" not in robot.names() and robot.names()[-4:] == [
+        "speedStop",
+        "stopScript",
+        "disconnect",
+        "disconnect receive",
+    ]
 
 
 def test_preflight_refuses_an_unmodelled_load_and_names_the_payload_flags():
     res, _ = _short(faults=[("getActualCurrent", 0, _offset(0, 2.0))])  # 36 Nm on joint 0 at rest, F = 28 Nm
-    found = re.search(r"joint 0 torque estimate \|f_g - k_c c\| = ([\d.]+) Nm at rest exceeds the deadzone F = 28.00 Nm",
-                      res.reason)
+    found = re.search(
+        r"joint 0 torque estimate \|f_g - k_c c\| = ([\d.]+) Nm at rest exceeds the deadzone F = 28.00 Nm", res.reason
+    )
     assert res.refused and found and float(found.group(1)) == pytest.approx(36.0, abs=1.0)  # the noise adds a little
     assert "--payload-mass" in res.reason
 
@@ -271,18 +296,33 @@ def test_cli_deploy_refusal_exit_code(tmp_path, capsys):
     from agents import deploy
     from agents.cli import build_parser
 
-    args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "0.1",
-                                      "--window-center", "1,0,0,0,0,0", "--log", str(tmp_path / "r.npz")])
+    args = build_parser().parse_args(
+        [
+            "deploy",
+            "--sim",
+            "--params",
+            "table1",
+            "--duration",
+            "0.1",
+            "--window-center",
+            "1,0,0,0,0,0",
+            "--log",
+            str(tmp_path / "r.npz"),
+        ]
+    )
     assert deploy.command(args, clock=VirtualClock()) == EXIT_REFUSED
     assert "refused to move: pre-flight: joint 0" in capsys.readouterr().out
     assert json.loads(str(np.load(tmp_path / "r.npz")["meta"]))["refused"]
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--joints", "0,7"], "--joints takes distinct joints 0..5"),
-    (["--pd", "0,1"], "--pd takes 1 finite numbers"),
-    (["--duration", "-1"], "--duration must be positive"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--joints", "0,7"], "--joints takes distinct joints 0..5"),
+        (["--pd", "0,1"], "--pd takes 1 finite numbers"),
+        (["--duration", "-1"], "--duration must be positive"),
+    ],
+)
 def test_cli_deploy_usage_errors(argv, message, capsys):
     from agents.cli import main
 
@@ -302,8 +342,9 @@ def test_identify_sim_recovers_the_configured_deadtime_and_noise(tmp_path):
     path = write_plant_config(str(tmp_path / "plant.json"), doc)
     env = JerkAdmittanceTuningEnv("pole_contact", **read_plant_config(path))  # the env takes it
     env.reset(seed=0)
-    assert env._exp.cfg.deadtime == 0.008 and math.isclose(env._exp.cfg.current_noise_std,
-                                                           kwargs["overrides"]["current_noise_std"])
+    assert env._exp.cfg.deadtime == 0.008 and math.isclose(
+        env._exp.cfg.current_noise_std, kwargs["overrides"]["current_noise_std"]
+    )
 
 
 def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
@@ -328,8 +369,9 @@ def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
     monkeypatch.setattr(reproduce, "measure_fig6", fig6)
     monkeypatch.setattr(reproduce, "_plot_fig6", lambda *a: None)
     monkeypatch.setattr(reproduce, "run_experiment", experiment)
-    path = write_plant_config(str(tmp_path / "plant.json"),
-                              {"env_kwargs": {"deadtime": 0.008, "overrides": {"current_noise_std": 0.03}}})
+    path = write_plant_config(
+        str(tmp_path / "plant.json"), {"env_kwargs": {"deadtime": 0.008, "overrides": {"current_noise_std": 0.03}}}
+    )
     with pytest.raises(Seen):
         main(["reproduce", "--plant-config", path, "--out", str(tmp_path / "out")])
     assert seen == {"fig6_deadtime": 0.008, "overrides": {"current_noise_std": 0.03, "deadtime": 0.008}}
@@ -341,8 +383,9 @@ def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path,
     from agents.cli import build_parser
 
     log = tmp_path / "fault.npz"
-    args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "1.5",
-                                      "--torque-limit", "5", "--log", str(log)])
+    args = build_parser().parse_args(
+        ["deploy", "--sim", "--params", "table1", "--duration", "1.5", "--torque-limit", "5", "--log", str(log)]
+    )
     assert deploy.command(args, clock=VirtualClock()) == EXIT_STOPPED
     data = np.load(log)
     assert int(data["status"]) == Status.SAFETY_STOP
@@ -355,10 +398,12 @@ def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
     from agents.cli import build_parser
     from agents.identify import write_plant_config
 
-    path = write_plant_config(str(tmp_path / "plant.json"),
-                              {"env_kwargs": {"deadtime": 0.008, "overrides": {"gravity_scale": 0.97}}})
+    path = write_plant_config(
+        str(tmp_path / "plant.json"), {"env_kwargs": {"deadtime": 0.008, "overrides": {"gravity_scale": 0.97}}}
+    )
     log = tmp_path / "run.npz"
-    args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "0.1",
-                                      "--plant-config", path, "--log", str(log)])
+    args = build_parser().parse_args(
+        ["deploy", "--sim", "--params", "table1", "--duration", "0.1", "--plant-config", path, "--log", str(log)]
+    )
     assert deploy.command(args, clock=VirtualClock()) == 0
     assert json.loads(str(np.load(log)["meta"]))["config"]["gravity_scale"] == 0.97

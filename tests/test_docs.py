@@ -70,4 +70,4 @@ def test_the_trust_note_stands_beside_evaluate_run():
         text = fh.read()
     note = text.index("Load only runs you trust")
     assert 0 < note - text.index("jerkadm evaluate --run") < 1500
-    assert "pickle" in text[note:note + 600] and "listening port" in text
+    assert "pickle" in text[note : note + 600] and "listening port" in text

@@ -80,7 +80,9 @@ def test_baselines_lie_inside_the_ranges_and_cN_is_expressible():
         for field in ("J", "Jy", "Js", "P", "H"):
             assert float(getattr(back, field)) == pytest.approx(float(getattr(lim, field)), rel=1e-4)
     assert _ENV.params_to_action(CN)[1] == pytest.approx(1.0)  # u = 1: J_y = J exactly
-    assert float(_ENV.action_to_params(_ENV.params_to_action(CN)).Jy) == float(_ENV.action_to_params(_ENV.params_to_action(CN)).J)
+    assert float(_ENV.action_to_params(_ENV.params_to_action(CN)).Jy) == float(
+        _ENV.action_to_params(_ENV.params_to_action(CN)).J
+    )
 
 
 def test_out_of_range_params_and_bad_actions():
@@ -116,7 +118,9 @@ def test_total_is_the_weighted_sum_of_the_terms():
     a = env.unwrapped.params_to_action(TABLE1)
     for _ in range(25):
         _, r, term, trunc, info = env.step(a)
-        assert r == pytest.approx(2.0 * info["reward_vibration"] + 0.3 * info["reward_responsiveness"] + info["reward_stop"])
+        assert r == pytest.approx(
+            2.0 * info["reward_vibration"] + 0.3 * info["reward_responsiveness"] + info["reward_stop"]
+        )
         if term or trunc:
             break
 
@@ -244,9 +248,27 @@ def test_rl_zoo3_trains_on_the_env(tmp_path):
     import sys
 
     conf = os.path.join(os.path.dirname(__file__), "..", "configs", "rl_zoo3_ppo.yml")
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "jerkadm/PoleContact-v0",
-           "--gym-packages", "jerkadm_env", "-conf", conf, "-n", "512", "--log-folder", str(tmp_path),
-           "--seed", "0", "--eval-freq", "-1"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "jerkadm/PoleContact-v0",
+        "--gym-packages",
+        "jerkadm_env",
+        "-conf",
+        conf,
+        "-n",
+        "512",
+        "--log-folder",
+        str(tmp_path),
+        "--seed",
+        "0",
+        "--eval-freq",
+        "-1",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     runs = list(tmp_path.glob("ppo/jerkadm-PoleContact-v0_*"))

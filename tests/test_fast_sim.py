@@ -125,10 +125,24 @@ def test_window_features_are_the_metrics_of_each_window():
     rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
     for b in range(B):
         code = np.abs(bound[b].astype(int))
-        ref = np.stack([tau[b].mean(0) / 10, tau[b].std(0) / 10, band_rms(tau[b], T, detrend="linear"),
-                        spectral_centroid(tau[b], T) * 2 * T, rms(v[b]) / V[b], rms(a[b]) / 5.0,
-                        band_rms(a[b], T, detrend="linear") / 5.0, rms(j[b]) / 3000.0, rms(qd[b]) / V[b],
-                        (code == 1).mean(0), (code == 2).mean(0), (code == 3).mean(0), f[b].mean(0) / 10], axis=1)
+        ref = np.stack(
+            [
+                tau[b].mean(0) / 10,
+                tau[b].std(0) / 10,
+                band_rms(tau[b], T, detrend="linear"),
+                spectral_centroid(tau[b], T) * 2 * T,
+                rms(v[b]) / V[b],
+                rms(a[b]) / 5.0,
+                band_rms(a[b], T, detrend="linear") / 5.0,
+                rms(j[b]) / 3000.0,
+                rms(qd[b]) / V[b],
+                (code == 1).mean(0),
+                (code == 2).mean(0),
+                (code == 3).mean(0),
+                f[b].mean(0) / 10,
+            ],
+            axis=1,
+        )
         np.testing.assert_allclose(out[b], ref, rtol=1e-12, atol=1e-15)
     hist_tau, hist_a = rng.normal(size=(B, 250, c)), rng.normal(size=(B, 250, c))
     vib_tau, vib_a = vibration_band_rms(hist_tau, hist_a, T, 2.0)

@@ -45,7 +45,9 @@ def test_match_returns_the_bytes(payload):
 
 def test_mismatch_raises_and_names_both_hashes(payload):
     wrong = "0" * 64
-    with pytest.raises(IntegrityError, match=f"model.bin: SHA-256 {sha256sum(payload)} does not match the recorded {wrong}"):
+    with pytest.raises(
+        IntegrityError, match=f"model.bin: SHA-256 {sha256sum(payload)} does not match the recorded {wrong}"
+    ):
         load_verified(payload, wrong)
 
 
@@ -98,7 +100,9 @@ def test_every_model_file_in_the_repository_has_a_matching_record():
         manifest = os.path.join(REPO, os.path.dirname(rel), MANIFEST_NAME)
         assert os.path.isfile(manifest), f"{rel} is shipped without a {MANIFEST_NAME} beside it"
         record = read_manifest(manifest)
-        assert record.get(os.path.basename(rel)) == file_sha256(os.path.join(REPO, rel)), f"{rel}: hash not recorded or stale"
+        assert record.get(os.path.basename(rel)) == file_sha256(os.path.join(REPO, rel)), (
+            f"{rel}: hash not recorded or stale"
+        )
 
 
 def _listening_inodes() -> set[str]:
@@ -125,7 +129,7 @@ def _socket_inodes_of_tree(pid: int) -> set[str]:
             for fd in os.listdir(f"/proc/{p}/fd"):
                 link = os.readlink(f"/proc/{p}/fd/{fd}")
                 if link.startswith("socket:["):
-                    found.add(link[len("socket:["):-1])
+                    found.add(link[len("socket:[") : -1])
             for task in os.listdir(f"/proc/{p}/task"):
                 with open(f"/proc/{p}/task/{task}/children") as fh:
                     todo += [int(c) for c in fh.read().split()]
@@ -142,8 +146,16 @@ def test_training_with_worker_processes_opens_no_network_port(tmp_path):
 
     from agents.train import TrainConfig, train
 
-    cfg = TrainConfig(n_envs=2, total_timesteps=256, algo_kwargs={"n_steps": 128, "batch_size": 64}, eval_freq=128,
-                      n_eval_episodes=1, progress_bar=False, runs_dir=str(tmp_path), name="ports")
+    cfg = TrainConfig(
+        n_envs=2,
+        total_timesteps=256,
+        algo_kwargs={"n_steps": 128, "batch_size": 64},
+        eval_freq=128,
+        n_eval_episodes=1,
+        progress_bar=False,
+        runs_dir=str(tmp_path),
+        name="ports",
+    )
     worker = threading.Thread(target=train, args=(cfg,), kwargs={"verbose": 0})
     worker.start()
     seen, checks = set(), 0

@@ -13,8 +13,9 @@ TOL = 1e-12
 
 
 def _pair(adm, lim, variant, n_dof=1, **kw):
-    return [JerkLimitedAdmittance(adm, lim, T, n_dof=n_dof, variant=variant, backend=b, **kw)
-            for b in ("numpy", "compiled")]
+    return [
+        JerkLimitedAdmittance(adm, lim, T, n_dof=n_dof, variant=variant, backend=b, **kw) for b in ("numpy", "compiled")
+    ]
 
 
 def _assert_same(ref, cmp):
@@ -28,9 +29,14 @@ def _assert_same(ref, cmp):
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(lim=limiter_28(), adm=admittance(), forces=force_sequences(n=150, n_dof=2),
-       variant=st.sampled_from(["proposed", "simple", "linear"]),
-       pd_rate=st.floats(-0.5, 0.5), fd=st.floats(-5.0, 5.0))
+@given(
+    lim=limiter_28(),
+    adm=admittance(),
+    forces=force_sequences(n=150, n_dof=2),
+    variant=st.sampled_from(["proposed", "simple", "linear"]),
+    pd_rate=st.floats(-0.5, 0.5),
+    fd=st.floats(-5.0, 5.0),
+)
 def test_compiled_step_equals_reference(lim, adm, forces, variant, pd_rate, fd):
     ref, cmp = _pair(adm, lim, variant, n_dof=2)
     for c in (ref, cmp):

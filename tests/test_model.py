@@ -35,8 +35,11 @@ def test_dh_zero_pose_by_hand():
     # At q = 0 the UR arm is stretched along -x: x = a2 + a3, y = -(d4 + d6), z = d1 - d5.
     p = kinematics.dh_forward(np.zeros(6))[:3, 3]
     k = kinematics
-    np.testing.assert_allclose(p, [k.UR3E_DH_A[1] + k.UR3E_DH_A[2], -(k.UR3E_DH_D[3] + k.UR3E_DH_D[5]),
-                                   k.UR3E_DH_D[0] - k.UR3E_DH_D[4]], atol=1e-12)
+    np.testing.assert_allclose(
+        p,
+        [k.UR3E_DH_A[1] + k.UR3E_DH_A[2], -(k.UR3E_DH_D[3] + k.UR3E_DH_D[5]), k.UR3E_DH_D[0] - k.UR3E_DH_D[4]],
+        atol=1e-12,
+    )
 
 
 def test_masses_limits_and_timestep(robot):

@@ -51,12 +51,17 @@ def test_preference_zero_and_one_rank_table1_and_cn_as_the_terms_say():
             env = make(preference=w, randomize=False)
             steps = play(env, env.unwrapped.params_to_action(lim), seed=0)
             ret[w, name] = sum(r for _, r, _ in steps)
-            terms[w, name] = {k: sum(i[f"reward_{k}"] for _, _, i in steps) for k in ("vibration", "responsiveness", "stop")}
+            terms[w, name] = {
+                k: sum(i[f"reward_{k}"] for _, _, i in steps) for k in ("vibration", "responsiveness", "stop")
+            }
     for name in ("Table1", "cN"):
         assert ret[1.0, name] == pytest.approx(terms[1.0, name]["vibration"] + terms[1.0, name]["stop"])
         assert ret[0.0, name] == pytest.approx(terms[0.0, name]["responsiveness"] + terms[0.0, name]["stop"])
     assert terms[1.0, "Table1"]["vibration"] > terms[1.0, "cN"]["vibration"] and ret[1.0, "Table1"] > ret[1.0, "cN"]
-    assert terms[0.0, "cN"]["responsiveness"] > terms[0.0, "Table1"]["responsiveness"] and ret[0.0, "cN"] > ret[0.0, "Table1"]
+    assert (
+        terms[0.0, "cN"]["responsiveness"] > terms[0.0, "Table1"]["responsiveness"]
+        and ret[0.0, "cN"] > ret[0.0, "Table1"]
+    )
 
 
 def test_random_preference_is_drawn_per_episode_into_the_last_entry_and_leaves_the_episode_alone():
@@ -71,7 +76,9 @@ def test_random_preference_is_drawn_per_episode_into_the_last_entry_and_leaves_t
         for (o1, _, i1), (o2, r2, i2) in zip(p, q, strict=True):
             np.testing.assert_array_equal(o1, o2[:-1])
             assert o2[-1] == pytest.approx(w) and i2["preference"] == w
-            assert r2 == pytest.approx(w * i1["reward_vibration"] + (1 - w) * i1["reward_responsiveness"] + i1["reward_stop"])
+            assert r2 == pytest.approx(
+                w * i1["reward_vibration"] + (1 - w) * i1["reward_responsiveness"] + i1["reward_stop"]
+            )
     assert ws[0] != ws[1] and all(0.0 <= w <= 1.0 for w in ws)
 
 
@@ -80,8 +87,10 @@ def test_mo_ids_are_apart_from_the_scalar_ones():
     assert not set(MO_ENV_IDS) & set(ENV_IDS) and "jerkadm/PoleContact-mo-v0" in MO_ENV_IDS
 
 
-@pytest.mark.parametrize("env_id, limiter, w", [("PoleContact", None, 0.3),
-                                                 ("HandGuide", TABLE1.replace(J=J_MIN, Jy=J_MIN, P=5.0 / J_MIN), 0.7)])
+@pytest.mark.parametrize(
+    "env_id, limiter, w",
+    [("PoleContact", None, 0.3), ("HandGuide", TABLE1.replace(J=J_MIN, Jy=J_MIN, P=5.0 / J_MIN), 0.7)],
+)
 def test_linear_reward_of_the_mo_env_is_the_scalar_env_at_that_preference(env_id, limiter, w):
     """Over a whole episode (the HandGuide one ends in a protective stop: its penalty counts once)."""
     import mo_gymnasium as mo_gym
@@ -102,7 +111,11 @@ def test_linear_reward_of_the_mo_env_is_the_scalar_env_at_that_preference(env_id
     if limiter is not None:
         assert b[-1][2]["termination_reason"].startswith("protective stop")
         assert a[-1][2]["vector_reward"] == pytest.approx(
-            [a[-1][2]["reward_vibration"] + a[-1][2]["reward_stop"], a[-1][2]["reward_responsiveness"] + a[-1][2]["reward_stop"]])
+            [
+                a[-1][2]["reward_vibration"] + a[-1][2]["reward_stop"],
+                a[-1][2]["reward_responsiveness"] + a[-1][2]["reward_stop"],
+            ]
+        )
 
 
 def test_mo_env_refuses_weights():
@@ -149,9 +162,17 @@ def test_ood_suite_runs_and_an_unknown_suite_lists_the_known_ones(tiny_run, tmp_
 def preference_run(tmp_path_factory):
     from agents.train import TrainConfig, train
 
-    cfg = TrainConfig(env_id="jerkadm/PoleContact-v0", n_envs=2, total_timesteps=64, env_kwargs={"preference": "random"},
-                      algo_kwargs={"n_steps": 32, "batch_size": 32}, eval_freq=0, progress_bar=False,
-                      runs_dir=str(tmp_path_factory.mktemp("runs")), name="pref")
+    cfg = TrainConfig(
+        env_id="jerkadm/PoleContact-v0",
+        n_envs=2,
+        total_timesteps=64,
+        env_kwargs={"preference": "random"},
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+        eval_freq=0,
+        progress_bar=False,
+        runs_dir=str(tmp_path_factory.mktemp("runs")),
+        name="pref",
+    )
     return train(cfg, verbose=0)
 
 
@@ -160,11 +181,35 @@ def test_front_is_drawn_at_each_preference(preference_run, tmp_path):
     from agents.cli import main
 
     bf = tmp_path / "bf_w0.json"
-    tune_fixed("jerkadm/PoleContact-v0", 80, env_kwargs={"preference": 0.0}, episodes_per_trial=1, batch=2, out=str(bf),
-               verbose=False)
+    tune_fixed(
+        "jerkadm/PoleContact-v0",
+        80,
+        env_kwargs={"preference": 0.0},
+        episodes_per_trial=1,
+        batch=2,
+        out=str(bf),
+        verbose=False,
+    )
     out = tmp_path / "front"
-    assert main(["evaluate", "--run", preference_run, "--best-fixed", str(bf), "--preference", "0", "1",
-                 "--episodes", "1", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--run",
+                preference_run,
+                "--best-fixed",
+                str(bf),
+                "--preference",
+                "0",
+                "1",
+                "--episodes",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert (out / "front.png").stat().st_size > 0
     names = {row.split(",")[0] for row in (out / "summary.csv").read_text().splitlines()[1:]}
     assert names == {"pref w=0", "pref w=1", "BestFixed w=0", "Table1", "SimpleJerk"}
@@ -178,8 +223,26 @@ def test_headroom_end_to_end_on_two_seeds(tiny_run, tmp_path, capsys):
     bf = tmp_path / "bf.json"
     tune_fixed("jerkadm/PoleContact-v0", 80, env_kwargs={}, episodes_per_trial=1, batch=2, out=str(bf), verbose=False)
     out = tmp_path / "head"
-    assert main(["headroom", "--env", "jerkadm/PoleContact-v0", "--seeds", "2", "--trials", "4", "--run", tiny_run,
-                 "--best-fixed", str(bf), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "headroom",
+                "--env",
+                "jerkadm/PoleContact-v0",
+                "--seeds",
+                "2",
+                "--trials",
+                "4",
+                "--run",
+                tiny_run,
+                "--best-fixed",
+                str(bf),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     doc = json.loads((out / "headroom.json").read_text())
     assert len(doc["per_seed"]) == 2 and "pooled_fraction" in doc
     for row in doc["per_seed"]:

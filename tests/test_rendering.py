@@ -19,8 +19,10 @@ from jerkadm_env.envs.rendering import RenderUnavailable
 #: Exit code the child scripts use for "the check raised" (neither 0 nor MuJoCo's exit code 1).
 RAISED = 3
 linux_only = pytest.mark.skipif(platform.system() != "Linux", reason="DISPLAY/WAYLAND_DISPLAY decide only on Linux")
-offscreen = pytest.mark.skipif(os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"),
-                               reason="no offscreen OpenGL backend (tests/conftest.py found neither egl nor osmesa)")
+offscreen = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"),
+    reason="no offscreen OpenGL backend (tests/conftest.py found neither egl nor osmesa)",
+)
 
 
 def headless_env(**overrides: str) -> dict[str, str]:
@@ -29,8 +31,9 @@ def headless_env(**overrides: str) -> dict[str, str]:
 
 
 def run_child(script: str, env: dict[str, str], cwd) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(script)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(script)], cwd=cwd, env=env, capture_output=True, text=True, timeout=300
+    )
 
 
 @linux_only

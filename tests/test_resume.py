@@ -78,13 +78,19 @@ def _checkpointed(run_dir: str, steps: int):
     def check() -> bool:
         ckpt = latest_checkpoint(run_dir)
         return ckpt is not None and json.load(open(os.path.join(ckpt, "state.json")))["num_timesteps"] >= steps
+
     return check
 
 
 def test_a_killed_run_resumes_and_ends_where_an_uninterrupted_one_does(tmp_path, uninterrupted):
     run_dir = str(tmp_path / "runs" / "killed")
-    proc = subprocess.Popen(_cli("--config", _config(tmp_path), "--name", "killed", "--runs-dir", str(tmp_path / "runs")),
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    proc = subprocess.Popen(
+        _cli("--config", _config(tmp_path), "--name", "killed", "--runs-dir", str(tmp_path / "runs")),
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     _wait_for(_checkpointed(run_dir, PPO_CONFIG["total_timesteps"] // 2), what="a checkpoint at half the budget")
     time.sleep(float(np.random.default_rng(0).uniform(0.2, 0.8)))  # somewhere after it, not right at it
     _, reached = _tb_steps(run_dir)  # what the run had done when it was killed
@@ -99,16 +105,31 @@ def test_a_killed_run_resumes_and_ends_where_an_uninterrupted_one_does(tmp_path,
     evals = np.load(os.path.join(run_dir, "evaluations.npz"))["timesteps"].tolist()
     assert evals == np.load(os.path.join(uninterrupted, "evaluations.npz"))["timesteps"].tolist()
     runs, steps = _tb_steps(run_dir)
-    assert runs == ["PPO_1"] and max(steps) == 640 and min(s for s in steps if s > info["resumed_from"]) == info["resumed_from"] + ROLLOUT
+    assert (
+        runs == ["PPO_1"]
+        and max(steps) == 640
+        and min(s for s in steps if s > info["resumed_from"]) == info["resumed_from"] + ROLLOUT
+    )
 
 
 def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
     run_dir = str(tmp_path / "runs" / "ctrl_c")
     log = tmp_path / "train.log"
     with open(log, "w") as fh:  # no periodic checkpoints: only Ctrl-C writes one
-        proc = subprocess.Popen(_cli("--config", _config(tmp_path, checkpoint_freq=0), "--name", "ctrl_c", "--runs-dir",
-                                     str(tmp_path / "runs")), cwd=tmp_path, stdout=fh, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            _cli(
+                "--config",
+                _config(tmp_path, checkpoint_freq=0),
+                "--name",
+                "ctrl_c",
+                "--runs-dir",
+                str(tmp_path / "runs"),
+            ),
+            cwd=tmp_path,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         # PPO prints a rollout's table before it trains on it: 3 tables, 2 rollouts trained on
         _wait_for(lambda: log.read_text().count("total_timesteps") >= 3, what="three rollouts")
         os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the trainer and its env workers
@@ -126,13 +147,23 @@ def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
 def test_sac_resumes_with_its_replay_buffer_and_a_failed_write_keeps_the_last_checkpoint(tmp_path, monkeypatch):
     from stable_baselines3 import SAC
 
-    cfg = dict(algo="sac", env_id="jerkadm/PoleContact-v0", env_kwargs={"episode_seconds": 1.0}, n_envs=1,
-               total_timesteps=150, policy_kwargs={"net_arch": [16]}, algo_kwargs={"learning_starts": 50, "batch_size": 32, "buffer_size": 1000},
-               eval_freq=0, checkpoint_freq=50, progress_bar=False)
+    cfg = dict(
+        algo="sac",
+        env_id="jerkadm/PoleContact-v0",
+        env_kwargs={"episode_seconds": 1.0},
+        n_envs=1,
+        total_timesteps=150,
+        policy_kwargs={"net_arch": [16]},
+        algo_kwargs={"learning_starts": 50, "batch_size": 32, "buffer_size": 1000},
+        eval_freq=0,
+        checkpoint_freq=50,
+        progress_bar=False,
+    )
     run_dir = train(load_config(None, **cfg, runs_dir=str(tmp_path), name="sac"), verbose=0)
     first = latest_checkpoint(run_dir)
-    resumed = train(load_config(None, **{**cfg, "total_timesteps": 250}, runs_dir=str(tmp_path), name="sac"),
-                    verbose=0, resume=True)
+    resumed = train(
+        load_config(None, **{**cfg, "total_timesteps": 250}, runs_dir=str(tmp_path), name="sac"), verbose=0, resume=True
+    )
     ckpt = latest_checkpoint(resumed)
     assert _info(resumed)["resumed_from"] == 150 and _info(resumed)["num_timesteps"] == 250
     model = SAC.load(os.path.join(ckpt, "model.zip"))

@@ -68,8 +68,8 @@ def test_vibration_term_is_the_mean_of_both_band_rms_in_their_units(chattering_c
         end = (k + 1) * n
         if end < keep:
             continue
-        tau = _band_rms(trace.tau_motor[end - keep:end, trace.joints[0]], dt) / TAU_UNIT
-        acc = _band_rms(trace.a_cmd[end - keep:end, 0], dt) / ACC_UNIT
+        tau = _band_rms(trace.tau_motor[end - keep : end, trace.joints[0]], dt) / TAU_UNIT
+        acc = _band_rms(trace.a_cmd[end - keep : end, 0], dt) / ACC_UNIT
         if min(tau, acc) < MIN_SHARE * (tau + acc):
             continue
         assert -info["reward_vibration"] == pytest.approx((tau + acc) / 2.0, rel=REL), f"step {k}"
@@ -83,8 +83,8 @@ def test_a_chatter_without_f_hat_c_chatter_costs_and_vice_versa():
     trace, infos, n = _episode("jerkadm/HandGuide-v0", steps=6, overrides={"current_noise_std": 0.2})
     keep = int(round(WINDOW_S / trace.dt))
     end = 6 * n
-    tau = _band_rms(trace.tau_motor[end - keep:end, trace.joints[0]], trace.dt)
-    acc = _band_rms(trace.a_cmd[end - keep:end, 0], trace.dt)
+    tau = _band_rms(trace.tau_motor[end - keep : end, trace.joints[0]], trace.dt)
+    acc = _band_rms(trace.a_cmd[end - keep : end, 0], trace.dt)
     assert acc < 1e-3 * tau  # a is still: the deadzone (28 Nm) hides the noise from the admittance
     assert -infos[-1]["reward_vibration"] == pytest.approx(tau / TAU_UNIT / 2.0, rel=REL)
 

@@ -55,6 +55,7 @@ def test_deadtime_from_step_command(deadtime):
 @pytest.mark.parametrize("accel", [0.1, 1.0, 5.0, 10.0])
 def test_target_velocity_rate_limited(accel):
     plant = _plant()
+
     def square(t):  # large steps both ways
         return 0.8 if (t % 0.6) < 0.3 else -0.8
 
@@ -91,6 +92,7 @@ def test_fig6b_parabola():
 def test_fig6cd_delay_with_large_acceleration():
     # Fig. 6(c)/(d): A* = 10 rad/s^2, v_r is v shifted by the ~6 ms deadtime.
     plant = _plant()
+
     def ramp(t):  # 2 rad/s^2 < A*
         return 0.0 if t < 0.05 else min(0.3, 2.0 * (t - 0.05))
 
@@ -272,8 +274,9 @@ def test_determinism():
             plant.set_hand_target(ee0 + [0.02 * np.sin(0.05 * k), 0.0, 0.0])
             plant.speedJ(0.1 * np.sin(0.02 * k) * np.ones(6), 2.0)
             plant.advance()
-            out.append(np.concatenate([plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent(),
-                                       plant.getTargetQd()]))
+            out.append(
+                np.concatenate([plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent(), plant.getTargetQd()])
+            )
         return np.array(out)
 
     np.testing.assert_array_equal(trace(), trace())

@@ -19,10 +19,26 @@ CONNECT_TIMEOUT = 60
 LOCALHOST = "127.0.0.1"
 
 #: The calls RTDEPlant makes on each interface.
-CONTROL_CALLS = ("speedJ", "speedStop", "initPeriod", "waitPeriod", "setWatchdog", "kickWatchdog", "stopScript",
-                 "disconnect", "isConnected")
-RECEIVE_CALLS = ("getActualQ", "getActualQd", "getActualCurrent", "getTargetQd", "isProtectiveStopped",
-                 "isConnected", "disconnect")
+CONTROL_CALLS = (
+    "speedJ",
+    "speedStop",
+    "initPeriod",
+    "waitPeriod",
+    "setWatchdog",
+    "kickWatchdog",
+    "stopScript",
+    "disconnect",
+    "isConnected",
+)
+RECEIVE_CALLS = (
+    "getActualQ",
+    "getActualQd",
+    "getActualCurrent",
+    "getTargetQd",
+    "isProtectiveStopped",
+    "isConnected",
+    "disconnect",
+)
 
 
 def test_real_ur_rtde_imports_and_has_the_calls_the_backend_uses():
@@ -58,8 +74,12 @@ def test_rtdeplant_against_localhost_fails_fast_naming_host_and_port():
 
 def test_cli_deploy_against_localhost_is_one_line_and_exit_2():
     pytest.importorskip("rtde_control", reason=f"ur-rtde is not installed ({ROBOT_EXTRA})")
-    out = subprocess.run([sys.executable, "-m", "agents.cli", "deploy", "--host", LOCALHOST, "--params", "table1",
-                          "--duration", "1"], capture_output=True, text=True, timeout=CONNECT_TIMEOUT)
+    out = subprocess.run(
+        [sys.executable, "-m", "agents.cli", "deploy", "--host", LOCALHOST, "--params", "table1", "--duration", "1"],
+        capture_output=True,
+        text=True,
+        timeout=CONNECT_TIMEOUT,
+    )
     assert out.returncode == 2
     line = [ln for ln in out.stderr.splitlines() if ln.startswith("jerkadm deploy: error:")]
     assert line and f"{LOCALHOST}:{RTDE_PORT}" in line[0]

@@ -25,8 +25,9 @@ def test_force_estimate_recovers_external_torque_at_rest(noise):
     plant.reset(q0)
     tau_ext = np.array([12.0, -8.0, 5.0, 1.5, -1.2, 0.8])  # Nm, within the torque limits
     F = np.array([4.0, 6.0, 3.0, 1.0, 0.5, 0.4])
-    est = ForceEstimator(plant.torque_constants, F, plant.gravity_torque, current_noise_std=noise,
-                         rng=np.random.default_rng(5))
+    est = ForceEstimator(
+        plant.torque_constants, F, plant.gravity_torque, current_noise_std=noise, rng=np.random.default_rng(5)
+    )
     plant.data.qfrc_applied[:6] = tau_ext
     for _ in range(1500):  # 3 s: the servo's integrator takes the load
         plant.speedJ(np.zeros(6), 5.0)

@@ -11,8 +11,10 @@ from agents import cli
 from agents.errors import USAGE_EXIT
 from agents.video import DEFAULT_FPS, FRAME_HEIGHT, FRAME_WIDTH, PANEL_WIDTH
 
-pytestmark = pytest.mark.skipif(os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"),
-                                reason="no offscreen OpenGL backend (tests/conftest.py found neither egl nor osmesa)")
+pytestmark = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"),
+    reason="no offscreen OpenGL backend (tests/conftest.py found neither egl nor osmesa)",
+)
 #: Simulated seconds of the test episodes.
 SECONDS = 1.0
 
@@ -29,8 +31,21 @@ def read_video(path) -> tuple[list[np.ndarray], float]:
 
 def test_params_video_of_one_second(tmp_path, capsys):
     out = tmp_path / "videos" / "episode.mp4"
-    code = cli.main(["video", "--params", "table1", "--env", "jerkadm/PoleContact-v0", "--seed", "3",
-                     "--seconds", str(SECONDS), "--out", str(out)])
+    code = cli.main(
+        [
+            "video",
+            "--params",
+            "table1",
+            "--env",
+            "jerkadm/PoleContact-v0",
+            "--seed",
+            "3",
+            "--seconds",
+            str(SECONDS),
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     assert f"{int(SECONDS * DEFAULT_FPS)} frames" in capsys.readouterr().out
     frames, fps = read_video(out)

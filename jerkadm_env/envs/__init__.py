@@ -29,7 +29,9 @@ ENV_IDS = {
 
 #: The multi-objective ids (:mod:`.mo`, vector reward): not in ``ENV_IDS``, whose
 #: checkers want a scalar reward.
-MO_ENV_IDS: dict[str, tuple[str, dict]] = {env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()}
+MO_ENV_IDS: dict[str, tuple[str, dict]] = {
+    env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()
+}
 
 
 def register_envs() -> None:
@@ -38,8 +40,11 @@ def register_envs() -> None:
 
     for env_id, (scenario, kwargs) in MO_ENV_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="jerkadm_env.envs.mo:MOJerkAdmittanceTuningEnv",
-                         kwargs={"scenario": scenario, **kwargs})
+            gym.register(
+                id=env_id,
+                entry_point="jerkadm_env.envs.mo:MOJerkAdmittanceTuningEnv",
+                kwargs={"scenario": scenario, **kwargs},
+            )
 
     for env_id, (scenario, kwargs) in ENV_IDS.items():
         if env_id in gym.registry:

@@ -26,8 +26,18 @@ import numpy as np
 
 from ..controller import TABLE1_A, TABLE1_V, LimiterParams
 
-__all__ = ["ActionCodec", "J_MIN", "J_MAX", "JS_MIN", "JS_MAX", "JY_RATIO_MIN", "P_MAX", "H_MAX", "P_MARGIN",
-           "N_PARAMS"]
+__all__ = [
+    "ActionCodec",
+    "J_MIN",
+    "J_MAX",
+    "JS_MIN",
+    "JS_MAX",
+    "JY_RATIO_MIN",
+    "P_MAX",
+    "H_MAX",
+    "P_MARGIN",
+    "N_PARAMS",
+]
 
 J_MIN, J_MAX = 30.0, 3000.0  # rad/s^3
 JS_MIN, JS_MAX = 10.0, 10000.0  # rad/s^3

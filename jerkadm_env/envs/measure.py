@@ -113,16 +113,21 @@ def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) 
     V = np.broadcast_to(np.asarray(V, dtype=np.float64), (nb,))
     A = np.broadcast_to(np.asarray(A, dtype=np.float64), (nb,))
     out = np.zeros((nb, nc, N_FEATURES))
-    _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound.astype(np.int64), f, np.ascontiguousarray(V),
-                  np.ascontiguousarray(A), out)
-    signals = np.stack([detrend_linear(_time_first(tau)), detrend_linear(_time_first(a_cmd)),
-                        _time_first(tau) - tau.mean(axis=1)], axis=1)  # (n, 3, B, c)
+    _window_stats(
+        tau, v_cmd, a_cmd, j_cmd, qd, bound.astype(np.int64), f, np.ascontiguousarray(V), np.ascontiguousarray(A), out
+    )
+    signals = np.stack(
+        [detrend_linear(_time_first(tau)), detrend_linear(_time_first(a_cmd)), _time_first(tau) - tau.mean(axis=1)],
+        axis=1,
+    )  # (n, 3, B, c)
     power, freqs, band = _band_power(signals, dt, VIBRATION_CUTOFF_HZ)
     band_rms = np.sqrt((band * power[:, :2]).sum(axis=0)) / n  # (2, B, c)
     centroid_power = power[:, 2] * (freqs[:, 0] >= VIBRATION_CUTOFF_HZ)
     total = centroid_power.sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        centroid = np.where(total > 0, (centroid_power * freqs[:, 0]).sum(axis=0) / np.where(total > 0, total, 1.0), 0.0)
+        centroid = np.where(
+            total > 0, (centroid_power * freqs[:, 0]).sum(axis=0) / np.where(total > 0, total, 1.0), 0.0
+        )
     out[:, :, 2] = band_rms[0] / TAU_VIB_SCALE
     out[:, :, 3] = centroid * 2.0 * dt  # / the Nyquist frequency 1/(2T)
     out[:, :, 6] = band_rms[1] / A[:, None]

@@ -39,8 +39,10 @@ class MOJerkAdmittanceTuningEnv(JerkAdmittanceTuningEnv):
     def __init__(self, scenario: str = "pole_contact", **kwargs) -> None:
         given = sorted(k for k in ("preference", "vibration_weight", "responsiveness_weight") if k in kwargs)
         if given:
-            raise ValueError(f"the multi-objective env has no reward weights; drop {given} "
-                             f"(scalarise with mo_gymnasium.wrappers.LinearReward)")
+            raise ValueError(
+                f"the multi-objective env has no reward weights; drop {given} "
+                f"(scalarise with mo_gymnasium.wrappers.LinearReward)"
+            )
         super().__init__(scenario, **kwargs)
         self.reward_space = spaces.Box(-np.inf, 0.0, (len(REWARD_NAMES),), dtype=np.float64)
         self.reward_dim = len(REWARD_NAMES)

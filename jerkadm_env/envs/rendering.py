@@ -25,7 +25,13 @@ import tempfile
 
 from gymnasium.error import DependencyNotInstalled
 
-__all__ = ["RenderUnavailable", "check_human_display", "check_offscreen_gl", "pick_offscreen_backend", "OFFSCREEN_BACKENDS"]
+__all__ = [
+    "RenderUnavailable",
+    "check_human_display",
+    "check_offscreen_gl",
+    "pick_offscreen_backend",
+    "OFFSCREEN_BACKENDS",
+]
 
 #: Offscreen OpenGL backends of MuJoCo on a machine without a display, in order of preference.
 OFFSCREEN_BACKENDS = ("egl", "osmesa")
@@ -56,14 +62,20 @@ def check_human_display() -> None:
     otherwise GLFW is initialised in a child process, so that a failure
     cannot end this one.
     """
-    headless_hint = ("On a machine without a display use render_mode='rgb_array' with MUJOCO_GL=egl or osmesa "
-                     "(jerkadm video renders an episode to an mp4).")
+    headless_hint = (
+        "On a machine without a display use render_mode='rgb_array' with MUJOCO_GL=egl or osmesa "
+        "(jerkadm video renders an episode to an mp4)."
+    )
     if platform.system() == "Linux" and not any(os.environ.get(v) for v in DISPLAY_VARS):
-        raise RenderUnavailable(f"render_mode='human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set. {headless_hint}")
+        raise RenderUnavailable(
+            f"render_mode='human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set. {headless_hint}"
+        )
     ok, reason = _probe(_GLFW_PROBE, _key())
     if not ok:
         shown = ", ".join(f"{v}={os.environ[v]!r}" for v in DISPLAY_VARS if os.environ.get(v)) or "the default display"
-        raise RenderUnavailable(f"render_mode='human': GLFW cannot open a window on {shown} ({reason}). {headless_hint}")
+        raise RenderUnavailable(
+            f"render_mode='human': GLFW cannot open a window on {shown} ({reason}). {headless_hint}"
+        )
 
 
 def check_offscreen_gl() -> None:
@@ -80,8 +92,10 @@ def check_offscreen_gl() -> None:
     if working:
         fix = f"set {GL_VAR}={working[0]} before Python starts (it works on this machine)"
     else:
-        fix = (f"neither {GL_VAR}=egl nor {GL_VAR}=osmesa works on this machine either: install EGL "
-               "(apt-get install libegl1, with Mesa or a GPU driver) or OSMesa (apt-get install libosmesa6)")
+        fix = (
+            f"neither {GL_VAR}=egl nor {GL_VAR}=osmesa works on this machine either: install EGL "
+            "(apt-get install libegl1, with Mesa or a GPU driver) or OSMesa (apt-get install libosmesa6)"
+        )
     shown = f"{GL_VAR}={backend}" if backend else f"{GL_VAR} unset (GLFW, which needs a display)"
     raise RenderUnavailable(f"render_mode='rgb_array': MuJoCo cannot render offscreen with {shown} ({reason}); {fix}")
 
@@ -113,8 +127,14 @@ def _probe(code: str, key: tuple[tuple[str, str], ...]) -> tuple[bool, str]:
     try:
         # in a scratch folder: a failing MuJoCo writes MUJOCO_LOG.TXT into its working directory
         with tempfile.TemporaryDirectory(prefix="jerkadm-gl-probe-") as scratch:
-            out = subprocess.run([sys.executable, "-c", code], env=env, cwd=scratch, capture_output=True, text=True,
-                                 timeout=PROBE_TIMEOUT)
+            out = subprocess.run(
+                [sys.executable, "-c", code],
+                env=env,
+                cwd=scratch,
+                capture_output=True,
+                text=True,
+                timeout=PROBE_TIMEOUT,
+            )
     except subprocess.TimeoutExpired:
         return False, f"no answer within {PROBE_TIMEOUT:.0f} s"
     except OSError as exc:

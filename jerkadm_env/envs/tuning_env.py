@@ -24,9 +24,21 @@ from ..tasks import RANDOMIZATION, draw_config
 from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
-__all__ = ["JerkAdmittanceTuningEnv", "SCENARIOS", "EVAL_SEEDS", "VALIDATION_SEEDS", "TRAIN_SEED_LIMIT",
-           "window_inputs", "observation_vector", "next_u", "limiter_from_u",
-           "PREFERENCE_RANDOM", "OBS_LAYOUT_VERSION", "check_preference", "observation_layout"]
+__all__ = [
+    "JerkAdmittanceTuningEnv",
+    "SCENARIOS",
+    "EVAL_SEEDS",
+    "VALIDATION_SEEDS",
+    "TRAIN_SEED_LIMIT",
+    "window_inputs",
+    "observation_vector",
+    "next_u",
+    "limiter_from_u",
+    "PREFERENCE_RANDOM",
+    "OBS_LAYOUT_VERSION",
+    "check_preference",
+    "observation_layout",
+]
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
@@ -92,8 +104,11 @@ def observation_layout(per_joint: bool = False, preference: Any = None) -> dict[
     size, and whether w (``preference``) is its last entry."""
     groups = N_JOINTS if per_joint else 1
     with_w = check_preference(preference) is not None
-    return {"version": OBS_LAYOUT_VERSION, "size": N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups + int(with_w),
-            "preference": with_w}
+    return {
+        "version": OBS_LAYOUT_VERSION,
+        "size": N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups + int(with_w),
+        "preference": with_w,
+    }
 
 
 def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -103,8 +118,9 @@ def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
     return (log.tau_motor[:, j], log.v_cmd, log.a_cmd, log.j_cmd, log.qd[:, j], log.bound, log.f)
 
 
-def observation_vector(feats: np.ndarray | None, joints: np.ndarray, u: np.ndarray,
-                       preference: float | None = None) -> np.ndarray:
+def observation_vector(
+    feats: np.ndarray | None, joints: np.ndarray, u: np.ndarray, preference: float | None = None
+) -> np.ndarray:
     """The observation: features of the controlled joints (c, N_FEATURES; None before the first window) in the
     6-joint layout, the joint mask, the parameters in force (2u - 1), and the preference w when the env
     has one; clipped to +-OBS_CLIP, float32."""
@@ -394,8 +410,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         scenario = self.scenario
         if scenario == "mixed":
             scenario = list(SCENARIOS)[int(rng.integers(len(SCENARIOS)))]
-        return draw_config(SCENARIOS[scenario], rng, randomize=self.randomize,
-                           **{"duration": self.episode_seconds, **self.overrides})
+        return draw_config(
+            SCENARIOS[scenario], rng, randomize=self.randomize, **{"duration": self.episode_seconds, **self.overrides}
+        )
 
     def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
         """V (rad/s) and A (rad/s^2) come from the configuration; the codec checks
@@ -475,8 +492,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if measured is None:
             return self._finish_from(log, None, None, None)
         feats = window_features(*(x[None] for x in measured["window"]), V=self._V, A=self._A, dt=self.control_period)
-        vib = vibration_band_rms(measured["tau_hist"][None], measured["acc_hist"][None], self.control_period,
-                                 self.vibration_cutoff_hz)
+        vib = vibration_band_rms(
+            measured["tau_hist"][None], measured["acc_hist"][None], self.control_period, self.vibration_cutoff_hz
+        )
         return self._finish_from(log, feats[0], vib[0][0], vib[1][0])
 
     def _measure_inputs(self, log) -> dict | None:
@@ -518,7 +536,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
     # ------------------------------------------------------------ measurement
     def _window_metrics(self, log, q0, v0, pd_prev, pd_prev2, vib_tau, vib_acc) -> dict[str, float]:
         if log.ticks < 2:
-            return {"vibration": 0.0, "responsiveness": 0.0, "vib_tau_Nm": 0.0, "vib_acc_rad_s2": 0.0, "resp_err_rad": 0.0}
+            return {
+                "vibration": 0.0,
+                "responsiveness": 0.0,
+                "vib_tau_Nm": 0.0,
+                "vib_acc_rad_s2": 0.0,
+                "resp_err_rad": 0.0,
+            }
         # ideal admittance: (5) without limits or deadtime, the same measured f
         q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev, pd_prev2)
         err = np.sqrt(np.mean((log.q[:, self._joints] - q_ideal) ** 2, axis=0))
@@ -535,8 +559,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the parameters."""
         return observation_vector(feats, self._joints, self._u, self._w)
 
-    def _info(self, terms: dict[str, float], reason: str, metrics: dict | None,
-              status: Status = Status.OK) -> dict[str, Any]:
+    def _info(
+        self, terms: dict[str, float], reason: str, metrics: dict | None, status: Status = Status.OK
+    ) -> dict[str, Any]:
         m = metrics or {}
         exp = self.experiment
         return {
@@ -565,7 +590,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
         logs = self._logs
         ticks = sum(lg.ticks for lg in logs)
-        arrays = {key: np.concatenate([lg.arrays[key][: lg.ticks] for lg in logs]) for key in logs[0].arrays} if logs else {}
+        arrays = (
+            {key: np.concatenate([lg.arrays[key][: lg.ticks] for lg in logs]) for key in logs[0].arrays} if logs else {}
+        )
         stop = logs[-1].stop_reason if logs else None
         return self.experiment.trace(LoopLog(arrays, ticks, stop)) if logs else None
 

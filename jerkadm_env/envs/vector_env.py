@@ -58,8 +58,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
 
-    def __init__(self, num_envs: int = 1, *, num_threads: int = DEFAULT_THREADS, render_mode: str | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int = 1, *, num_threads: int = DEFAULT_THREADS, render_mode: str | None = None, **kwargs: Any
+    ) -> None:
         if int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if int(num_threads) != num_threads or num_threads < 1:
@@ -75,7 +76,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.num_threads = min(int(num_threads), self.num_envs)
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
-        self._chunks = [list(range(self.num_envs))[t:: self.num_threads] for t in range(self.num_threads)]
+        self._chunks = [list(range(self.num_envs))[t :: self.num_threads] for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
 
@@ -164,8 +165,12 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             window = [np.stack([m["window"][k] for m in parts]) for k in range(len(parts[0]["window"]))]
             T = envs[0].control_period
             feats = window_features(*window, V=[e._V for e in envs], A=[e._A for e in envs], dt=T)
-            vib_tau, vib_acc = vibration_band_rms(np.stack([m["tau_hist"] for m in parts]),
-                                                  np.stack([m["acc_hist"] for m in parts]), T, envs[0].vibration_cutoff_hz)
+            vib_tau, vib_acc = vibration_band_rms(
+                np.stack([m["tau_hist"] for m in parts]),
+                np.stack([m["acc_hist"] for m in parts]),
+                T,
+                envs[0].vibration_cutoff_hz,
+            )
             for b, i in enumerate(members):
                 results[i] = self.envs[i]._finish_from(logs[i], feats[b], vib_tau[b], vib_acc[b])
         for i, inputs in measured.items():
