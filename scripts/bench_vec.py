@@ -102,17 +102,13 @@ def memory_per_subenv(n: int = 64) -> float:
 def compile_seconds() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        run = lambda: float(
-            subprocess.run(
-                [sys.executable, "-c", _COMPILE_PROBE],
-                env=env,
-                capture_output=True,  # noqa: E731
-                text=True,
-                check=True,
+
+        def run() -> float:
+            out = subprocess.run(
+                [sys.executable, "-c", _COMPILE_PROBE], env=env, capture_output=True, text=True, check=True
             )
-            .stdout.strip()
-            .splitlines()[-1]
-        )
+            return float(out.stdout.strip().splitlines()[-1])
+
         cold = run()
         warm = run()
     return {"first_use_cold_s": round(cold, 2), "first_use_cached_s": round(warm, 2)}
