@@ -130,8 +130,9 @@ def test_ctrl_c_writes_a_checkpoint_that_resumes(tmp_path, uninterrupted):
             stderr=subprocess.STDOUT,
             start_new_session=True,
         )
-        # PPO prints a rollout's table before it trains on it: 3 tables, 2 rollouts trained on
-        _wait_for(lambda: log.read_text().count("total_timesteps") >= 3, what="three rollouts")
+        # PPO prints a rollout's table (with its "iterations") before it trains on it: 3 tables, 2 rollouts
+        # trained on. The evaluations print tables too, without "iterations": they must not count.
+        _wait_for(lambda: log.read_text().count("iterations") >= 3, what="three rollouts")
         os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the trainer and its env workers
         assert proc.wait(timeout=60) == train_mod.INTERRUPTED_EXIT, log.read_text()[-3000:]
     ckpt = latest_checkpoint(run_dir)
