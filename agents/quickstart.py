@@ -4,8 +4,9 @@ On 2 CPU cores it takes a few minutes with the defaults:
 
 1. train PPO on ``jerkadm/PoleContact-v0`` (Experiment II's randomised
    family) for ``--timesteps`` env steps (default 40000, 16 robots in the native vector env);
-2. search the best fixed parameters (BestFixed) with Optuna, with the same
-   number of env steps, 16 trials at a time in the native vector env;
+2. at the same time, in a second process, search the best fixed parameters
+   (BestFixed) with Optuna, with the same number of env steps, 16 trials at a
+   time in the native vector env;
 3. evaluate the tuner, Table1, SimpleJerk (cN), Linear and BestFixed on the
    held-out evaluation seeds; print the table; write it and the plots.
 """
@@ -55,6 +56,13 @@ QUICKSTART_CONFIG = dict(
 )
 
 
+def _timed(fn, *args, **kwargs):
+    """``(fn(*args, **kwargs), seconds)`` (for the search run in a worker process)."""
+    t0 = time.time()
+    out = fn(*args, **kwargs)
+    return out, time.time() - t0
+
+
 def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0) -> dict:
     """Run the three stages; return a summary (also written to ``out_dir/quickstart.json``)."""
     t_all = time.time()
@@ -66,18 +74,23 @@ def quickstart(out_dir: str = "runs/quickstart", timesteps: int | None = None, e
     cfg = TrainConfig(**{**QUICKSTART_CONFIG, "seed": seed, "runs_dir": os.path.dirname(out_dir) or ".",
                          "name": os.path.basename(out_dir),
                          **({"total_timesteps": timesteps} if timesteps else {})})
-    print(f"[1/3] training PPO on {cfg.env_id} for {cfg.total_timesteps} env steps ({cfg.n_envs} envs) ...", flush=True)
-    t0 = time.time()
-    run_dir = train(cfg, verbose=0)
-    t_train = time.time() - t0
-    print(f"      done in {t_train:.0f} s -> {run_dir}", flush=True)
+    run_dir = os.path.join(cfg.runs_dir, cfg.name)
+    bf_out = os.path.join(run_dir, "best_fixed.json")
+    print(f"[1/3] training PPO on {cfg.env_id} for {cfg.total_timesteps} env steps ({cfg.n_envs} envs), and beside it", flush=True)
+    print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps, in a second process ...", flush=True)
+    # Side by side: neither keeps both cores busy alone (measured: 112 % CPU one after the other).
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
 
-    print(f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps ...", flush=True)
     t0 = time.time()
-    best = tune_fixed(cfg.env_id, cfg.total_timesteps, seed=seed, out=os.path.join(run_dir, "best_fixed.json"),
-                      n_workers=BEST_FIXED_WORKERS, batch=BEST_FIXED_BATCH)
-    t_search = time.time() - t0
-    print(f"      done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        search = pool.submit(_timed, tune_fixed, cfg.env_id, cfg.total_timesteps, seed=seed, out=bf_out,
+                             n_workers=BEST_FIXED_WORKERS, batch=BEST_FIXED_BATCH, verbose=False)
+        run_dir = train(cfg, verbose=0)
+        t_train = time.time() - t0
+        print(f"      training done in {t_train:.0f} s -> {run_dir}", flush=True)
+        best, t_search = search.result()
+    print(f"      BestFixed done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
 
     print(f"[3/3] evaluating on {episodes} held-out seeds ...", flush=True)
     from jerkadm_env.envs import EVAL_SEEDS
