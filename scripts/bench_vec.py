@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import numpy as np
@@ -99,6 +100,22 @@ def memory_per_subenv(n: int = 64) -> float:
     return (rss[1] - rss[0]) / n
 
 
+def thread_scaling(model: mujoco.MjModel, n_sub: int, ticks: int) -> float:
+    """The machine's own two-thread speedup on bare physics: two MjData stepped by MuJoCo's
+    ``mj_step`` (which releases the GIL) in two threads against one after the other. About 2 on
+    two free cores; near 1 when only one core is free (then no two-thread figure can beat 1)."""
+    datas = [mujoco.MjData(model) for _ in range(2)]
+    t0 = time.perf_counter()
+    for d in datas:
+        mujoco.mj_step(model, d, n_sub * ticks)
+    serial = time.perf_counter() - t0
+    with ThreadPoolExecutor(2) as pool:
+        t0 = time.perf_counter()
+        list(pool.map(lambda d: mujoco.mj_step(model, d, n_sub * ticks), datas))
+        parallel = time.perf_counter() - t0
+    return serial / parallel
+
+
 def compile_seconds() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
@@ -146,6 +163,9 @@ def main() -> None:
                 "two_threads_ratio": round(two / raw, 3),
             }
         )
+    res["machine_two_thread_speedup_bare_physics"] = round(
+        best(lambda: thread_scaling(model, n_sub, args.steps * TICKS_PER_STEP * 4)), 2
+    )
     res["memory_mb_per_subenv"] = round(memory_per_subenv(), 2)
     res.update(compile_seconds())
     res["targets"] = {

@@ -71,6 +71,10 @@ def table() -> str:
             f"({r['one_thread_ticks_per_s']:,} / {r['two_threads_ticks_per_s']:,} env-ticks/s) | "
             + (">= 0.8 / >= 1.25 |" if r["num_envs"] == 16 else "|")
         )
+    rows.append(
+        f"| the machine's own two-thread speedup on bare `mj_step`, same run | "
+        f"{v.get('machine_two_thread_speedup_bare_physics', 'n/a')} | about 2 on two free cores |"
+    )
     rows.append(f"| memory per sub-env | {v['memory_mb_per_subenv']} MB | <= 30 MB |")
     rows.append(
         f"| numba compile on first use: cold / from the cache | {v['first_use_cold_s']} s / "
