@@ -15,7 +15,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..metrics import VIBRATION_CUTOFF_HZ, detrend_linear
+from ..metrics import VIBRATION_CUTOFF_HZ
 from .codec import J_MAX
 
 __all__ = ["window_features", "vibration_band_rms", "N_FEATURES", "TAU_SCALE", "TAU_VIB_SCALE", "ACC_VIB_SCALE"]
@@ -25,10 +25,6 @@ TAU_VIB_SCALE = 1.0  # Nm of band RMS
 ACC_VIB_SCALE = 1.0  # rad/s^2 of band RMS
 #: Features per joint (see :func:`window_features`).
 N_FEATURES = 13
-
-
-def _time_first(x: np.ndarray) -> np.ndarray:
-    return np.moveaxis(x, 1, 0)  # (n, B, c): the metrics' time axis first
 
 
 @numba.njit(nogil=True, cache=True)
@@ -66,6 +62,31 @@ def _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, V, A, out):
             out[b, c, 10] = at_a / n
             out[b, c, 11] = at_j / n
             out[b, c, 12] = s_f / n / TAU_SCALE
+
+
+@numba.njit(nogil=True, cache=True)
+def _detrend_into(x, linear, out, slot):
+    """x (B, n, c) minus its mean (and, if ``linear``, its least-squares line) along time, into
+    out[:, slot] of shape (n, S, B, c): :func:`jerkadm_env.metrics.detrend_linear` per window."""
+    nb, n, nc = x.shape
+    mid = (n - 1) / 2.0
+    tt = 0.0
+    for k in range(n):
+        tt += (k - mid) * (k - mid)
+    tt = max(tt, 1e-300)
+    for b in range(nb):
+        for c in range(nc):
+            mean = 0.0
+            for k in range(n):
+                mean += x[b, k, c]
+            mean /= n
+            slope = 0.0
+            if linear:
+                for k in range(n):
+                    slope += (k - mid) * (x[b, k, c] - mean)
+                slope /= tt
+            for k in range(n):
+                out[k, slot, b, c] = x[b, k, c] - mean - slope * (k - mid)
 
 
 def _band_power(x: np.ndarray, dt: float, f_lo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -116,10 +137,10 @@ def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) 
     _window_stats(
         tau, v_cmd, a_cmd, j_cmd, qd, bound.astype(np.int64), f, np.ascontiguousarray(V), np.ascontiguousarray(A), out
     )
-    signals = np.stack(
-        [detrend_linear(_time_first(tau)), detrend_linear(_time_first(a_cmd)), _time_first(tau) - tau.mean(axis=1)],
-        axis=1,
-    )  # (n, 3, B, c)
+    signals = np.empty((n, 3, nb, nc))  # tau and a without their lines, tau without its mean
+    _detrend_into(tau, True, signals, 0)
+    _detrend_into(a_cmd, True, signals, 1)
+    _detrend_into(tau, False, signals, 2)
     power, freqs, band = _band_power(signals, dt, VIBRATION_CUTOFF_HZ)
     band_rms = np.sqrt((band * power[:, :2]).sum(axis=0)) / n  # (2, B, c)
     centroid_power = power[:, 2] * (freqs[:, 0] >= VIBRATION_CUTOFF_HZ)
@@ -142,7 +163,9 @@ def vibration_band_rms(tau_hist, acc_hist, dt: float, cutoff_hz: float) -> tuple
     if n < 2:
         zero = np.zeros((tau_hist.shape[0], tau_hist.shape[2]))
         return zero, zero.copy()
-    signals = detrend_linear(np.stack([_time_first(tau_hist), _time_first(acc_hist)], axis=1))  # (n, 2, B, c)
+    signals = np.empty((n, 2, tau_hist.shape[0], tau_hist.shape[2]))
+    _detrend_into(np.ascontiguousarray(tau_hist), True, signals, 0)
+    _detrend_into(np.ascontiguousarray(acc_hist), True, signals, 1)
     power, _, band = _band_power(signals, dt, cutoff_hz)
     rms = np.sqrt((band * power).sum(axis=0)) / n
     return rms[0], rms[1]
