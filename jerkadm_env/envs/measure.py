@@ -12,6 +12,8 @@ rad/s^3, s.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 
@@ -89,18 +91,25 @@ def _detrend_into(x, linear, out, slot):
                 out[k, slot, b, c] = x[b, k, c] - mean - slope * (k - mid)
 
 
-def _band_power(x: np.ndarray, dt: float, f_lo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One-sided power spectrum of x (n, ...) along axis 0, its frequencies (Hz) and the
-    band mask f >= f_lo, with the weights of :func:`jerkadm_env.metrics.band_rms`."""
-    n = x.shape[0]
-    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+@functools.cache
+def _band_weights(n: int, dt: float, f_lo: float, ndim: int) -> tuple[np.ndarray, np.ndarray]:
+    """Frequencies (Hz) of an n-point rfft and the one-sided band weights f >= f_lo of
+    :func:`jerkadm_env.metrics.band_rms`, shaped to broadcast over ndim - 1 trailing axes."""
     freqs = np.fft.rfftfreq(n, dt)
     weight = np.full(freqs.shape, 2.0)
     weight[0] = 1.0
     if n % 2 == 0:
         weight[-1] = 1.0
-    shape = (-1,) + (1,) * (x.ndim - 1)
-    return power, freqs.reshape(shape), (weight * (freqs >= f_lo)).reshape(shape)
+    shape = (-1,) + (1,) * (ndim - 1)
+    return freqs.reshape(shape), (weight * (freqs >= f_lo)).reshape(shape)
+
+
+def _band_power(x: np.ndarray, dt: float, f_lo: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One-sided power spectrum of x (n, ...) along axis 0, its frequencies (Hz) and the band weights."""
+    spec = np.fft.rfft(x, axis=0)
+    power = spec.real**2 + spec.imag**2
+    freqs, band = _band_weights(x.shape[0], float(dt), float(f_lo), x.ndim)
+    return power, freqs, band
 
 
 def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) -> np.ndarray:
