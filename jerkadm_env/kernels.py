@@ -588,26 +588,7 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
         if istate[I_STOPPED]:
             return k, ST_PROTECTIVE_STOP
         plant_schedule(istate, fstate, icfg, line_due, line_vr, command, accel_step)
-        code = plant_advance(
-            m_ptr,
-            d_ptr,
-            istate,
-            fstate,
-            icfg,
-            pcfg,
-            line_due,
-            line_vr,
-            qpos,
-            qvel,
-            qref,
-            ctrl_arr,
-            sensordata,
-            limits,
-            ki_t,
-            actuator_force,
-            gravcomp,
-            warnings,
-        )
+        code = plant_advance(*plant)
         if code == ST_DIVERGED:
             return k + 1, ST_DIVERGED
     return n_ticks, ST_OK
