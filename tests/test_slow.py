@@ -32,4 +32,5 @@ def test_quickstart_end_to_end(tmp_path):
     assert policies == ["PPO tuner", "BestFixed", "Table1", "SimpleJerk", "Linear"]
     assert (tmp_path / "qs" / "evaluation" / "summary.md").exists()
     again = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)  # a rerun searches again
-    assert again["best_fixed_env_steps"] >= 1024 and again["best_fixed_env_steps"] < 2 * 1024
+    # one search process: the same trials again (a resumed study would count the old ones too)
+    assert again["best_fixed_env_steps"] == summary["best_fixed_env_steps"] >= 1024
