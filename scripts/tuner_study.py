@@ -96,23 +96,23 @@ def table(paths: list[str]) -> str:
     """Markdown: one row per training seed and comparison, then the spread across seeds."""
     lines = ["| study | env | training seed | tuner − | mean difference of return [95 %] | higher on | "
              "train s | BestFixed trials |", "|---|---|---|---|---|---|---|---|"]
+    spread: dict[tuple, list] = {}  # over every seed of every file given (one study split over runs)
     for path in paths:
         with open(path) as fh:
             doc = json.load(fh)
         name = os.path.splitext(os.path.basename(path))[0]
-        spread: dict[tuple, list] = {}
         for s in doc["seeds"]:
             for r in s["paired"]:
                 lines.append(f"| {name} | {r['env'].split('/')[-1]} | {s['seed']} | {r['versus']} | "
                              f"{r['mean_difference']:+.2f} [{r['lo']:+.2f}, {r['hi']:+.2f}] | "
                              f"{r['higher_on']}/{r['seeds']} | {s['seconds']['train']:.0f} | {s['best_fixed']['trials']} |")
                 spread.setdefault((r["env"], r["versus"]), []).append(r)
-        for (env, versus), rows in spread.items():
-            means = [r["mean_difference"] for r in rows]
-            above = sum(r["lo"] > 0 for r in rows)
-            lines.append(f"| {name} | {env.split('/')[-1]} | all {len(rows)} | {versus} | mean of seeds "
-                         f"{sum(means) / len(means):+.2f} (min {min(means):+.2f}, max {max(means):+.2f}) | "
-                         f"interval above 0 for {above}/{len(rows)} seeds | | |")
+    for (env, versus), rows in spread.items():
+        means = [r["mean_difference"] for r in rows]
+        above = sum(r["lo"] > 0 for r in rows)
+        lines.append(f"| all | {env.split('/')[-1]} | all {len(rows)} | {versus} | mean of seeds "
+                     f"{sum(means) / len(means):+.2f} (min {min(means):+.2f}, max {max(means):+.2f}) | "
+                     f"interval above 0 for {above}/{len(rows)} seeds | | |")
     return "\n".join(lines) + "\n"
 
 
