@@ -34,7 +34,6 @@ from .controller import (
     C_VA,
     C_VOFF,
     C_VV,
-    N_STATE,
     S_A,
     S_APREV,
     S_DPD,
@@ -49,7 +48,7 @@ from .controller import (
     STEP_NONFINITE,
 )
 
-__all__ = ["controller_step", "controller_step_batch"]
+__all__ = ["controller_step", "flat_input", "plant_schedule", "plant_advance", "run_window"]
 
 _LINEAR = 2
 _PROPOSED = 0
@@ -166,23 +165,6 @@ def flat_input(x, shape: tuple[int, ...], size: int) -> np.ndarray:
         return np.ascontiguousarray(np.broadcast_to(arr, shape)).reshape(size)
     except ValueError:
         raise ValueError(f"inputs of shape {arr.shape} do not match the state shape {shape}") from None
-
-
-def controller_step_batch(state: np.ndarray, coeffs: np.ndarray, variant: int, f, pd, fd) -> int:
-    """:func:`controller_step` on a state of any shape ``(N_STATE, ..., n_dof)`` (in place)."""
-    shape = state.shape[1:]
-    size = state[0].size
-    flat_state = state.reshape(N_STATE, size)
-    if not np.shares_memory(flat_state, state):
-        raise ValueError("the controller state must be C-contiguous")
-    return controller_step(
-        flat_state,
-        coeffs.reshape(coeffs.shape[0], size),
-        variant,
-        flat_input(f, shape, size),
-        flat_input(pd, shape, size),
-        flat_input(fd, shape, size),
-    )
 
 
 # =============================================================================

@@ -64,18 +64,11 @@ def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
 
 
 def single_ticks_per_s(steps: int) -> float:
-    import gymnasium as gym
+    """Control ticks per second of the single env (``gym.make``), random actions, resets included."""
+    from bench_env import bench_env  # the same loop as scripts/bench_env.py
 
-    env = gym.make(ENV_ID, disable_env_checker=True)
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    acts = [env.action_space.sample() for _ in range(steps)]
-    t0 = time.perf_counter()
-    for a in acts:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return steps * TICKS_PER_STEP / (time.perf_counter() - t0)
+    env_steps_per_s, ticks, _ = bench_env(ENV_ID, steps)
+    return env_steps_per_s * ticks
 
 
 _MEMORY_PROBE = (
