@@ -21,7 +21,9 @@ ROLLOUT = 128
 PPO_CONFIG = {
     "algo": "ppo",
     "env_id": "jerkadm/PoleContact-v0",
-    "env_kwargs": {"episode_seconds": 1.0},
+    # 0.5 s env steps: heavy enough that the run's second half outlasts the kill test's sleep
+    # (with 0.1 s steps the native vector env finished it first on a quiet machine)
+    "env_kwargs": {"episode_seconds": 1.0, "ticks_per_step": 250},
     "n_envs": 2,
     "total_timesteps": 600,  # PPO rounds up to 5 whole rollouts: 640
     "seed": 0,
@@ -95,6 +97,7 @@ def test_a_killed_run_resumes_and_ends_where_an_uninterrupted_one_does(tmp_path,
     time.sleep(float(np.random.default_rng(0).uniform(0.2, 0.8)))  # somewhere after it, not right at it
     _, reached = _tb_steps(run_dir)  # what the run had done when it was killed
     os.killpg(proc.pid, signal.SIGKILL)
+    assert not os.path.exists(os.path.join(run_dir, "train_info.yaml")), "the run finished before the kill"
     proc.wait(timeout=30)
     again = subprocess.run(_cli("--resume", run_dir), cwd=tmp_path, capture_output=True, text=True, timeout=RUN_TIMEOUT)
     assert again.returncode == 0, again.stderr[-3000:]
