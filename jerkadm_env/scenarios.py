@@ -361,7 +361,7 @@ class Experiment:
 
 
 #: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).
-KERNEL_LOG_FIELDS = ("pd", "q_cmd", "v_cmd", "a_cmd", "j_cmd", "j_star", "f", "q", "qd", "target_qd", "tau_motor")
+KERNEL_LOG_FIELDS = tuple(name for name in LOG_FIELDS if name != "bound")
 
 
 def run_experiment(name: str, variant: Variant, seed: int = 0, **overrides: Any) -> Trace:
