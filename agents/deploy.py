@@ -140,6 +140,8 @@ class Tuner:
         self.per_joint = env.per_joint
         self.variant = env.variant
         self.ticks_per_step = env.ticks_per_step
+        #: the tick of each window at which a decision takes effect (the env's decision contract)
+        self.decision_delay = env.decision_delay
         self.max_param_rate = env.max_param_rate
         cfg = env._exp.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
@@ -397,9 +399,9 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     pending: dict[str, Any] = {"limiter": first}
     lagged = cfg.tuner_timing == "lagged"
 
-    def classify(log: dict, v0: np.ndarray, a0: np.ndarray, n: int):
-        def piece() -> None:  # the window's bound codes, with the limiter that was in force
-            loop.classify_bounds(log, v0, a0, n)
+    def classify(log: dict, since: dict, n: int):
+        def piece() -> None:  # the window's bound codes since the decision, with the limiter in force
+            loop.classify_bounds(log, since["v0"], since["a0"], n, since["row"])
 
         return piece
 
@@ -422,24 +424,28 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
     previous = None  # (log, n) of the last whole window
     try:
         while done < ticks:
-            if "limiter" in pending:
-                lim = pending.pop("limiter")
-                tuner.applied_at.append(done)
-                if lim is not None:
-                    ctrl.set_limiter(lim)
+            decided = "limiter" in pending
+            lim = pending.pop("limiter", None)
             n = min(tuner.ticks_per_step, ticks - done)
             last = done + n >= ticks
             log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the full log
-            v0, a0 = ctrl.velocity, ctrl.acceleration
+            since = {"v0": ctrl.velocity, "a0": ctrl.acceleration, "row": 0}  # the limiter in force from this row
             if lagged and previous is not None and not last:
                 plant.between(observe(*previous), act)  # cycles 0 and 1 of this window; in force from the next
             ran = 0
             while ran < n:
+                if decided and ran == tuner.decision_delay:  # the decision takes effect at its tick, as in the env
+                    loop.classify_bounds(log, since["v0"], since["a0"], ran, 0)
+                    since = {"v0": ctrl.velocity, "a0": ctrl.acceleration, "row": ran}
+                    tuner.applied_at.append(done + ran)
+                    if lim is not None:
+                        ctrl.set_limiter(lim)
+                    decided = False
                 if ran == n - 1 and not last:  # this window's last cycle, after its speedJ
                     plant.between(
-                        slack(classify(log, v0, a0, n))
+                        slack(classify(log, since, n))
                         if lagged
-                        else slack(classify(log, v0, a0, n), observe(log, n), act)
+                        else slack(classify(log, since, n), observe(log, n), act)
                     )  # in force from the next
                 ok = loop.tick(pd, 0.0, log, ran)
                 if not ok:
@@ -452,7 +458,7 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
             if plant.between_error is not None:
                 raise _PolicyFailure(plant.between_error)
             if ran < n or last or loop.status.is_stop or plant.stopped:
-                loop.classify_bounds(log, v0, a0, ran)
+                loop.classify_bounds(log, since["v0"], since["a0"], ran, since["row"])
                 break
     except KeyboardInterrupt:
         status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C)"

@@ -116,6 +116,14 @@ class TrainedPolicy:
             base, "obs_layout", {"version": OBS_LAYOUT_VERSION, "size": int(np.prod(env.observation_space.shape))}
         )
         have = self.obs_layout
+        # a run recorded before decisions were delayed applied them at once (tick 0)
+        trained_delay, env_delay = have.get("decision_delay", 0), want.get("decision_delay", 0)
+        if trained_delay != env_delay:
+            raise ObservationLayoutError(
+                f"{self.name}: trained with decision_delay {trained_delay} ticks (each decision applied that many "
+                f"ticks into its window), but the env applies decisions at tick {env_delay}; retrain it, or "
+                f"evaluate it with decision_delay={trained_delay}"
+            )
         if have["version"] != want["version"] or have["size"] != want["size"]:
             raise ObservationLayoutError(
                 f"{self.name}: trained on observation layout version {have['version']} of size {have['size']}"
@@ -441,10 +449,21 @@ class Condition:
 #: The scene's nominal pole stiffness (N/m); ``pole_stiffness_scale`` multiplies it (training draws 0.4-2).
 POLE_STIFFNESS_NOMINAL = 5.0e4
 #: Named suites for ``jerkadm evaluate --suite``. ``ood``: outside the training randomisation
-#: (deadtime 4-8 ms, pole 0.4-2 x nominal, grasp 2000-4000 N/m), each with the rest randomised as in training.
+#: (deadtime 4-8 ms, pole 0.4-2 x nominal, grasp 2000-4000 N/m, servo 15-40 Hz, friction 0.5-2 x),
+#: each with the rest randomised as in training.
 SUITES: dict[str, tuple[Condition, ...]] = {
     "ood": (
         Condition("PoleContact deadtime 9 ms", "jerkadm/PoleContact-v0", {"deadtime": 0.009}),
+        Condition("PoleContact deadtime 12 ms", "jerkadm/PoleContact-v0", {"deadtime": 0.012}),
+        Condition("PoleContact servo 10 Hz", "jerkadm/PoleContact-v0", {"overrides": {"servo_bandwidth": 10.0}}),
+        Condition(
+            "PoleContact friction 3x",
+            "jerkadm/PoleContact-v0",
+            {"overrides": {"coulomb_scale": 3.0, "viscous_scale": 3.0}},
+        ),
+        Condition(
+            "HandGuide friction 3x", "jerkadm/HandGuide-v0", {"overrides": {"coulomb_scale": 3.0, "viscous_scale": 3.0}}
+        ),
         Condition(
             "PoleContact pole 2.5x (1.25e5 N/m)", "jerkadm/PoleContact-v0", {"overrides": {"pole_stiffness_scale": 2.5}}
         ),

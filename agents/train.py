@@ -95,10 +95,12 @@ OBS_LAYOUT_KEY = "obs_layout"
 
 def run_obs_layout(env_kwargs: dict | None) -> dict:
     """The observation layout (:func:`jerkadm_env.envs.tuning_env.observation_layout`) of an env made with ``env_kwargs``."""
-    from jerkadm_env.envs.tuning_env import observation_layout
+    from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY, observation_layout
 
     kw = env_kwargs or {}
-    return observation_layout(bool(kw.get("per_joint", False)), kw.get("preference"))
+    return observation_layout(
+        bool(kw.get("per_joint", False)), kw.get("preference"), kw.get("decision_delay", DEFAULT_DECISION_DELAY)
+    )
 
 
 VEC_ENVS = ("native", "subproc")

@@ -258,14 +258,15 @@ class AdmittanceLoop:
         self.classify_bounds(log, v0, a0, done)
         return LoopLog(log, done, self.stop_reason, self.status)
 
-    def classify_bounds(self, log: dict[str, np.ndarray], v0: np.ndarray, a0: np.ndarray, ticks: int) -> None:
-        """Fill ``log["bound"]`` for the first ``ticks`` rows, vectorised over the
-        window (cheaper than classifying at every tick). v0, a0: the controller's
-        v (rad/s) and a (rad/s^2) before the window's first tick."""
-        if ticks == 0:
+    def classify_bounds(
+        self, log: dict[str, np.ndarray], v0: np.ndarray, a0: np.ndarray, ticks: int, start: int = 0
+    ) -> None:
+        """Fill ``log["bound"]`` for rows ``start``..``ticks - 1`` with the limiter in force now,
+        vectorised over the rows (cheaper than classifying at every tick). v0, a0: the
+        controller's v (rad/s) and a (rad/s^2) before row ``start``."""
+        if ticks <= start:
             return
-        v_prev = np.concatenate([v0[None], log["v_cmd"][: ticks - 1]])
-        a_prev = np.concatenate([a0[None], log["a_cmd"][: ticks - 1]])
-        log["bound"][:ticks] = self.controller.classify_bounds(
-            v_prev, a_prev, log["j_star"][:ticks], log["j_cmd"][:ticks]
-        )
+        rows = slice(start, ticks)
+        v_prev = np.concatenate([v0[None], log["v_cmd"][start : ticks - 1]])
+        a_prev = np.concatenate([a0[None], log["a_cmd"][start : ticks - 1]])
+        log["bound"][rows] = self.controller.classify_bounds(v_prev, a_prev, log["j_star"][rows], log["j_cmd"][rows])

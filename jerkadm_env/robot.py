@@ -96,19 +96,39 @@ UR3E_TORQUE_CONSTANTS = np.array([18.0, 18.0, 9.5, 4.0, 4.0, 4.0])
 UR3E_TORQUE_LIMITS = np.array([54.0, 54.0, 28.0, 9.0, 9.0, 9.0])
 #: Maximum joint speeds (rad/s): 180 deg/s (base, shoulder, elbow), 360 deg/s (wrists).
 UR3E_MAX_SPEEDS = np.deg2rad([180.0, 180.0, 180.0, 360.0, 360.0, 360.0])
+#: The model's drive-train estimates (``assets/ur3e.xml``; UR publishes none): Coulomb friction
+#: (Nm), viscous friction (Nm s/rad) and reflected rotor inertia (kg m^2) per joint.
+UR3E_COULOMB_FRICTION = np.array([2.0, 2.0, 1.0, 0.3, 0.2, 0.15])
+UR3E_VISCOUS_FRICTION = np.array([2.0, 2.0, 1.0, 0.3, 0.2, 0.15])
+UR3E_ARMATURE = np.array([0.12, 0.12, 0.06, 0.025, 0.025, 0.025])
 
 # --- servo -------------------------------------------------------------------
 #: Nominal joint inertias used to size the default gains (kg m^2): diagonal of
 #: the model's joint-space inertia (armature included) at typical poses.
 SERVO_NOMINAL_INERTIA = np.array([0.6, 0.7, 0.23, 0.035, 0.027, 0.025])
-#: Closed-loop pole (triple) of the default servo design (rad/s), 25 Hz.
-SERVO_BANDWIDTH = 2.0 * math.pi * 25.0
-#: Default velocity-error gains kv (Nm s/rad).
-DEFAULT_SERVO_KV = 3.0 * SERVO_NOMINAL_INERTIA * SERVO_BANDWIDTH
-#: Default position-error gains kp (Nm/rad) (= integral gain of the velocity loop).
-DEFAULT_SERVO_KP = 3.0 * SERVO_NOMINAL_INERTIA * SERVO_BANDWIDTH**2
-#: Default gains on the integral of the position error ki (Nm/(rad s)).
-DEFAULT_SERVO_KI = SERVO_NOMINAL_INERTIA * SERVO_BANDWIDTH**3
+#: Closed-loop pole (triple) of the default servo design, Hz and rad/s.
+SERVO_BANDWIDTH_HZ = 25.0
+SERVO_BANDWIDTH = 2.0 * math.pi * SERVO_BANDWIDTH_HZ
+
+
+def servo_gains(bandwidth_hz: float, inertia=SERVO_NOMINAL_INERTIA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Servo gains (kp Nm/rad, kv Nm s/rad, ki Nm/(rad s)), each (6,), that put the three
+    closed-loop poles of each joint at -2 pi ``bandwidth_hz`` rad/s for the joint inertia
+    ``inertia`` (kg m^2): J s^3 + kv s^2 + kp s + ki = J (s + w)^3.
+
+    Raises:
+        ValueError: a bandwidth that is not finite and > 0 Hz.
+    """
+    if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
+        raise ValueError(f"servo bandwidth must be finite and > 0 Hz, got {bandwidth_hz!r}")
+    w = 2.0 * math.pi * float(bandwidth_hz)
+    J = np.asarray(inertia, dtype=float)
+    return 3.0 * J * w**2, 3.0 * J * w, J * w**3
+
+
+#: Default gains of the servo design: position-error kp (Nm/rad) (= integral gain of the velocity
+#: loop), velocity-error kv (Nm s/rad), and on the integral of the position error ki (Nm/(rad s)).
+DEFAULT_SERVO_KP, DEFAULT_SERVO_KV, DEFAULT_SERVO_KI = servo_gains(SERVO_BANDWIDTH_HZ)
 
 #: Time the servo torque may sit at the torque limit before a protective stop (s).
 DEFAULT_TORQUE_OVERLOAD_TIME = 0.010
@@ -136,6 +156,7 @@ POLE_GEOM = "pole_geom"
 HAND_BODY = "hand"
 HAND_TENDON = "hand_spring"
 HAND_GRIP_TENDONS = ("hand_grip_x", "hand_grip_y")
+PAYLOAD_BODY = "payload"
 POLE_PAIR = "tool_pole"
 #: Model fields the world (hand, pole, contact) changes during an episode; restore_world resets them.
 WORLD_MODEL_FIELDS = ("tendon_stiffness", "tendon_damping", "body_pos", "pair_solref")
@@ -286,10 +307,6 @@ class URPlant:
         self.servo_kp = _per_joint(DEFAULT_SERVO_KP if servo_kp is None else servo_kp, "servo_kp")
         self.servo_kv = _per_joint(DEFAULT_SERVO_KV if servo_kv is None else servo_kv, "servo_kv")
         self.servo_ki = _per_joint(DEFAULT_SERVO_KI if servo_ki is None else servo_ki, "servo_ki")
-        m.actuator_gainprm[self._act_p, 0] = self.servo_kp
-        m.actuator_biasprm[self._act_p, :3] = np.stack([np.zeros(N_JOINTS), -self.servo_kp, np.zeros(N_JOINTS)], 1)
-        m.actuator_gainprm[self._act_v, 0] = self.servo_kv
-        m.actuator_biasprm[self._act_v, :3] = np.stack([np.zeros(N_JOINTS), np.zeros(N_JOINTS), -self.servo_kv], 1)
         m.actuator_gainprm[self._act_i, 0] = 1.0
         if joint_frictionloss is not None:
             m.dof_frictionloss[self._dof] = _per_joint(joint_frictionloss, "joint_frictionloss")
@@ -297,6 +314,17 @@ class URPlant:
             m.dof_damping[self._dof] = _per_joint(joint_damping, "joint_damping")
         if armature is not None:
             m.dof_armature[self._dof] = _per_joint(armature, "armature")
+        # the drive train as constructed: set_friction and set_armature_scale scale these
+        self._base_frictionloss = m.dof_frictionloss[self._dof].copy()
+        self._base_damping = m.dof_damping[self._dof].copy()
+        self._base_armature = m.dof_armature[self._dof].copy()
+        self._payload = self._find(mujoco.mjtObj.mjOBJ_BODY, PAYLOAD_BODY)
+        self._payload_chain = self._ancestors(self._payload) if self._payload >= 0 else []
+        # the subtree masses without the payload (a new payload is added to these, never accumulated)
+        self._base_subtreemass = m.body_subtreemass[self._payload_chain].copy()
+        if self._payload >= 0:
+            self._base_subtreemass -= m.body_mass[self._payload]
+            self._payload_sameframe = int(m.body_sameframe[self._payload])
         self.torque_limits = _per_joint(torque_limits, "torque_limits")
         self.max_speeds = _per_joint(max_speeds, "max_speeds")
         self.torque_constants = _per_joint(torque_constants, "torque_constants")
@@ -318,7 +346,8 @@ class URPlant:
         self._ctrl_i = d.ctrl[2 * N_JOINTS : 3 * N_JOINTS]
         self._tau = d.qfrc_actuator[:N_JOINTS]
         self._limits = np.concatenate([self.max_speeds, self.torque_limits - SATURATION_MARGIN])
-        self._ki_T = self.servo_ki * self.control_period
+        self._ki_T = np.empty(N_JOINTS)
+        self.set_servo(self.servo_kp, self.servo_kv, self.servo_ki)
         self._icfg = np.array([self.n_substeps, self._deadtime_steps], dtype=np.int64)
         # what the world may change in the model, as compiled (see restore_world)
         self._world_defaults = {name: getattr(m, name).copy() for name in WORLD_MODEL_FIELDS}
@@ -352,6 +381,68 @@ class URPlant:
         self.deadtime = float(deadtime)
         self._icfg[kernels.IC_DEADTIME] = self._deadtime_steps
         self._make_line()
+
+    # ------------------------------------------------------------ the drive train
+    def set_servo(self, kp, kv, ki) -> None:
+        """The servo's gains: kp (Nm/rad), kv (Nm s/rad), ki (Nm/(rad s)), each a scalar or (6,),
+        finite and >= 0. Takes effect at once (the integrators keep their state)."""
+        kp, kv, ki = (_per_joint(g, name) for g, name in ((kp, "servo_kp"), (kv, "servo_kv"), (ki, "servo_ki")))
+        if np.any(kp < 0) or np.any(kv < 0) or np.any(ki < 0):
+            raise ValueError("servo gains must be >= 0")
+        m, zeros = self.model, np.zeros(N_JOINTS)
+        self.servo_kp, self.servo_kv, self.servo_ki = kp, kv, ki
+        m.actuator_gainprm[self._act_p, 0] = kp
+        m.actuator_biasprm[self._act_p, :3] = np.stack([zeros, -kp, zeros], 1)
+        m.actuator_gainprm[self._act_v, 0] = kv
+        m.actuator_biasprm[self._act_v, :3] = np.stack([zeros, zeros, -kv], 1)
+        self._ki_T[:] = ki * self.control_period  # in place: the kernels hold this array
+
+    def set_servo_bandwidth(self, bandwidth_hz: float) -> None:
+        """Gains that put each joint's three closed-loop poles at -2 pi ``bandwidth_hz`` rad/s for
+        the nominal inertia (:func:`servo_gains`); 25 Hz (``SERVO_BANDWIDTH_HZ``) is the default design."""
+        self.set_servo(*servo_gains(bandwidth_hz))
+
+    def set_friction(self, coulomb_scale: float = 1.0, viscous_scale: float = 1.0) -> None:
+        """Joint friction as the constructed plant's times these factors (>= 0): Coulomb
+        (``frictionloss``, Nm; the model's ``UR3E_COULOMB_FRICTION``) and viscous (``damping``, Nm s/rad)."""
+        for name, scale in (("coulomb_scale", coulomb_scale), ("viscous_scale", viscous_scale)):
+            if not (math.isfinite(scale) and scale >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {scale!r}")
+        self.model.dof_frictionloss[self._dof] = self._base_frictionloss * float(coulomb_scale)
+        self.model.dof_damping[self._dof] = self._base_damping * float(viscous_scale)
+
+    def set_armature_scale(self, scale: float) -> None:
+        """Reflected rotor inertia as the constructed plant's (kg m^2) times ``scale`` (> 0)."""
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ValueError(f"armature_scale must be finite and > 0, got {scale!r}")
+        self.model.dof_armature[self._dof] = self._base_armature * float(scale)
+
+    def set_payload(self, mass: float, com_z: float = 0.0) -> None:
+        """A point mass ``mass`` (kg, >= 0) on the flange z axis, ``com_z`` (m) from the flange.
+
+        It loads the joints in the physics, and the servo's gravity feedforward carries it
+        (the robot knows its payload, as one set on the pendant). The subtree masses are kept
+        consistent; MuJoCo's constraint weights (``*_invweight0``) keep their compiled values.
+        """
+        if not (math.isfinite(mass) and mass >= 0.0 and math.isfinite(com_z)):
+            raise ValueError(f"payload mass must be finite and >= 0 kg and com_z finite (m), got {mass!r}, {com_z!r}")
+        if self._payload < 0:
+            if mass > 0.0:
+                raise ValueError(f"scene {self.scene!r} has no {PAYLOAD_BODY!r} body for a payload")
+            return
+        m = self.model
+        m.body_mass[self._payload] = float(mass)
+        m.body_ipos[self._payload] = (0.0, 0.0, float(com_z))
+        # MuJoCo skips the inertial frame of a body compiled with it on the body frame (sameframe 1)
+        m.body_sameframe[self._payload] = self._payload_sameframe if com_z == 0.0 else 0
+        m.body_subtreemass[self._payload_chain] = self._base_subtreemass + float(mass)
+
+    def _ancestors(self, body: int) -> list[int]:
+        """``body`` and every body above it, the world included."""
+        chain = [body]
+        while chain[-1] != 0:
+            chain.append(int(self.model.body_parentid[chain[-1]]))
+        return chain
 
     def restore_world(self) -> None:
         """Put the world (hand springs, pole position and contact) back as compiled, so that

@@ -40,7 +40,7 @@ from . import kernels
 from .controller import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
 from .gravity import GravityModel
 from .loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
-from .robot import URPlant
+from .robot import SERVO_BANDWIDTH_HZ, URPlant
 from .sensing import ForceEstimator
 from .status import Status
 from .tasks import (  # noqa: F401  (re-exported: the experiments' public names)
@@ -137,6 +137,29 @@ def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
     return foot
 
 
+#: URPlant keyword arguments that set the servo's gains (then ``servo_bandwidth`` must stay nominal).
+SERVO_GAIN_KWARGS = ("servo_kp", "servo_kv", "servo_ki")
+
+
+def apply_robot(plant: URPlant, cfg: ExperimentConfig) -> None:
+    """Put the robot fields of ``cfg`` into ``plant`` (a new one or the previous episode's): the
+    servo bandwidth (Hz), the friction and armature factors, and the payload (kg, m).
+
+    Raises:
+        ValueError: ``cfg.plant_kwargs`` sets servo gains and ``servo_bandwidth`` is not the nominal one.
+    """
+    if any(key in cfg.plant_kwargs for key in SERVO_GAIN_KWARGS):
+        if cfg.servo_bandwidth != SERVO_BANDWIDTH_HZ:
+            raise ValueError(
+                f"servo_bandwidth = {cfg.servo_bandwidth} Hz and plant_kwargs servo gains both set the servo; give one"
+            )
+    else:
+        plant.set_servo_bandwidth(cfg.servo_bandwidth)
+    plant.set_friction(cfg.coulomb_scale, cfg.viscous_scale)
+    plant.set_armature_scale(cfg.armature_scale)
+    plant.set_payload(cfg.payload_mass, cfg.payload_com_z)
+
+
 class Experiment:
     """One run of an experiment that can be advanced window by window.
 
@@ -176,6 +199,7 @@ class Experiment:
             plant.set_deadtime(cfg.deadtime)
         else:
             plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        apply_robot(plant, cfg)
         self.plant = plant
         self.T = plant.control_period
         self.task = Task(cfg, self.T)
@@ -183,7 +207,7 @@ class Experiment:
         self.estimator = ForceEstimator(
             plant.torque_constants,
             deadzone,
-            GravityModel(),
+            GravityModel(cfg.payload_mass, (0.0, 0.0, cfg.payload_com_z)),
             current_noise_std=cfg.current_noise_std,
             gravity_scale=cfg.gravity_scale,
             rng=np.random.default_rng(seed),
@@ -234,30 +258,43 @@ class Experiment:
         """True once all ticks have run or the run stopped."""
         return self.k >= self.ticks or self.loop.status != Status.OK
 
-    def run(self, ticks: int | None = None) -> LoopLog:
+    def run(self, ticks: int | None = None, limiter: LimiterParams | None = None, limiter_tick: int = 0) -> LoopLog:
         """Run the next ``ticks`` ticks (default: to the end); return their log.
 
+        ``limiter``: new limiter parameters that take effect before the window's tick
+        ``limiter_tick`` (0: before its first); the parameters in force hold until then
+        (the decision a tuner makes during the previous window, applied when it is ready).
         The log also holds ``contact`` (n,) and ``hand_force`` (n, 3), N.
         """
         k0 = self.k
         n = self.ticks - k0 if ticks is None else max(min(int(ticks), self.ticks - k0), 0)
+        if limiter is not None and limiter_tick < 0:
+            raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
+        switch = k0 + int(limiter_tick) if limiter is not None else None
         log = self.loop.new_log(n)
         v0, a0 = self.controller.velocity, self.controller.acceleration
         events = self.task.events
-        done = 0
+        done = classified = 0
         while done < n and self.loop.status == Status.OK:
             k = self.k
+            if switch == k and limiter is not None:  # the bounds of the ticks so far are those of the old limiter
+                self.loop.classify_bounds(log, v0, a0, done, classified)
+                v0, a0, classified = self.controller.velocity, self.controller.acceleration, done
+                self.controller.set_limiter(limiter)
+                switch = None
             if self._next_event < len(events) and events[self._next_event] == k:
                 self.task.apply_event(k, self.plant)
                 self._next_event += 1
             nxt = events[self._next_event] if self._next_event < len(events) else self.ticks
+            if switch is not None:
+                nxt = min(nxt, switch)
             m = min(k0 + n, nxt) - k
             ran = (self._segment_compiled if self.compiled else self._segment_reference)(k, m, log, done)
             done += ran
             self.k += ran
             if ran < m:
                 break
-        self.loop.classify_bounds(log, v0, a0, done)
+        self.loop.classify_bounds(log, v0, a0, done, classified)
         if self.cfg.name == "exp2" and done:
             touched = np.logical_or.accumulate(self.contact[k0 : k0 + done]) | self._touched
             self.phase[k0 : k0 + done] = np.where(touched, "contact", "approach")

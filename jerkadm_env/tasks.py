@@ -22,6 +22,7 @@ import numpy as np
 
 from .controller import AdmittanceParams, LimiterParams
 from .loop import SPEEDJ_ACCELERATION
+from .robot import SERVO_BANDWIDTH_HZ
 
 __all__ = [
     "EXPERIMENTS",
@@ -31,6 +32,8 @@ __all__ = [
     "RANDOMIZATION",
     "DEADTIME_STEP",
     "draw_config",
+    "drawn_fields",
+    "check_ranges",
     "HOME_POSE",
 ]
 
@@ -84,7 +87,14 @@ class ExperimentConfig:
     deadtime: float = 0.006  # s
     speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
     current_noise_std: float = DEFAULT_CURRENT_NOISE  # A
-    gravity_scale: float = 1.0  # gravity-model calibration factor
+    gravity_scale: float = 1.0  # gravity-model calibration factor (the real f_g / the model's)
+    # the robot itself: what identify cannot pin down (URPlant.set_servo_bandwidth, set_friction, ...)
+    servo_bandwidth: float = SERVO_BANDWIDTH_HZ  # Hz, the servo's closed-loop triple pole
+    coulomb_scale: float = 1.0  # x the model's Coulomb friction (UR3E_COULOMB_FRICTION, Nm)
+    viscous_scale: float = 1.0  # x the model's viscous friction (UR3E_VISCOUS_FRICTION, Nm s/rad)
+    armature_scale: float = 1.0  # x the model's rotor inertia (UR3E_ARMATURE, kg m^2)
+    payload_mass: float = 0.0  # kg, a point mass on the flange z axis (the force estimate knows it)
+    payload_com_z: float = 0.0  # m, its distance from the flange along z
     plant_kwargs: dict = dataclasses.field(default_factory=dict)  # URPlant keyword arguments
     # exp1: the hand
     t_push: float = 0.5  # s, start of Period A
@@ -147,8 +157,24 @@ def experiment_config(name: str, **overrides: Any) -> ExperimentConfig:
 
 
 #: The randomised family of each experiment: field -> (low, high), drawn
-#: uniformly (deadtime on a DEADTIME_STEP grid, the pole stiffness
-#: log-uniformly) by :func:`draw_config`.
+#: uniformly (deadtime on a DEADTIME_STEP grid, the fields of LOG_UNIFORM
+#: log-uniformly) by :func:`draw_config`, group by group in this order:
+#: "common", the experiment's, then "robot".
+#:
+#: "robot" is what ``jerkadm identify`` cannot pin down on a real UR3e (UR publishes none
+#: of it), so a tuner trained on these draws does not rely on the model's guesses:
+#:
+#: - ``servo_bandwidth`` 15-40 Hz: the model's 25 Hz is a design choice, not a measurement;
+#:   a factor 1.6 either way spans a softer servo (at 15 Hz its stiffness at a 0.4 m lever,
+#:   ~1e5 N/m, nears the pole's 5e4 N/m) and a stiffer one than any UR documents.
+#: - ``coulomb_scale``, ``viscous_scale`` 0.5-2: the model's friction is an estimate of 2-4 %
+#:   of rated torque; strain-wave gear friction varies about twofold with temperature and load.
+#: - ``armature_scale`` 0.75-1.33: the rotor inertias are estimated from the motor class
+#:   (1e-6..2e-5 kg m^2 at the rotor), a third either way.
+#: - ``gravity_scale`` 0.95-1.05: what is left after identify's calibration, the spread of
+#:   UR's published link masses against a real arm (a few percent).
+#: - ``payload_mass`` 0-0.5 kg at ``payload_com_z`` 0-0.06 m: the light tools of force-control
+#:   tasks (a rod, a probe, a small gripper), well inside the UR3e's rated 3 kg.
 RANDOMIZATION: dict[str, dict[str, tuple[float, float]]] = {
     "common": {"deadtime": (0.004, 0.008), "current_noise_std": (0.01, 0.04)},
     "exp1": {
@@ -161,19 +187,70 @@ RANDOMIZATION: dict[str, dict[str, tuple[float, float]]] = {
     },
     "exp2": {"pole_stiffness_scale": (0.4, 2.0), "contact_offset": (0.003, 0.012)},
     "exp3": {"hand_stiffness": (500.0, 1200.0), "circle_radius": (0.05, 0.1), "circle_period": (3.5, 5.0)},
+    "robot": {
+        "servo_bandwidth": (15.0, 40.0),
+        "coulomb_scale": (0.5, 2.0),
+        "viscous_scale": (0.5, 2.0),
+        "armature_scale": (0.75, 1.33),
+        "gravity_scale": (0.95, 1.05),
+        "payload_mass": (0.0, 0.5),
+        "payload_com_z": (0.0, 0.06),
+    },
 }
 #: The physics timestep (s): deadtimes are drawn as multiples of it.
 DEADTIME_STEP = 0.0005
 #: Fields drawn on a log scale.
-LOG_UNIFORM = ("pole_stiffness_scale",)
+LOG_UNIFORM = ("pole_stiffness_scale", "servo_bandwidth", "coulomb_scale", "viscous_scale")
+#: The order in which the groups of RANDOMIZATION are drawn (after the experiment's own).
+DRAW_GROUPS = ("common", None, "robot")
 
 
-def draw_config(name: str, rng: np.random.Generator, *, randomize: bool = True, **overrides: Any) -> ExperimentConfig:
+def drawn_fields(name: str) -> dict[str, tuple[float, float]]:
+    """Every field experiment ``name`` draws, with its (low, high) range, in drawing order."""
+    out: dict[str, tuple[float, float]] = {}
+    for group in DRAW_GROUPS:
+        out.update(RANDOMIZATION[group or name])
+    return out
+
+
+def check_ranges(ranges: dict[str, Any] | None) -> dict[str, tuple[float, float]]:
+    """``ranges`` (field -> (low, high)) checked against the drawn fields of every experiment.
+
+    Raises:
+        ValueError: an unknown field, a range that is not two finite numbers, or low > high.
+    """
+    known = {key for name in EXPERIMENTS for key in drawn_fields(name)}
+    out: dict[str, tuple[float, float]] = {}
+    for key, value in (ranges or {}).items():
+        if key not in known:
+            raise ValueError(f"randomization: {key!r} is not a drawn field; drawn: {sorted(known)}")
+        try:
+            lo, hi = (float(x) for x in value)
+        except (TypeError, ValueError):
+            raise ValueError(f"randomization[{key!r}] must be (low, high), got {value!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ValueError(f"randomization[{key!r}] must be finite with low <= high, got {value!r}")
+        if key in LOG_UNIFORM and lo <= 0.0:
+            raise ValueError(f"randomization[{key!r}] is drawn log-uniformly and needs low > 0, got {value!r}")
+        out[key] = (lo, hi)
+    return out
+
+
+def draw_config(
+    name: str,
+    rng: np.random.Generator,
+    *,
+    randomize: bool = True,
+    ranges: dict[str, tuple[float, float]] | None = None,
+    **overrides: Any,
+) -> ExperimentConfig:
     """One episode of experiment ``name``: its randomised fields drawn from ``rng``
-    (when ``randomize``), then ``overrides`` applied (they win)."""
+    (when ``randomize``; ``ranges`` replaces the (low, high) of any field, see
+    :func:`check_ranges`), then ``overrides`` applied (they win)."""
     draws: dict[str, Any] = {}
     if randomize:
-        for key, (lo, hi) in {**RANDOMIZATION["common"], **RANDOMIZATION[name]}.items():
+        fields = {**drawn_fields(name), **{k: v for k, v in (ranges or {}).items() if k in drawn_fields(name)}}
+        for key, (lo, hi) in fields.items():
             if key == "deadtime":
                 steps = rng.integers(round(lo / DEADTIME_STEP), round(hi / DEADTIME_STEP) + 1)
                 draws[key] = float(steps) * DEADTIME_STEP

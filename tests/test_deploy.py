@@ -221,7 +221,8 @@ def test_the_tuner_runs_in_the_slack_after_speedj_and_never_delays_a_tick():
     slack = np.flatnonzero(res.busy_s > 0)
     np.testing.assert_array_equal(slack, np.arange(49, 149, 50))  # the last cycle of every window but the last
     np.testing.assert_allclose(res.busy_s[slack], 0.0015)
-    assert res.tuner.applied_at == [0, 50, 100]  # each decision in force from the next window, as in the env
+    d = env.decision_delay  # each decision in force from its tick of the next window, as in the env
+    assert d > 0 and res.tuner.applied_at == [d, 50 + d, 100 + d]
 
 
 def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_window_later():
@@ -235,7 +236,8 @@ def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_wi
     )
     assert res.status == Status.OK and res.overruns == 0
     np.testing.assert_array_equal(np.flatnonzero(res.busy_s > 0), [51, 101])  # inference: cycle 1 of windows 1, 2
-    assert tuner.applied_at == [0, 100, 150]  # window 0's decision from window 2, window 1's from window 3
+    d = env.decision_delay  # window 0's decision from window 2, window 1's from window 3, each at its tick
+    assert tuner.applied_at == [d, 100 + d, 150 + d]
     assert len(tuner.actions) == 3
 
 

@@ -144,6 +144,30 @@ def test_a_run_is_refused_on_another_observation_layout(tiny_run, tmp_path):
         load_run(str(old))
 
 
+def test_a_run_is_refused_for_another_decision_delay(tiny_run, tmp_path):
+    """The run records the tick at which its decisions took effect; an env that applies them at
+    another tick, or a run recorded before decisions were delayed, is refused by name."""
+    import shutil
+
+    from agents.evaluate import ObservationLayoutError, load_run, run_episode
+    from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
+
+    with open(os.path.join(tiny_run, "config.yaml")) as fh:
+        cfg = yaml.safe_load(fh)
+    assert cfg["obs_layout"]["decision_delay"] == DEFAULT_DECISION_DELAY
+    pol = load_run(tiny_run)
+    run_episode(pol, "jerkadm/PoleContact-v0", 0)  # the default contract: accepted
+    with pytest.raises(ObservationLayoutError, match=f"decision_delay {DEFAULT_DECISION_DELAY} ticks.*tick 3"):
+        run_episode(pol, "jerkadm/PoleContact-v0", 0, env_kwargs={"decision_delay": 3})
+    old = tmp_path / "old"
+    shutil.copytree(tiny_run, old)
+    del cfg["obs_layout"]["decision_delay"]
+    with open(old / "config.yaml", "w") as fh:
+        yaml.safe_dump(cfg, fh)
+    with pytest.raises(ObservationLayoutError, match="decision_delay 0 ticks"):
+        run_episode(load_run(str(old)), "jerkadm/PoleContact-v0", 0)
+
+
 # ---------------------------------------------------------------- suites, front, headroom
 def test_ood_suite_runs_and_an_unknown_suite_lists_the_known_ones(tiny_run, tmp_path, capsys):
     from agents.cli import main

@@ -89,10 +89,12 @@ def test_a_chatter_without_f_hat_c_chatter_costs_and_vice_versa():
     assert -infos[-1]["reward_vibration"] == pytest.approx(tau / TAU_UNIT / 2.0, rel=REL)
 
 
-def test_responsiveness_is_the_rms_distance_to_the_ideal_proxy_in_centiradians():
-    """Plain admittance in hand guiding: the command is the ideal proxy, so the term is
-    -RMS(measured q - commanded q) / 0.01 rad over each window (the robot lags by the deadtime)."""
-    trace, infos, n = _episode("jerkadm/HandGuide-v0", variant="linear")
+@pytest.mark.parametrize("env_id", ["jerkadm/HandGuide-v0", "jerkadm/PoleContact-v0"])
+def test_responsiveness_is_the_rms_distance_to_the_ideal_proxy_in_centiradians(env_id):
+    """Plain admittance: the command is the ideal proxy, so the term is -RMS(measured q -
+    commanded q) / 0.01 rad over each window (the robot lags by the deadtime). In hand guiding
+    p_d stays put; on the pole p_d ramps, so a proxy that took p_d's history a tick stale fails."""
+    trace, infos, n = _episode(env_id, variant="linear")
     j = trace.joints[0]
     checked = 0
     for k, info in enumerate(infos):

@@ -26,7 +26,9 @@
   pos = (-a_i, -sin(alpha_i) d_i, -cos(alpha_i) d_i), axis = (0, sin alpha_i, cos alpha_i).
   Site "flange" is the DH frame 6 origin; site "ee" is the centre of the
   15 mm radius ball at the end of the tool rod, 75 mm along the flange z axis.
-  The tool is treated as massless (no payload configured).
+  The tool is treated as massless. Body "payload" (a child of link_6 at the
+  flange, mass 0 as compiled) carries the payload that URPlant.set_payload
+  puts there: a point mass on the flange z axis.
 
   Drive-train parameters (estimates; UR does not publish them)
   - armature (rotor inertia reflected through a 101:1 strain-wave gear,
@@ -128,6 +130,10 @@
                   <geom name="ee_geom" type="sphere" pos="0 0 0.075" size="0.015"
                         material="steel" contype="2" conaffinity="2" condim="3" friction="0.3 0.005 0.0001"/>
                   <site name="flange" pos="0 0 0"/>
+                  <!-- the payload: mass 0 as compiled (the nominal tool is massless); URPlant.set_payload -->
+                  <body name="payload" gravcomp="1">
+                    <inertial mass="0" pos="0 0 0" diaginertia="0 0 0"/>
+                  </body>
                   <site name="ee" pos="0 0 0.075"/>
                   <!-- grip points: with the hand's grip_x/grip_y sites (scene_hand.xml) they
                        let a grasping hand hold the tool's orientation -->

@@ -20,7 +20,7 @@ from ..controller import IdealAdmittance, LimiterParams, Variant
 from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..scenarios import Experiment, ExperimentConfig, experiment_config
 from ..status import Status
-from ..tasks import RANDOMIZATION, draw_config
+from ..tasks import RANDOMIZATION, check_ranges, draw_config
 from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
@@ -38,6 +38,7 @@ __all__ = [
     "OBS_LAYOUT_VERSION",
     "check_preference",
     "observation_layout",
+    "DEFAULT_DECISION_DELAY",
 ]
 
 #: Env scenario -> paper experiment.
@@ -61,6 +62,13 @@ RESP_SCALE = 0.01  # rad of RMS tracking error against the ideal proxy
 OBS_CLIP = 10.0
 
 DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
+#: Ticks into a window at which the policy's decision takes effect (20 ms at T = 2 ms); the
+#: previous parameters hold until then. On a robot the tuner cannot observe and infer inside a
+#: 2 ms cycle: its own process gets the window's log at the window's end and must answer before
+#: this tick (``jerkadm deploy`` applies decisions at exactly this tick and skips a late one).
+#: Observation and inference take about 0.5 ms on a 2-core machine; the slowest cycles seen there
+#: under load took 10-17 ms. 20 ms covers them and leaves 80 % of each window to the new setting.
+DEFAULT_DECISION_DELAY = 10
 #: Reward lost per env step that a protective stop or divergence cuts off
 #: (larger than any step's vibration + responsiveness cost in the paper's
 #: settings), so that ending an episode early never pays.
@@ -99,15 +107,19 @@ def check_preference(preference: Any) -> float | str | None:
     return w
 
 
-def observation_layout(per_joint: bool = False, preference: Any = None) -> dict[str, Any]:
-    """What a run records about the observation it was trained on: the layout version, the
-    size, and whether w (``preference``) is its last entry."""
+def observation_layout(
+    per_joint: bool = False, preference: Any = None, decision_delay: int = DEFAULT_DECISION_DELAY
+) -> dict[str, Any]:
+    """What a run records about the observation it was trained on and the decision contract: the
+    layout version, the size, whether w (``preference``) is its last entry, and the tick of each
+    window at which a decision takes effect (``decision_delay``)."""
     groups = N_JOINTS if per_joint else 1
     with_w = check_preference(preference) is not None
     return {
         "version": OBS_LAYOUT_VERSION,
         "size": N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups + int(with_w),
         "preference": with_w,
+        "decision_delay": int(decision_delay),
     }
 
 
@@ -264,7 +276,16 @@ class JerkAdmittanceTuningEnv(gym.Env):
     The registered ids set the episode length with a TimeLimit; the
     experiment also ends (``truncated``) when its scripted duration is over.
     Evaluation uses ``EVAL_SEEDS``; train with seeds below
-    ``TRAIN_SEED_LIMIT``.
+    ``TRAIN_SEED_LIMIT``. The robot itself is drawn too (``RANDOMIZATION["robot"]``):
+    the servo's bandwidth, the joint friction, the rotor inertia, the gravity-model
+    error and a payload; ``randomization`` replaces any field's range (e.g. centred on
+    what ``jerkadm identify`` measured on your robot).
+
+    ## Decisions
+
+    The action of a step takes effect ``decision_delay`` ticks into the step's window
+    (default ``DEFAULT_DECISION_DELAY`` = 10, 20 ms); until then the previous parameters
+    hold, as on a robot, where the tuner observes and infers while the robot moves on.
 
     Args:
         scenario: "hand_guide" (Exp I), "pole_contact" (Exp II), "circle6d"
@@ -288,6 +309,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
             randomisation (e.g. ``{"deadtime": 0.008}``).
         deadtime: shorthand for ``overrides["deadtime"]`` (s), disabling the
             deadtime randomisation.
+        randomization: field -> (low, high) replacing the range of that drawn field
+            (:func:`jerkadm_env.tasks.check_ranges`; low == high pins it).
+        decision_delay: ticks into each window at which the step's parameters take
+            effect, 0 <= decision_delay < ticks_per_step.
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
         compiled: run the control windows compiled (default) or, False, through the
             reference tick over the plant protocol (the path a robot deployment takes).
@@ -315,6 +340,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         episode_seconds: float | None = None,
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,
+        randomization: dict[str, Any] | None = None,
+        decision_delay: int = DEFAULT_DECISION_DELAY,
         record_trace: bool = False,
         compiled: bool = True,
         render_mode: str | None = None,
@@ -329,6 +356,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         if max_param_rate is not None and not (math.isfinite(max_param_rate) and max_param_rate > 0):
             raise ValueError(f"max_param_rate must be positive, got {max_param_rate!r}")
+        if (
+            isinstance(decision_delay, bool)
+            or int(decision_delay) != decision_delay
+            or not (0 <= decision_delay < ticks_per_step)
+        ):
+            raise ValueError(
+                f"decision_delay must be an integer number of ticks in [0, ticks_per_step = {ticks_per_step}), "
+                f"got {decision_delay!r}"
+            )
+        self.decision_delay = int(decision_delay)
+        self.randomization = check_ranges(randomization)
         self.scenario = scenario
         self.ticks_per_step = int(ticks_per_step)
         self.control_period = CONTROL_PERIOD  # s; replaced by the plant's own when the first one exists
@@ -359,7 +397,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
         groups = N_JOINTS if self.per_joint else 1
         self.action_space = spaces.Box(-1.0, 1.0, (5 * groups,), dtype=np.float32)
-        self.obs_layout = observation_layout(self.per_joint, self.preference)
+        self.obs_layout = observation_layout(self.per_joint, self.preference, self.decision_delay)
         obs_dim = self.obs_layout["size"]
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (obs_dim,), dtype=np.float32)
 
@@ -369,6 +407,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._renderer = None
         self._viewer = None
         self._u = np.zeros(5 * groups)
+        self._pending: LimiterParams | None = None  # the step's decision, applied decision_delay ticks in
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
@@ -411,7 +450,11 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if scenario == "mixed":
             scenario = list(SCENARIOS)[int(rng.integers(len(SCENARIOS)))]
         return draw_config(
-            SCENARIOS[scenario], rng, randomize=self.randomize, **{"duration": self.episode_seconds, **self.overrides}
+            SCENARIOS[scenario],
+            rng,
+            randomize=self.randomize,
+            ranges=self.randomization,
+            **{"duration": self.episode_seconds, **self.overrides},
         )
 
     def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
@@ -468,23 +511,31 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def step(self, action):
         self._begin_step(action)
-        log = self.experiment.run(self.ticks_per_step)
+        log = self.run_window()
         out = self._finish_step(log)
         if self.render_mode == "human":
             self.render()
         return out
 
     def _begin_step(self, action) -> None:
-        """Apply the action; note what the window's metrics need from before it."""
+        """Take the action (it applies ``decision_delay`` ticks into the window); note what the
+        window's metrics need from before it."""
         self._u = next_u(self.codec, action, self._u, self.max_param_rate)
+        self._pending = None
         if self.variant != "linear":
-            self._set_limiter()
+            self._pending = limiter_from_u(self.codec, self._u, self.experiment.cfg.joints, self.per_joint)
+            self.limiter = self._pending
         exp = self.experiment
         q_cmd0, v0 = exp.controller.position, exp.controller.velocity  # copies: the step overwrites the state
         # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
         pd_prev = exp.pd_at(max(exp.k - 1, 0))
         pd_prev2 = exp.pd_at(max(exp.k - 2, 0))
         self._before = (q_cmd0, v0, pd_prev, pd_prev2)
+
+    def run_window(self):
+        """The step's window of ``ticks_per_step`` ticks, the action's parameters in force from
+        tick ``decision_delay`` on (a LoopLog)."""
+        return self.experiment.run(self.ticks_per_step, self._pending, self.decision_delay)
 
     def _finish_step(self, log):
         """Observation, reward terms, termination and info of the window ``log``."""

@@ -140,7 +140,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         chosen = set(indices)
 
         def run(chunk: list[int]) -> dict[int, Any]:
-            return {i: self.envs[i].experiment.run(self.envs[i].ticks_per_step) for i in chunk if i in chosen}
+            return {i: self.envs[i].run_window() for i in chunk if i in chosen}
 
         if self._pool is None:
             return run(indices)

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# The shipped tuners' training study: 3 training seeds of configs/shipped_pole.yaml and of
+# configs/shipped_mixed.yaml (400,000 env steps each), and the BestFixed searches with the same
+# budget (PoleContact, HandGuide, Circle6D), in two lanes side by side on a 2-core machine.
+# Long runs are not tests; this is how models/ and the README's tables are made:
+#
+#   scripts/ship_study.sh runs/ship            # train and search (hours on 2 cores); resumable
+#   python scripts/ship_results.py runs/ship   # evaluate into results/shipped_*.json; fill models/
+#
+# Rerunning resumes: a finished run is skipped, an interrupted one goes on from its checkpoint
+# (train --resume), and a search resumes its SQLite study.
+set -uo pipefail
+out=${1:-runs/ship}
+budget=${BUDGET:-400000}
+mkdir -p "$out/logs"
+
+train() {  # train CONFIG SEED NAME
+    local name=$3
+    if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
+    local resume=()
+    [ -d "$out/$name" ] && resume=(--resume)
+    jerkadm train --config "$1" --seed "$2" --name "$name" --runs-dir "$out" --total-timesteps "$budget" \
+        "${resume[@]}" >"$out/logs/$name.log" 2>&1
+    echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
+}
+
+search() {  # search ENV NAME
+    local name=$2
+    if [ -f "$out/$name.json" ]; then echo "skip $name (done)"; return 0; fi
+    jerkadm tune-fixed --env "$1" --budget "$budget" --seed 0 --out "$out/$name.json" \
+        --storage "sqlite:///$out/$name.db" >"$out/logs/$name.log" 2>&1
+    echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
+}
+
+echo "ship study into $out: commit $(git rev-parse HEAD), budget $budget, start $(date +%T)"
+(
+    train configs/shipped_pole.yaml 0 pole_s0
+    train configs/shipped_mixed.yaml 0 mixed_s0
+    train configs/shipped_pole.yaml 2 pole_s2
+    train configs/shipped_mixed.yaml 2 mixed_s2
+) &
+(
+    search jerkadm/PoleContact-v0 bf_pole
+    train configs/shipped_pole.yaml 1 pole_s1
+    search jerkadm/HandGuide-v0 bf_handguide
+    search jerkadm/Circle6D-v0 bf_circle6d
+    train configs/shipped_mixed.yaml 1 mixed_s1
+) &
+wait
+echo "ship study done $(date +%T)"

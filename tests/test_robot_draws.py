@@ -1,0 +1,215 @@
+"""The robot's unknowns: each new draw (servo bandwidth, friction, armature, payload, gravity-model
+error) reaches the plant and changes its physics as physics says, from the env's seed; and the
+decision contract (``decision_delay``): a step's parameters take effect at exactly that tick."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import jerkadm_env  # noqa: F401
+from jerkadm_env.controller import LimiterParams
+from jerkadm_env.gravity import GravityModel
+from jerkadm_env.robot import (
+    UR3E_ARMATURE,
+    UR3E_COULOMB_FRICTION,
+    UR3E_VISCOUS_FRICTION,
+    URPlant,
+)
+from jerkadm_env.tasks import HOME_POSE, RANDOMIZATION, check_ranges, draw_config
+
+T = 0.002  # s
+ROBOT_FIELDS = tuple(RANDOMIZATION["robot"])
+
+
+def _hold(plant: URPlant, q0, seconds: float, qd=None, acceleration: float = 1000.0) -> np.ndarray:
+    """Run ``seconds`` of speedJ(qd) from rest at q0; the motor torques (n, 6), Nm."""
+    plant.reset(np.asarray(q0, dtype=float))
+    qd = np.zeros(6) if qd is None else np.asarray(qd, dtype=float)
+    rows = []
+    for _ in range(int(round(seconds / T))):
+        plant.speedJ(qd, acceleration)
+        plant.advance()
+        rows.append(plant.motor_torques())
+    return np.array(rows)
+
+
+def test_the_model_holds_the_drive_train_constants():
+    plant = URPlant("robot")
+    np.testing.assert_array_equal(plant.model.dof_frictionloss[:6], UR3E_COULOMB_FRICTION)
+    np.testing.assert_array_equal(plant.model.dof_damping[:6], UR3E_VISCOUS_FRICTION)
+    np.testing.assert_array_equal(plant.model.dof_armature[:6], UR3E_ARMATURE)
+
+
+def test_a_payload_loads_the_joints_by_its_gravity_torque():
+    """Held at rest, the servo's torque rises by the payload's gravity torque, as the DH gravity
+    model (an independent implementation) computes it; moving only its CoM changes it."""
+    q0 = np.array(HOME_POSE)
+    plant = URPlant("robot")
+    bare = _hold(plant, q0, 0.5)[-1]
+    plant.set_payload(0.4, 0.05)
+    loaded = _hold(plant, q0, 0.5)[-1]
+    expected = GravityModel(0.4, (0.0, 0.0, 0.05)).torque(q0) - GravityModel().torque(q0)
+    assert np.max(np.abs(expected[1:3])) > 1.0  # the shoulder and elbow carry it (Nm)
+    np.testing.assert_allclose(loaded - bare, expected, atol=2e-3)
+    plant.set_payload(0.4, 0.0)
+    moved = _hold(plant, q0, 0.5)[-1]
+    assert np.max(np.abs(moved - loaded)) > 1e-2
+    plant.set_payload(0.0, 0.0)  # and back: exactly the bare robot
+    np.testing.assert_array_equal(_hold(plant, q0, 0.5)[-1], bare)
+
+
+def test_friction_scales_the_torque_of_a_steady_motion():
+    """Joint 0 (vertical axis, no gravity) at a constant 0.3 rad/s: doubling the Coulomb and the
+    viscous friction adds F_c + b v to its torque."""
+    v = 0.3
+    qd = np.array([v, 0, 0, 0, 0, 0])
+    plant = URPlant("robot")
+    base = _hold(plant, HOME_POSE, 0.6, qd)[-50:, 0].mean()
+    plant.set_friction(2.0, 2.0)
+    doubled = _hold(plant, HOME_POSE, 0.6, qd)[-50:, 0].mean()
+    assert doubled - base == pytest.approx(UR3E_COULOMB_FRICTION[0] + UR3E_VISCOUS_FRICTION[0] * v, rel=0.02)
+
+
+def test_armature_adds_torque_in_proportion_to_acceleration():
+    """Joint 0 accelerating at 2 rad/s^2 (A*): 1.5 x the rotor inertia adds 0.5 J_rotor x 2 rad/s^2."""
+    acc = 2.0
+    qd = np.array([1.0, 0, 0, 0, 0, 0])
+    plant = URPlant("robot", joint_frictionloss=0.0, joint_damping=0.0)
+
+    def accelerating():
+        tau = _hold(plant, HOME_POSE, 0.3, qd, acceleration=acc)
+        return tau[60:120, 0].mean()  # mid-ramp (the ramp lasts 0.5 s; the deadtime 6 ms)
+
+    base = accelerating()
+    plant.set_armature_scale(1.5)
+    assert accelerating() - base == pytest.approx(0.5 * UR3E_ARMATURE[0] * acc, rel=0.03)
+
+
+def _rise_time(bandwidth_hz: float) -> float:
+    """Time (s) from the target velocity's step until the measured velocity of joint 0 reaches 63 %."""
+    plant = URPlant("robot", deadtime=0.0)
+    plant.set_servo_bandwidth(bandwidth_hz)
+    plant.reset(np.array(HOME_POSE))
+    step = 0.05
+    for k in range(200):
+        plant.speedJ(np.array([step, 0, 0, 0, 0, 0]), 1e6)  # v_r steps within one period
+        plant.advance()
+        if plant.getActualQd()[0] >= (1.0 - math.exp(-1.0)) * step:
+            return (k + 1) * T
+    raise AssertionError("joint 0 never followed the step")
+
+
+def test_a_slower_servo_follows_a_velocity_step_later():
+    """The servo's triple pole at w: the step's rise time scales as 1 / w."""
+    slow, fast = _rise_time(12.5), _rise_time(50.0)
+    assert slow > fast
+    assert slow / fast == pytest.approx(4.0, rel=0.3)  # the 2 ms grid rounds each time
+
+
+def test_each_robot_draw_reaches_the_plant_from_the_seed():
+    """Every new field is drawn, lies in its range, differs between seeds, and is what the env's
+    plant and force estimate run with; the same seed draws the same robot."""
+    env = gym.make("jerkadm/PoleContact-v0").unwrapped
+    cfgs = []
+    for seed in (0, 1, 2):
+        env.reset(seed=seed)
+        cfg, plant, est = env.experiment.cfg, env.experiment.plant, env.experiment.estimator
+        for key in ROBOT_FIELDS:
+            lo, hi = RANDOMIZATION["robot"][key]
+            assert lo <= getattr(cfg, key) <= hi, key
+        np.testing.assert_allclose(plant.model.dof_frictionloss[:6], UR3E_COULOMB_FRICTION * cfg.coulomb_scale)
+        np.testing.assert_allclose(plant.model.dof_damping[:6], UR3E_VISCOUS_FRICTION * cfg.viscous_scale)
+        np.testing.assert_allclose(plant.model.dof_armature[:6], UR3E_ARMATURE * cfg.armature_scale)
+        fresh = URPlant("pole")
+        fresh.set_servo_bandwidth(cfg.servo_bandwidth)
+        np.testing.assert_array_equal(plant.servo_kp, fresh.servo_kp)
+        assert plant.model.body("payload").mass[0] == cfg.payload_mass
+        assert est.gravity.payload_mass == cfg.payload_mass and np.all(est.gravity_scale == cfg.gravity_scale)
+        cfgs.append(cfg)
+    for key in ROBOT_FIELDS:
+        assert len({getattr(c, key) for c in cfgs}) == 3, key
+    env.reset(seed=1)
+    assert env.experiment.cfg == cfgs[1]
+
+
+def test_ranges_replace_the_draws_and_bad_ranges_are_refused():
+    rng = np.random.default_rng(0)
+    cfg = draw_config("exp2", rng, ranges={"servo_bandwidth": (18.0, 18.0), "coulomb_scale": (1.5, 1.6)})
+    assert cfg.servo_bandwidth == pytest.approx(18.0) and 1.5 <= cfg.coulomb_scale <= 1.6
+    env = gym.make("jerkadm/PoleContact-v0", randomization={"payload_mass": (0.2, 0.2)}).unwrapped
+    env.reset(seed=4)
+    assert env.experiment.plant.model.body("payload").mass[0] == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="not a drawn field"):
+        check_ranges({"servo_bandwith": (10.0, 20.0)})
+    with pytest.raises(ValueError, match="low <= high"):
+        check_ranges({"coulomb_scale": (2.0, 1.0)})
+    with pytest.raises(ValueError, match="low > 0"):
+        check_ranges({"servo_bandwidth": (0.0, 10.0)})
+    with pytest.raises(ValueError, match="finite"):
+        gym.make("jerkadm/PoleContact-v0", randomization={"deadtime": (0.004, math.nan)})
+
+
+def test_plant_setters_refuse_bad_values():
+    plant = URPlant("robot")
+    for call in (
+        lambda: plant.set_servo_bandwidth(0.0),
+        lambda: plant.set_servo_bandwidth(math.inf),
+        lambda: plant.set_friction(-1.0, 1.0),
+        lambda: plant.set_friction(1.0, math.nan),
+        lambda: plant.set_armature_scale(0.0),
+        lambda: plant.set_payload(-0.1),
+        lambda: plant.set_payload(0.1, math.nan),
+    ):
+        with pytest.raises(ValueError):
+            call()
+
+
+# ---------------------------------------------------------------- the decision contract
+#: Steps of Table 1 before the window looked at: on the pole, in contact, the jerk bound acting.
+WARMUP = 17
+
+
+def _window_after(limiter: LimiterParams, decision_delay: int):
+    """The window of ``limiter`` after WARMUP steps of Table 1 on the pole: its jerk (rad/s^3) and
+    the tick of the window at which the controller's limiter was set."""
+    env = gym.make(
+        "jerkadm/PoleContact-v0", randomize=False, record_trace=True, decision_delay=decision_delay
+    ).unwrapped
+    env.reset(seed=0)
+    table1 = env.params_to_action(LimiterParams.table1())
+    for _ in range(WARMUP):
+        env.step(table1)
+    exp, n = env.experiment, env.ticks_per_step
+    set_at: list[int] = []
+    original = exp.controller.set_limiter
+
+    def spy(lim):
+        set_at.append(exp.k - WARMUP * n)
+        original(lim)
+
+    exp.controller.set_limiter = spy
+    env.step(env.params_to_action(limiter))
+    window = slice(WARMUP * n, (WARMUP + 1) * n)
+    return env.episode_trace().j_cmd[window, 0], set_at
+
+
+@pytest.mark.parametrize("delay", [0, 4, 10])
+def test_a_decision_takes_effect_at_exactly_its_tick(delay):
+    """The window of a new setting equals the window that kept the old one up to tick
+    ``delay``; the limiter is set before that tick, and from it the new one acts."""
+    same, _ = _window_after(LimiterParams.table1(), delay)
+    changed, set_at = _window_after(LimiterParams.table1().replace(J=30.0, Jy=30.0, Js=10.0, P=0.2), delay)
+    assert set_at == [delay]
+    np.testing.assert_array_equal(same[:delay], changed[:delay])
+    assert np.any(same[delay:] != changed[delay:])
+    assert np.max(np.abs(changed[delay + 1 :])) <= 30.0 + 1e-9  # the new J bounds every later tick
+
+
+@pytest.mark.parametrize("bad", [-1, 50, 2.5, True, "10"])
+def test_a_decision_delay_outside_the_window_is_refused(bad):
+    with pytest.raises((ValueError, TypeError), match="decision_delay"):
+        gym.make("jerkadm/PoleContact-v0", decision_delay=bad)
