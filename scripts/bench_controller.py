@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from jerkadm_env.controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
 
 DT = 0.002  # s, control period
 N_DOF = 6

@@ -44,7 +44,7 @@ def stand_in_run(runs_dir: str) -> str:
     """A PPO run of the shipped pole config's network, trained for a few steps."""
     import yaml
 
-    from agents.train import TrainConfig, train
+    from agents.training.train import TrainConfig, train
 
     with open(os.path.join(os.path.dirname(__file__), "..", "configs", "ppo_pole.yaml")) as fh:
         doc = yaml.safe_load(fh)
@@ -64,8 +64,8 @@ def stand_in_run(runs_dir: str) -> str:
 
 def bench(run: str, seconds: float, timing: str, tmp: str) -> dict:
     """One --sim deploy of ``seconds`` with ``--tuner-timing timing``; its figures."""
-    from agents import deploy
     from agents.cli import build_parser
+    from agents.deploy import run as deploy
 
     log = os.path.join(tmp, f"bench_{timing}.npz")
     parsed = build_parser().parse_args(

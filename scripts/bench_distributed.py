@@ -20,8 +20,11 @@ import time
 import optuna
 from optuna.trial import TrialState
 
-from agents.baselines import GRACE_PERIOD, HEARTBEAT_INTERVAL, study_progress, tune_fixed
-from agents.pgserver import PostgresServer
+from agents.search.best_fixed import GRACE_PERIOD, HEARTBEAT_INTERVAL, study_progress, tune_fixed
+
+# the test suite's PostgreSQL helper (tests/pgserver.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "tests"))
+from pgserver import PostgresServer  # noqa: E402
 
 ENV = "jerkadm/PoleContact-v0"
 #: Seconds between looks at the study while waiting for the kill's consequences.

@@ -131,7 +131,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 4, 16, 64])
     args = parser.parse_args()
 
-    from jerkadm_env.robot import URPlant
+    from jerkadm_env.robots.sim.plant import URPlant
 
     plant = URPlant("pole")
     model, n_sub = plant.model, plant.n_substeps

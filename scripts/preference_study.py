@@ -48,9 +48,10 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None and len(sys.argv) == 3 and sys.argv[1] == "--table":
         print(table(sys.argv[2]), end="")
         return 0
-    from agents.baselines import BestFixed, SimpleJerk, Table1, tune_fixed
-    from agents.evaluate import FRONT_WEIGHTS, evaluate_front, load_run, plot_front, summarize
-    from agents.train import load_config, train
+    from agents.evaluation.evaluate import FRONT_WEIGHTS, evaluate_front, load_run, plot_front, summarize
+    from agents.evaluation.policies import BestFixed, SimpleJerk, Table1
+    from agents.search.best_fixed import tune_fixed
+    from agents.training.train import load_config, train
     from jerkadm_env.envs import EVAL_SEEDS
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -38,9 +38,10 @@ def _git(*args: str) -> str:
 
 
 def run_study(args: argparse.Namespace) -> dict:
-    from agents.baselines import BASELINES, BestFixed, tune_fixed
-    from agents.evaluate import evaluate, load_run, paired_differences, summarize
-    from agents.train import load_config, train
+    from agents.evaluation.evaluate import evaluate, load_run, paired_differences, summarize
+    from agents.evaluation.policies import BASELINES, BestFixed
+    from agents.search.best_fixed import tune_fixed
+    from agents.training.train import load_config, train
     from jerkadm_env.envs import EVAL_SEEDS
 
     overrides = json.loads(args.override) if args.override else {}

@@ -41,7 +41,7 @@ import pytest  # noqa: E402  (after the backend choice, which must precede any m
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory):
     """A training run directory from a few hundred env steps of PPO (one env, no evaluations)."""
-    from agents.train import TrainConfig, train
+    from agents.training.train import TrainConfig, train
 
     cfg = TrainConfig(
         env_id="jerkadm/PoleContact-v0",
@@ -59,12 +59,12 @@ def tiny_run(tmp_path_factory):
 # --------------------------------------------------------------- PostgreSQL
 @pytest.fixture(scope="session")
 def pg_server():
-    """A PostgreSQL server of the session's own on 127.0.0.1 (agents.pgserver).
+    """A PostgreSQL server of the session's own on 127.0.0.1 (tests/pgserver.py).
 
     Skipped where PostgreSQL or the psycopg driver is missing, except under CI=true, where
     that is an error: the distributed tests must run there.
     """
-    from agents.pgserver import PostgresServer, find_pg_bin
+    from pgserver import PostgresServer, find_pg_bin
 
     missing = None
     if find_pg_bin() is None:

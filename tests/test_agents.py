@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.baselines import BASELINES, BestFixed, FixedPolicy, SimpleJerk, Table1, tune_fixed
-from agents.evaluate import evaluate, load_run, markdown_table, pareto_front, run_episode, write_outputs
-from agents.train import load_config, train
-from jerkadm_env.controller import LimiterParams
+from agents.evaluation.evaluate import evaluate, load_run, markdown_table, pareto_front, run_episode, write_outputs
+from agents.evaluation.policies import BASELINES, BestFixed, FixedPolicy, SimpleJerk, Table1
+from agents.search.best_fixed import tune_fixed
+from agents.training.train import load_config, train
+from jerkadm_env.control.admittance import LimiterParams
 from jerkadm_env.envs import EVAL_SEEDS
 
 ENV = "jerkadm/PoleContact-v0"
@@ -172,7 +173,7 @@ def test_training_evaluations_replay_the_same_validation_episodes():
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.train import make_env_fn
+    from agents.training.train import make_env_fn
     from jerkadm_env.envs import VALIDATION_SEEDS
 
     assert not set(VALIDATION_SEEDS) & set(EVAL_SEEDS)

@@ -13,14 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jerkadm_env.analysis import (
+from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from jerkadm_env.control.analysis import (
     continuous_transfer_function,
     delay_plant,
     describing_function,
     harmonic_balance,
     linear_transfer_function,
 )
-from jerkadm_env.controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
 
 T = 0.002  # s
 ADM = AdmittanceParams.table1()

@@ -1,7 +1,7 @@
 """The command line runs and the demo shows the limits acting."""
 
 from agents import cli
-from jerkadm_env.controller import LimiterParams
+from jerkadm_env.control.admittance import LimiterParams
 
 
 def test_demo_command_runs_and_limits_hold(capsys):
@@ -11,7 +11,7 @@ def test_demo_command_runs_and_limits_hold(capsys):
 
 
 def test_demo_results_respect_table1_limits():
-    from jerkadm_env import demo
+    from jerkadm_env.paper import demo
 
     lim = LimiterParams.table1()
     for r in (demo.run_push(v) for v in ("proposed", "simple")):

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from agents import cli
-from agents.errors import USAGE_EXIT, UsageError
+from agents.common.errors import USAGE_EXIT, UsageError
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

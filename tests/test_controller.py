@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jerkadm_env.controller import (
+from jerkadm_env.control.admittance import (
     AdmittanceParams,
     Bound,
     JerkLimitedAdmittance,
@@ -439,7 +439,7 @@ def test_per_env_limiter_params_in_a_batch():
 
 
 def test_ideal_admittance_window_equals_the_linear_variant():
-    from jerkadm_env.controller import IdealAdmittance
+    from jerkadm_env.control.admittance import IdealAdmittance
 
     rng = np.random.default_rng(9)
     adm = TABLE1_ADM.replace(K=np.array([1.0, 0.0, 4.0]), B=np.array([0.5, 0.8, 0.1]))

@@ -13,15 +13,15 @@ import re
 import numpy as np
 import pytest
 
-from agents.baselines import Table1
-from agents.deploy import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, run_deploy
+from agents.deploy.run import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, run_deploy
+from agents.evaluation.policies import Table1
+from jerkadm_env.control.status import Status
 from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
-from jerkadm_env.loop import LOG_FIELDS
-from jerkadm_env.robot import UR3E_TORQUE_LIMITS
-from jerkadm_env.rtde import RTDEPlant, VirtualClock
-from jerkadm_env.rtde_sim import SimRobot
-from jerkadm_env.scenarios import Experiment, experiment_config
-from jerkadm_env.status import Status
+from jerkadm_env.loop.admittance_loop import LOG_FIELDS
+from jerkadm_env.robots.rtde.double import SimRobot
+from jerkadm_env.robots.rtde.plant import RTDEPlant, VirtualClock
+from jerkadm_env.robots.sim.plant import UR3E_TORQUE_LIMITS
+from jerkadm_env.tasks.experiment import Experiment, experiment_config
 
 #: Seconds of the env episode compared with the deploy path (the hand moves the robot from ~1.3 s).
 PARITY_SECONDS = 2.0
@@ -278,8 +278,8 @@ def test_the_watchdog_stops_the_simulated_robot_when_nobody_kicks_it():
 
 def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path):
     """``jerkadm deploy --sim --policy RUN`` on a virtual clock: log, figure, exit 0."""
-    from agents import deploy
     from agents.cli import build_parser
+    from agents.deploy import run as deploy
 
     log = tmp_path / "run.npz"
     args = build_parser().parse_args(["deploy", "--sim", "--policy", tiny_run, "--duration", "0.5", "--log", str(log)])
@@ -295,8 +295,8 @@ def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path):
 
 
 def test_cli_deploy_refusal_exit_code(tmp_path, capsys):
-    from agents import deploy
     from agents.cli import build_parser
+    from agents.deploy import run as deploy
 
     args = build_parser().parse_args(
         [
@@ -333,7 +333,7 @@ def test_cli_deploy_usage_errors(argv, message, capsys):
 
 
 def test_identify_sim_recovers_the_configured_deadtime_and_noise(tmp_path):
-    from agents.identify import identify, read_plant_config, sim_plant, write_plant_config
+    from agents.deploy.identify import identify, read_plant_config, sim_plant, write_plant_config
 
     doc = identify(sim_plant(0.008, 0.03, seed=2))
     kwargs = doc["env_kwargs"]
@@ -352,8 +352,8 @@ def test_identify_sim_recovers_the_configured_deadtime_and_noise(tmp_path):
 def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
     """``jerkadm reproduce --plant-config`` runs Fig. 6 with its deadtime and the experiments with its overrides."""
     from agents.cli import main
-    from agents.identify import write_plant_config
-    from jerkadm_env import reproduce
+    from agents.deploy.identify import write_plant_config
+    from jerkadm_env.paper import reproduce
 
     class Seen(Exception):
         pass
@@ -381,8 +381,8 @@ def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
 
 def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path, capsys):
     """Exp I's hand pushes harder than a 5 Nm torque-estimate limit: the run stops, exit 4, reason logged."""
-    from agents import deploy
     from agents.cli import build_parser
+    from agents.deploy import run as deploy
 
     log = tmp_path / "fault.npz"
     args = build_parser().parse_args(
@@ -396,9 +396,9 @@ def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path,
 
 
 def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
-    from agents import deploy
     from agents.cli import build_parser
-    from agents.identify import write_plant_config
+    from agents.deploy import run as deploy
+    from agents.deploy.identify import write_plant_config
 
     path = write_plant_config(
         str(tmp_path / "plant.json"), {"env_kwargs": {"deadtime": 0.008, "overrides": {"gravity_scale": 0.97}}}

@@ -16,8 +16,9 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from agents import baselines
-from agents.baselines import Table1, episode_return, make_batch_env, open_storage, play_batch, tune_fixed
+from agents.evaluation.policies import Table1, episode_return
+from agents.search import best_fixed as baselines
+from agents.search.best_fixed import make_batch_env, open_storage, play_batch, tune_fixed
 from jerkadm_env.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT
 
 ENV = "jerkadm/PoleContact-v0"
@@ -297,7 +298,7 @@ def test_ctrl_c_leaves_no_running_trial_and_a_rerun_plays_the_interrupted_ones(p
 
 # ------------------------------------------------------------------ training seeds and rl-zoo3 on the server
 def test_parse_seeds():
-    from agents.sweep import parse_seeds
+    from agents.search.sweep import parse_seeds
 
     assert parse_seeds("0-3") == [0, 1, 2, 3] and parse_seeds("5,1-2,5") == [1, 2, 5]
     for bad in ("3-1", "a", "1-", ""):

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import jerkadm_env  # noqa: F401  (registers the ids)
-from jerkadm_env.controller import LimiterParams, check_condition_28
+from jerkadm_env.control.admittance import LimiterParams, check_condition_28
 from jerkadm_env.envs import ENV_IDS, EVAL_SEEDS, TRAIN_SEED_LIMIT, JerkAdmittanceTuningEnv
 from jerkadm_env.envs.tuning_env import J_MAX, J_MIN
 

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from jerkadm_env.gravity import GravityModel
-from jerkadm_env.kinematics import UR3E_DH_A, UR3E_LINK_COMS, UR3E_LINK_MASSES
-from jerkadm_env.robot import URPlant
-from jerkadm_env.scenarios import Experiment, experiment_config
-from jerkadm_env.status import Status
+from jerkadm_env.control.status import Status
+from jerkadm_env.robots.gravity import GravityModel
+from jerkadm_env.robots.kinematics import UR3E_DH_A, UR3E_LINK_COMS, UR3E_LINK_MASSES
+from jerkadm_env.robots.sim.plant import URPlant
+from jerkadm_env.tasks.experiment import Experiment, experiment_config
 
 #: Per-tick agreement required over the first second (rad, rad/s, Nm; see the issue's criterion).
 FIRST_SECOND_TOL = 1e-9
@@ -21,7 +21,7 @@ def _both(name, variant="proposed", seed=0, windows=None, **overrides):
         if windows:  # window by window, as the env runs it
             logs = [exp.run(windows) for _ in range(-(-exp.ticks // windows))]
             arrays = {k: np.concatenate([lg.arrays[k][: lg.ticks] for lg in logs]) for k in logs[0].arrays}
-            from jerkadm_env.loop import LoopLog
+            from jerkadm_env.loop.admittance_loop import LoopLog
 
             log = LoopLog(arrays, sum(lg.ticks for lg in logs), logs[-1].stop_reason, logs[-1].status)
         else:

@@ -9,13 +9,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from agents.evaluate import load_run
-from agents.integrity import (
+from agents.evaluation.evaluate import load_run, load_shipped
+from agents.evaluation.integrity import (
     MANIFEST_NAME,
     MODEL_SUFFIXES,
     IntegrityError,
     file_sha256,
-    load_shipped,
     load_verified,
     read_manifest,
     write_manifest,
@@ -144,7 +143,7 @@ def test_training_with_worker_processes_opens_no_network_port(tmp_path):
     import threading
     import time
 
-    from agents.train import TrainConfig, train
+    from agents.training.train import TrainConfig, train
 
     cfg = TrainConfig(
         n_envs=2,

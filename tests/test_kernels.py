@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_controller import admittance, force_sequences, limiter_28
 
-from jerkadm_env.controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
 
 T = 0.002
 TOL = 1e-12

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from jerkadm_env import kinematics
-from jerkadm_env.robot import JOINT_NAMES, SCENES
+from jerkadm_env.robots import kinematics
+from jerkadm_env.robots.sim.plant import JOINT_NAMES, SCENES
 
 N_CONFIGS = 50
 FK_TOLERANCE = 1e-3  # m

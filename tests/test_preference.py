@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import jerkadm_env  # noqa: F401
-from jerkadm_env.controller import LimiterParams
+from jerkadm_env.control.admittance import LimiterParams
 from jerkadm_env.envs import ENV_IDS, MO_ENV_IDS
 from jerkadm_env.envs.tuning_env import J_MIN
 
@@ -127,7 +127,7 @@ def test_mo_env_refuses_weights():
 def test_a_run_is_refused_on_another_observation_layout(tiny_run, tmp_path):
     import shutil
 
-    from agents.evaluate import ObservationLayoutError, load_run, run_episode
+    from agents.evaluation.evaluate import ObservationLayoutError, load_run, run_episode
 
     with open(os.path.join(tiny_run, "config.yaml")) as fh:
         cfg = yaml.safe_load(fh)
@@ -149,7 +149,7 @@ def test_a_run_is_refused_for_another_decision_delay(tiny_run, tmp_path):
     another tick, or a run recorded before decisions were delayed, is refused by name."""
     import shutil
 
-    from agents.evaluate import ObservationLayoutError, load_run, run_episode
+    from agents.evaluation.evaluate import ObservationLayoutError, load_run, run_episode
     from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
 
     with open(os.path.join(tiny_run, "config.yaml")) as fh:
@@ -184,7 +184,7 @@ def test_ood_suite_runs_and_an_unknown_suite_lists_the_known_ones(tiny_run, tmp_
 
 @pytest.fixture(scope="module")
 def preference_run(tmp_path_factory):
-    from agents.train import TrainConfig, train
+    from agents.training.train import TrainConfig, train
 
     cfg = TrainConfig(
         env_id="jerkadm/PoleContact-v0",
@@ -201,8 +201,8 @@ def preference_run(tmp_path_factory):
 
 
 def test_front_is_drawn_at_each_preference(preference_run, tmp_path):
-    from agents.baselines import tune_fixed
     from agents.cli import main
+    from agents.search.best_fixed import tune_fixed
 
     bf = tmp_path / "bf_w0.json"
     tune_fixed(
@@ -241,8 +241,8 @@ def test_front_is_drawn_at_each_preference(preference_run, tmp_path):
 
 
 def test_headroom_end_to_end_on_two_seeds(tiny_run, tmp_path, capsys):
-    from agents.baselines import tune_fixed
     from agents.cli import main
+    from agents.search.best_fixed import tune_fixed
 
     bf = tmp_path / "bf.json"
     tune_fixed("jerkadm/PoleContact-v0", 80, env_kwargs={}, episodes_per_trial=1, batch=2, out=str(bf), verbose=False)
@@ -276,8 +276,8 @@ def test_headroom_end_to_end_on_two_seeds(tiny_run, tmp_path, capsys):
 
 
 def test_quickstart_config_is_the_shipped_yaml():
-    from agents.quickstart import QUICKSTART_CONFIG
-    from agents.train import TrainConfig, load_config
+    from agents.cli.quickstart import QUICKSTART_CONFIG
+    from agents.training.train import TrainConfig, load_config
 
     path = os.path.join(os.path.dirname(__file__), "..", "configs", "ppo_pole_fast.yaml")
     want = {k: v for k, v in vars(load_config(path)).items() if k != "progress_bar"}

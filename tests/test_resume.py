@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-from agents import train as train_mod
-from agents.train import latest_checkpoint, load_config, train
+from agents.training import train as train_mod
+from agents.training.train import latest_checkpoint, load_config, train
 
 #: PPO with rollouts of 2 envs x 64 steps = 128 env steps, on 1 s episodes.
 ROLLOUT = 128

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import jerkadm_env  # noqa: F401
-from jerkadm_env.controller import LimiterParams
+from jerkadm_env.control.admittance import LimiterParams
 
 #: What the reward's docstring says, restated as numbers of the test.
 WINDOW_S, CUTOFF_HZ = 0.5, 2.0  # s of history, Hz

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from jerkadm_env.robot import (
+from jerkadm_env.robots.sim.plant import (
     CONTROL_PERIOD,
     UR3E_MAX_SPEEDS,
     URPlant,

@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 
 import jerkadm_env  # noqa: F401
-from jerkadm_env.controller import LimiterParams
-from jerkadm_env.gravity import GravityModel
-from jerkadm_env.robot import (
+from jerkadm_env.control.admittance import LimiterParams
+from jerkadm_env.robots.gravity import GravityModel
+from jerkadm_env.robots.sim.plant import (
     UR3E_ARMATURE,
     UR3E_COULOMB_FRICTION,
     UR3E_VISCOUS_FRICTION,
     URPlant,
 )
-from jerkadm_env.tasks import HOME_POSE, RANDOMIZATION, check_ranges, draw_config
+from jerkadm_env.tasks.task import HOME_POSE, RANDOMIZATION, check_ranges, draw_config
 
 T = 0.002  # s
 ROBOT_FIELDS = tuple(RANDOMIZATION["robot"])

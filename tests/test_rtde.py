@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from jerkadm_env.rtde import ROBOT_EXTRA, RTDE_PORT, MissingRobotExtra, import_ur_rtde
+from jerkadm_env.robots.rtde.plant import ROBOT_EXTRA, RTDE_PORT, MissingRobotExtra, import_ur_rtde
 
 #: A refused connection takes milliseconds; this bounds a hang, s.
 CONNECT_TIMEOUT = 60
@@ -60,7 +60,7 @@ def test_rtdeplant_against_localhost_fails_fast_naming_host_and_port():
     """Asserts: RobotConnectionError (a ConnectionError) whose message names 127.0.0.1:30004, within the timeout."""
     pytest.importorskip("rtde_control", reason=f"ur-rtde is not installed ({ROBOT_EXTRA})")
     code = (
-        "from jerkadm_env.rtde import RTDEPlant, RobotConnectionError\n"
+        "from jerkadm_env.robots.rtde.plant import RTDEPlant, RobotConnectionError\n"
         "try:\n"
         f"    RTDEPlant({LOCALHOST!r})\n"
         "except RobotConnectionError as exc:\n"

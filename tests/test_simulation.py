@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jerkadm_env.controller import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
-from jerkadm_env.loop import AdmittanceLoop
+from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from jerkadm_env.loop.admittance_loop import AdmittanceLoop
 from jerkadm_env.metrics import band_rms, contact_losses
-from jerkadm_env.reproduce import experiment_metrics, measure_fig6
-from jerkadm_env.robot import URPlant
-from jerkadm_env.scenarios import HOME_POSE, experiment_config, run_experiment
-from jerkadm_env.sensing import ForceEstimator, deadzone
+from jerkadm_env.paper.reproduce import experiment_metrics, measure_fig6
+from jerkadm_env.robots.sensing import ForceEstimator, deadzone
+from jerkadm_env.robots.sim.plant import URPlant
+from jerkadm_env.tasks.experiment import HOME_POSE, experiment_config, run_experiment
 
 T = 0.002
 

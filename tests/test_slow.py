@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from jerkadm_env.reproduce import reproduce
+from jerkadm_env.paper.reproduce import reproduce
 
 pytestmark = pytest.mark.slow
 
@@ -25,7 +25,7 @@ def test_reproduce_verdicts_do_not_depend_on_the_noise_seed(tmp_path, seed):
 
 
 def test_quickstart_end_to_end(tmp_path):
-    from agents.quickstart import quickstart
+    from agents.cli.quickstart import quickstart
 
     summary = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)
     policies = [r["policy"] for r in summary["summary"]]

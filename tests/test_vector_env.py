@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import jerkadm_env  # noqa: F401
+from jerkadm_env.control.status import Status
 from jerkadm_env.envs import JerkAdmittanceTuningEnv, JerkAdmittanceTuningVecEnv
-from jerkadm_env.status import Status
 
 #: A hand that drives cP into joint 0's torque limit about 2.5 s into Experiment I (README).
 STOPPING_HAND = {"push_stiffness": 1500.0, "push_damping": 20.0}
@@ -51,7 +51,9 @@ def test_vector_env_equals_single_envs_with_random_actions():
 
 
 def test_vector_env_equals_single_envs_through_a_protective_stop_and_autoreset():
-    table1 = JerkAdmittanceTuningEnv("hand_guide").params_to_action(jerkadm_env.controller.LimiterParams.table1())
+    table1 = JerkAdmittanceTuningEnv("hand_guide").params_to_action(
+        jerkadm_env.control.admittance.LimiterParams.table1()
+    )
     kwargs = {"scenario": "hand_guide", "randomize": False, "overrides": STOPPING_HAND}
     seen = _play_both(kwargs, [0, 1], 30, lambda t: np.stack([table1, table1]))
     assert seen["stop"] == 2 and seen["autoreset"] == 2
@@ -85,7 +87,7 @@ def test_sb3_trains_on_the_native_vector_env_and_resets_same_step():
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.sb3_adapter import make_sb3_vec_env
+    from agents.training.sb3_adapter import make_sb3_vec_env
 
     venv = make_sb3_vec_env("jerkadm/PoleContact-v0", 2, {"ticks_per_step": 100})
     venv.seed(3)

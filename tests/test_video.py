@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from agents import cli
-from agents.errors import USAGE_EXIT
-from agents.video import DEFAULT_FPS, FRAME_HEIGHT, FRAME_WIDTH, PANEL_WIDTH
+from agents.common.errors import USAGE_EXIT
+from agents.evaluation.video import DEFAULT_FPS, FRAME_HEIGHT, FRAME_WIDTH, PANEL_WIDTH
 
 pytestmark = pytest.mark.skipif(
     os.environ.get("MUJOCO_GL") not in ("egl", "osmesa"),

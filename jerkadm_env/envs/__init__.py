@@ -1,8 +1,15 @@
-"""Gymnasium environments of jerkadm (registered on ``import jerkadm_env``)."""
+"""Gymnasium environments of jerkadm (registered on ``import jerkadm_env``).
 
-from .tuning_env import EVAL_SEEDS, SCENARIOS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS, JerkAdmittanceTuningEnv
-from .vector_env import JerkAdmittanceTuningVecEnv
-from .wrappers import SeedSequenceReset
+The ids and their registration (:mod:`.registration`) import no env code; the env classes and
+seeds below load on first access (PEP 562), so that importing a lower layer stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from .registration import ENV_IDS, MO_ENV_IDS, register_envs
 
 __all__ = [
     "JerkAdmittanceTuningEnv",
@@ -14,44 +21,28 @@ __all__ = [
     "ENV_IDS",
     "MO_ENV_IDS",
     "SeedSequenceReset",
+    "register_envs",
 ]
 
-#: Registered ids -> (scenario, default kwargs). The episode length is the
-#: task's own (derived once from its duration and ``ticks_per_step``), so no
-#: TimeLimit is registered: the env truncates when the experiment is over.
-ENV_IDS = {
-    "jerkadm/HandGuide-v0": ("hand_guide", {}),
-    "jerkadm/PoleContact-v0": ("pole_contact", {"responsiveness_weight": 0.2}),
-    "jerkadm/Circle6D-v0": ("circle6d", {}),
-    "jerkadm/Mixed-v0": ("mixed", {}),
+#: Public name -> the module that defines it (imported when the name is first used).
+_LAZY = {
+    "JerkAdmittanceTuningEnv": ".tuning_env",
+    "SCENARIOS": ".tuning_env",
+    "EVAL_SEEDS": ".tuning_env",
+    "VALIDATION_SEEDS": ".tuning_env",
+    "TRAIN_SEED_LIMIT": ".tuning_env",
+    "JerkAdmittanceTuningVecEnv": ".vector_env",
+    "SeedSequenceReset": ".wrappers",
 }
 
 
-#: The multi-objective ids (:mod:`.mo`, vector reward): not in ``ENV_IDS``, whose
-#: checkers want a scalar reward.
-MO_ENV_IDS: dict[str, tuple[str, dict]] = {
-    env_id.replace("-v0", "-mo-v0"): (scenario, {}) for env_id, (scenario, _) in ENV_IDS.items()
-}
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def register_envs() -> None:
-    """Register the ids of ``ENV_IDS`` and ``MO_ENV_IDS`` with Gymnasium (idempotent)."""
-    import gymnasium as gym
-
-    for env_id, (scenario, kwargs) in MO_ENV_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="jerkadm_env.envs.mo:MOJerkAdmittanceTuningEnv",
-                kwargs={"scenario": scenario, **kwargs},
-            )
-
-    for env_id, (scenario, kwargs) in ENV_IDS.items():
-        if env_id in gym.registry:
-            continue
-        gym.register(
-            id=env_id,
-            entry_point="jerkadm_env.envs.tuning_env:JerkAdmittanceTuningEnv",
-            vector_entry_point="jerkadm_env.envs.vector_env:JerkAdmittanceTuningVecEnv",
-            kwargs={"scenario": scenario, **kwargs},
-        )
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

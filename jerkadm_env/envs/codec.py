@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..controller import TABLE1_A, TABLE1_V, LimiterParams
+from ..control.params import TABLE1_A, TABLE1_V, LimiterParams
 
 __all__ = [
     "ActionCodec",

@@ -1,9 +1,9 @@
 """Gymnasium environment: a policy tunes the jerk limiter while the robot works.
 
-Thin by design (ARCHITECTURE.md): the env maps actions to limiter parameters,
-runs the admittance loop of :mod:`jerkadm_env.loop` on the MuJoCo UR3e of
-:mod:`jerkadm_env.robot` through the experiments of
-:mod:`jerkadm_env.scenarios`, and turns each window's log into an observation
+Thin by design (docs/architecture.md): the env maps actions to limiter parameters,
+runs the admittance loop of :mod:`jerkadm_env.loop.admittance_loop` on the MuJoCo UR3e of
+:mod:`jerkadm_env.robots.sim.plant` through the experiments of
+:mod:`jerkadm_env.tasks.experiment`, and turns each window's log into an observation
 and named reward terms with the pure functions of :mod:`jerkadm_env.metrics`.
 """
 
@@ -16,11 +16,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..controller import IdealAdmittance, LimiterParams, Variant
-from ..robot import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
-from ..scenarios import Experiment, ExperimentConfig, experiment_config
-from ..status import Status
-from ..tasks import RANDOMIZATION, check_ranges, draw_config
+from ..control.admittance import IdealAdmittance, LimiterParams, Variant
+from ..control.status import Status
+from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
+from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
+from ..tasks.task import RANDOMIZATION, check_ranges, draw_config
 from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
 from .rendering import check_human_display, check_offscreen_gl
 
@@ -273,8 +273,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
     steps), the current noise, the pole's stiffness (2e4 to 1e5 N/m) and
     position, the hand's stiffness, damping and force profile (see
     ``RANDOMIZATION``). With ``randomize=False`` the paper's values are used.
-    The registered ids set the episode length with a TimeLimit; the
-    experiment also ends (``truncated``) when its scripted duration is over.
+    No TimeLimit is registered: the episode ends (``truncated``) when the
+    experiment's scripted duration is over (``max_episode_steps``).
     Evaluation uses ``EVAL_SEEDS``; train with seeds below
     ``TRAIN_SEED_LIMIT``. The robot itself is drawn too (``RANDOMIZATION["robot"]``):
     the servo's bandwidth, the joint friction, the rotor inertia, the gravity-model
@@ -310,7 +310,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         deadtime: shorthand for ``overrides["deadtime"]`` (s), disabling the
             deadtime randomisation.
         randomization: field -> (low, high) replacing the range of that drawn field
-            (:func:`jerkadm_env.tasks.check_ranges`; low == high pins it).
+            (:func:`jerkadm_env.tasks.task.check_ranges`; low == high pins it).
         decision_delay: ticks into each window at which the step's parameters take
             effect, 0 <= decision_delay < ticks_per_step.
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
@@ -416,7 +416,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     @property
     def experiment(self) -> Experiment:
-        """The episode's :class:`~jerkadm_env.scenarios.Experiment` (task, plant and loop)."""
+        """The episode's :class:`~jerkadm_env.tasks.experiment.Experiment` (task, plant and loop)."""
         if self._exp is None:  # only while __init__ runs
             raise RuntimeError("the env has no experiment yet")
         return self._exp
@@ -442,7 +442,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return self.codec.check(action)
 
     # ------------------------------------------------------------ episodes
-    #: The randomised families (:data:`jerkadm_env.tasks.RANDOMIZATION`).
+    #: The randomised families (:data:`jerkadm_env.tasks.task.RANDOMIZATION`).
     RANDOMIZATION = RANDOMIZATION
 
     def _draw_config(self, rng: np.random.Generator) -> ExperimentConfig:
@@ -634,10 +634,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
         }
 
     def episode_trace(self):
-        """The episode so far as a :class:`jerkadm_env.scenarios.Trace` (needs ``record_trace=True``)."""
+        """The episode so far as a :class:`jerkadm_env.tasks.experiment.Trace` (needs ``record_trace=True``)."""
         if not self.record_trace:
             raise RuntimeError("construct the env with record_trace=True to keep the episode's log")
-        from ..loop import LoopLog
+        from ..loop.admittance_loop import LoopLog
 
         logs = self._logs
         ticks = sum(lg.ticks for lg in logs)

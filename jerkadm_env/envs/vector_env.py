@@ -3,7 +3,7 @@
 Each sub-env is a :class:`JerkAdmittanceTuningEnv` (its own MuJoCo model and
 data, its own randomised episode); one vector step applies the N actions,
 then runs every robot's whole window of control ticks as compiled calls
-(:func:`jerkadm_env.kernels.run_window`, which holds no GIL) on
+(:func:`jerkadm_env.loop.window.run_window`, which holds no GIL) on
 ``num_threads`` threads, each thread taking its share of the robots through
 the whole env step, and joins once per env step; then it measures the N
 windows. Transitions equal those of N single envs seeded alike.

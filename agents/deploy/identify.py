@@ -1,0 +1,307 @@
+"""``jerkadm identify``: measure on a robot what the simulation assumes, and write it as a plant config.
+
+    jerkadm identify (--host IP | --sim) [--joint 0] [--out plant.json]
+
+Three small, slow experiments through :class:`jerkadm_env.robots.rtde.plant.RTDEPlant`
+(the deploy path's backend, with the same safety envelope):
+
+1. **current noise at rest**: the robot holds still (speedJ 0) for
+   ``REST_SECONDS``; the standard deviation of each joint's current about its
+   linear trend, A;
+2. **deadtime** (the paper's Fig. 6(c)): a speedJ step of ``STEP_SPEED``
+   rad/s on one joint, with A* = ``STEP_ACCELERATION``; the deadtime is the
+   time from the step to the first change of the target velocity v_r
+   (getTargetQd), s, on the 2 ms grid of the RTDE cycle; the step is then
+   undone (the joint comes back) and repeated ``STEP_REPEATS`` times (median);
+3. **gravity model**: at a few poses ``POSE_OFFSET`` rad from the start
+   (shoulder and elbow, one at a time), the held torque k_c c against the
+   model f_g(q) of (34): a least-squares scale and the residual, Nm.
+
+The plant config (JSON) holds ``env_kwargs`` that the env, ``jerkadm train``
+(config key ``env_kwargs``), ``jerkadm reproduce --plant-config`` and
+``jerkadm deploy --sim --plant-config`` accept: ``deadtime`` and
+``overrides: {current_noise_std, gravity_scale}``; and ``measured``, the
+numbers behind them.
+
+Units: rad, rad/s, rad/s^2, A, Nm, s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from jerkadm_env.control.status import Status
+from jerkadm_env.robots.gravity import GravityModel
+from jerkadm_env.robots.rtde.plant import RTDEPlant
+from jerkadm_env.robots.sensing import ForceEstimator
+from jerkadm_env.robots.sim.plant import UR3E_TORQUE_CONSTANTS
+from jerkadm_env.tasks.task import DEADTIME_STEP
+
+from ..common.parsing import floats
+from .plant_config import PLANT_CONFIG_VERSION, read_plant_config, write_plant_config  # noqa: F401  (re-exported)
+from .run import DEFAULT_TORQUE_LIMITS, SafetyEnvelope, joint_window
+
+__all__ = ["identify", "write_plant_config", "read_plant_config", "add_parser", "command"]
+
+
+#: Seconds of rest for the current noise.
+REST_SECONDS = 1.0
+#: The speedJ step of the deadtime test, rad/s, and its A*, rad/s^2 (Fig. 6(c)).
+STEP_SPEED = 0.05
+STEP_ACCELERATION = 10.0
+#: Seconds of zero command before each step, and of the step (the joint moves STEP_SPEED x this, rad).
+STEP_LEAD = 0.05
+STEP_HOLD = 0.1
+#: Deadtime steps, and the largest deadtime looked for, s.
+STEP_REPEATS = 3
+MAX_DEADTIME = 0.05
+#: v_r beyond this counts as moved, rad/s.
+MOVED_SPEED = 1e-6
+#: Gravity poses: offsets of these joints (shoulder, elbow) from the start pose, rad.
+POSE_JOINTS = (1, 2)
+POSE_OFFSET = 0.1
+#: Speed and A* of moves between poses, rad/s and rad/s^2; position gain of that move, 1/s.
+MOVE_SPEED = 0.1
+MOVE_ACCELERATION = 0.5
+MOVE_GAIN = 2.0
+#: A move ends within this of its target, rad, and takes at most this long, s.
+MOVE_TOLERANCE = 1e-3
+MOVE_TIMEOUT = 5.0
+#: Seconds held at each pose; the second half is averaged.
+POSE_HOLD = 0.6
+#: Joints whose model torque over the poses is below this carry no scale, Nm (RMS).
+MIN_GRAVITY_TORQUE = 1.0
+#: Speed limit of the envelope during identification, rad/s, and the window's margin past the poses, rad.
+IDENTIFY_SPEED_LIMIT = 0.3
+WINDOW_MARGIN = 0.1
+
+
+class IdentifyError(RuntimeError):
+    """The robot stopped or refused during identification (the message says why)."""
+
+
+class _Session:
+    """The robot with its envelope; every cycle sends one speedJ and reads the state."""
+
+    def __init__(self, plant: RTDEPlant, start: np.ndarray, window: float, gravity: GravityModel) -> None:
+        self.plant = plant
+        self.T = plant.control_period
+        est = ForceEstimator(UR3E_TORQUE_CONSTANTS, 0.0, gravity)
+        lo, hi = joint_window(start, window)
+        self.envelope = SafetyEnvelope(tuple(range(6)), lo, hi, IDENTIFY_SPEED_LIMIT, DEFAULT_TORQUE_LIMITS, est)
+        plant.guard = self.envelope.check
+        self.gravity = est.gravity
+        self.k_c = est.torque_constants
+
+    def cycle(self, qd: np.ndarray, acceleration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Read (q rad, current A, v_r rad/s), send speedJ(qd, acceleration), wait for the next cycle."""
+        p = self.plant
+        q, current, v_r = p.getActualQ(), p.getActualCurrent(), p.getTargetQd()
+        if not p.speedJ(qd, acceleration) or p.advance() != Status.OK or p.isProtectiveStopped():
+            raise IdentifyError(f"the robot stopped: {p.protective_stop_reason or 'speedJ refused'}")
+        return q, current, v_r
+
+    def hold(self, seconds: float, acceleration: float = MOVE_ACCELERATION) -> tuple[np.ndarray, np.ndarray]:
+        """Command zero speed (A* ``acceleration``) for ``seconds``; the readings (n, 6) of q (rad) and current (A)."""
+        n = int(round(seconds / self.T))
+        zero = np.zeros(6)
+        rows = [self.cycle(zero, acceleration) for _ in range(n)]
+        return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+    def move_to(self, target: np.ndarray) -> None:
+        """Go to ``target`` (rad) at MOVE_SPEED with a proportional speed command, then stop."""
+        for _ in range(int(round(MOVE_TIMEOUT / self.T))):
+            err = target - self.plant.getActualQ()
+            if np.max(np.abs(err)) < MOVE_TOLERANCE:
+                break
+            self.cycle(np.clip(MOVE_GAIN * err, -MOVE_SPEED, MOVE_SPEED), MOVE_ACCELERATION)
+        else:
+            raise IdentifyError(f"the robot did not reach {np.round(target, 4).tolist()} rad in {MOVE_TIMEOUT} s")
+        self.hold(STEP_LEAD)
+
+
+def _noise(current: np.ndarray) -> np.ndarray:
+    """Standard deviation about the linear trend of each column of ``current`` (n, 6), A."""
+    t = np.arange(len(current), dtype=np.float64)
+    design = np.stack([np.ones_like(t), t], axis=1)
+    coef, *_ = np.linalg.lstsq(design, current, rcond=None)
+    return np.std(current - design @ coef, axis=0, ddof=2)
+
+
+def _deadtime(session: _Session, joint: int) -> list[float]:
+    """The deadtimes (s) of STEP_REPEATS speedJ steps on ``joint``, each undone after it."""
+    T, out = session.T, []
+    lead, hold, look = (int(round(x / T)) for x in (STEP_LEAD, STEP_HOLD, MAX_DEADTIME))
+    for _ in range(STEP_REPEATS):
+        cmd = np.zeros(6)
+        session.hold(STEP_LEAD, STEP_ACCELERATION)
+        v_r = []
+        for k in range(hold + look):
+            cmd[joint] = STEP_SPEED if k < hold else 0.0
+            v_r.append(session.cycle(cmd, STEP_ACCELERATION)[2][joint])
+        v_r = np.asarray(v_r)
+        moved = np.flatnonzero(np.abs(v_r - v_r[0]) > MOVED_SPEED)
+        out.append(float(moved[0] * T) if len(moved) else math.nan)
+        session.hold(MAX_DEADTIME + lead * T, STEP_ACCELERATION)
+        for _ in range(hold):  # undo the step: the same time at -STEP_SPEED
+            cmd[joint] = -STEP_SPEED
+            session.cycle(cmd, STEP_ACCELERATION)
+        session.hold(MAX_DEADTIME, STEP_ACCELERATION)
+    return out
+
+
+def _gravity(session: _Session, start: np.ndarray) -> dict[str, Any]:
+    """Held torque k_c c against f_g(q) at the start pose and POSE_OFFSET away (shoulder, elbow)."""
+    poses = [start.copy()]
+    for j in POSE_JOINTS:
+        for sign in (1.0, -1.0):
+            pose = start.copy()
+            pose[j] += sign * POSE_OFFSET
+            poses.append(pose)
+    measured, model = [], []
+    half = int(round(POSE_HOLD / session.T)) // 2
+    for pose in poses:
+        session.move_to(pose)
+        q, current = session.hold(POSE_HOLD)
+        measured.append(np.mean(session.k_c * current[half:], axis=0))
+        model.append(np.mean([session.gravity(x) for x in q[half:]], axis=0))
+    session.move_to(start)
+    tau, f_g = np.array(measured), np.array(model)
+    loaded = np.sqrt(np.mean(f_g**2, axis=0)) > MIN_GRAVITY_TORQUE
+    per_joint = np.where(loaded, np.sum(tau * f_g, axis=0) / np.maximum(np.sum(f_g**2, axis=0), 1e-12), 1.0)
+    scale = float(np.sum(tau[:, loaded] * f_g[:, loaded]) / np.sum(f_g[:, loaded] ** 2)) if loaded.any() else 1.0
+    return {
+        "poses_rad": [p.tolist() for p in poses],
+        "held_torque_Nm": tau.tolist(),
+        "model_torque_Nm": f_g.tolist(),
+        "model_error_rms_Nm": np.sqrt(np.mean((tau - f_g) ** 2, axis=0)).tolist(),
+        "scale_per_joint": per_joint.tolist(),
+        "scale": scale,
+        "residual_after_scale_rms_Nm": np.sqrt(np.mean((tau - scale * f_g) ** 2, axis=0)).tolist(),
+    }
+
+
+def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = None) -> dict[str, Any]:
+    """Run the three measurements on ``plant`` (connected, at rest); return the plant config.
+
+    ``gravity``: the model f_g to calibrate (default UR3e without payload; give the tool as its payload).
+
+    Always ends with :meth:`RTDEPlant.stop`. Raises IdentifyError when the
+    robot stopped or did not reach a pose.
+    """
+    try:
+        plant.begin()
+        if not plant.isConnected() or plant.isProtectiveStopped():
+            raise IdentifyError("the robot is not connected or is in a protective stop")
+        start = plant.getActualQ()
+        session = _Session(plant, start, POSE_OFFSET + WINDOW_MARGIN, gravity or GravityModel())
+        _, rest_current = session.hold(REST_SECONDS)
+        noise = _noise(rest_current)
+        deadtimes = _deadtime(session, joint)
+        gravity = _gravity(session, start)
+    except KeyboardInterrupt:
+        plant.stop(Status.SAFETY_STOP, "interrupted (Ctrl-C)")
+        raise
+    except Exception as exc:
+        plant.stop(Status.SAFETY_STOP, str(exc))
+        raise
+    plant.stop()
+    deadtime = float(np.nanmedian(deadtimes))
+    return {
+        "version": PLANT_CONFIG_VERSION,
+        "env_kwargs": {
+            "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
+            "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
+        },
+        "measured": {
+            "control_period_s": plant.control_period,
+            "deadtime_s": deadtimes,
+            "deadtime_joint": joint,
+            "current_noise_std_A": noise.tolist(),
+            "gravity": gravity,
+        },
+    }
+
+
+# ------------------------------------------------------------------ the command line
+#: --sim defaults: the deadtime (s) and current noise (A) of the simulated robot to recover.
+SIM_DEADTIME = 0.008
+SIM_CURRENT_NOISE = 0.02
+
+
+def add_parser(sub) -> None:
+    """Register ``jerkadm identify`` on the subcommands ``sub``."""
+    p = sub.add_parser("identify", help="measure deadtime, current noise and gravity-model error; write a plant config")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--host", help="the robot's IP address (needs the [robot] extra)")
+    where.add_argument("--sim", action="store_true", help="on the MuJoCo UR3e (with --sim-deadtime and --sim-noise)")
+    p.add_argument("--joint", type=int, default=0, help="joint of the deadtime step (default 0)")
+    p.add_argument("--out", default="out/plant.json", help="the plant config to write (default out/plant.json)")
+    p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz")
+    p.add_argument("--payload-mass", type=float, default=0.0, help="kg on the flange (the tool), for the gravity model")
+    p.add_argument("--payload-com", default="0,0,0", help="its centre of mass in the flange frame, m (x,y,z)")
+    p.add_argument("--sim-deadtime", type=float, default=SIM_DEADTIME, help="--sim: the simulated deadtime, s")
+    p.add_argument("--sim-noise", type=float, default=SIM_CURRENT_NOISE, help="--sim: the simulated current noise, A")
+    p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise")
+    p.set_defaults(func=command)
+
+
+def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None) -> RTDEPlant:
+    """An RTDEPlant over the simulated UR3e (Exp I's pose, nobody touching it) with this deadtime and noise."""
+    from jerkadm_env.robots.rtde.double import SimRobot
+    from jerkadm_env.robots.rtde.plant import VirtualClock
+    from jerkadm_env.tasks.experiment import Experiment, experiment_config
+
+    exp = Experiment(
+        experiment_config(
+            "exp1", deadtime=deadtime, current_noise_std=noise, t_push=math.inf, t_grasp=math.inf, t_release=math.inf
+        ),
+        "proposed",
+        seed=seed,
+        compiled=False,
+    )
+    clock = clock or VirtualClock()
+    robot = SimRobot(exp, clock=clock, current_noise_std=noise, seed=seed)
+    return RTDEPlant("sim", control_factory=robot.control, receive_factory=robot.receive, clock=clock)
+
+
+def command(args) -> int:
+    """``jerkadm identify``: exit code 0, or EXIT_STOPPED when the robot stopped."""
+    from jerkadm_env.robots.rtde.plant import MissingRobotExtra, RobotConnectionError
+
+    from ..common.errors import UsageError
+    from .run import EXIT_STOPPED
+
+    if not 0 <= args.joint < 6:
+        raise UsageError(f"--joint must be 0..5, got {args.joint}")
+
+    try:
+        gravity = GravityModel(args.payload_mass, floats(args.payload_com, "--payload-com", (3,)))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from exc
+    try:
+        plant = (
+            sim_plant(args.sim_deadtime, args.sim_noise, args.seed)
+            if args.sim
+            else RTDEPlant(args.host, args.frequency)
+        )
+    except (MissingRobotExtra, RobotConnectionError, ValueError) as exc:
+        raise UsageError(str(exc)) from exc
+    try:
+        doc = identify(plant, args.joint, gravity)
+    except IdentifyError as exc:
+        print(f"identify: stopped: {exc}")
+        return EXIT_STOPPED
+    doc["source"] = "sim" if args.sim else args.host
+    path = write_plant_config(args.out, doc)
+    m, kw = doc["measured"], doc["env_kwargs"]
+    print(
+        f"identify: deadtime {kw['deadtime'] * 1e3:.1f} ms (steps: {[round(d * 1e3, 1) for d in m['deadtime_s']]} ms); "
+        f"current noise {[round(x, 4) for x in m['current_noise_std_A']]} A; gravity scale {m['gravity']['scale']:.4f}, "
+        f"model error RMS {[round(x, 3) for x in m['gravity']['model_error_rms_Nm']]} Nm"
+    )
+    print(f"identify: wrote {path} (train with env_kwargs from it; jerkadm reproduce --plant-config {path})")
+    return 0

@@ -1,0 +1,105 @@
+"""A training run's config: the keys of the YAML, their checks, and the facts a run records.
+
+:func:`load_config` reads a YAML config into a :class:`TrainConfig`, which checks its fields in
+``__post_init__``; :mod:`agents.training.train` runs it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "TrainConfig",
+    "ALGOS",
+    "OBS_LAYOUT_KEY",
+    "run_obs_layout",
+    "VEC_ENVS",
+    "INTERRUPTED_EXIT",
+    "TORCH_THREADS",
+    "load_config",
+]
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    """A training run; see the module doc for the meaning of each key."""
+
+    env_id: str = "jerkadm/PoleContact-v0"
+    algo: str = "ppo"
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+    n_envs: int = 2
+    vec_env: str = "native"
+    total_timesteps: int = 20000
+    seed: int = 0
+    policy: str = "MlpPolicy"
+    policy_kwargs: dict = dataclasses.field(default_factory=dict)
+    algo_kwargs: dict = dataclasses.field(default_factory=dict)
+    normalize: bool = True
+    eval_freq: int = 2000
+    n_eval_episodes: int = 5
+    checkpoint_freq: int = 0
+    progress_bar: bool = True
+    runs_dir: str = "runs"
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {self.algo!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        for key in ("n_envs", "total_timesteps", "n_eval_episodes"):
+            if int(getattr(self, key)) < 1:
+                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)!r}")
+        for key in ("eval_freq", "checkpoint_freq"):
+            if int(getattr(self, key)) < 0:
+                raise ValueError(f"{key} must be >= 0, got {getattr(self, key)!r}")
+        from jerkadm_env.envs import TRAIN_SEED_LIMIT
+
+        if not 0 <= self.seed < TRAIN_SEED_LIMIT - 10_000:
+            raise ValueError(f"seed must lie in [0, {TRAIN_SEED_LIMIT - 10_000}) to stay clear of the evaluation seeds")
+
+
+ALGOS = ("ppo", "sac")
+#: The key of config.yaml that records the observation layout the run was trained on.
+OBS_LAYOUT_KEY = "obs_layout"
+
+
+def run_obs_layout(env_kwargs: dict | None) -> dict:
+    """The observation layout (:func:`jerkadm_env.envs.tuning_env.observation_layout`) of an env made with ``env_kwargs``."""
+    from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY, observation_layout
+
+    kw = env_kwargs or {}
+    return observation_layout(
+        bool(kw.get("per_joint", False)), kw.get("preference"), kw.get("decision_delay", DEFAULT_DECISION_DELAY)
+    )
+
+
+VEC_ENVS = ("native", "subproc")
+#: Exit code of a run stopped with Ctrl-C (128 + SIGINT, as shells report it).
+INTERRUPTED_EXIT = 130
+#: torch threads for the learner (the policies are small MLPs).
+TORCH_THREADS = 1
+
+
+def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
+    """Read a YAML config; ``overrides`` (not None) replace its keys.
+
+    Raises:
+        ValueError: on unknown keys (with the list of valid ones) or bad values.
+    """
+    doc: dict[str, Any] = {}
+    if path is not None:
+        with open(path) as fh:
+            doc = yaml.safe_load(fh) or {}
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}: a config must be a YAML mapping")
+    doc.update({k: v for k, v in overrides.items() if v is not None})
+    doc.pop(OBS_LAYOUT_KEY, None)  # recorded by train(), checked by load_run(); not a setting
+    valid = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(doc) - valid)
+    if unknown:
+        raise ValueError(f"unknown config key(s) {unknown} in {path or 'overrides'}; valid keys: {sorted(valid)}")
+    return TrainConfig(**doc)

@@ -1,0 +1,477 @@
+"""Train a tuning policy with stable-baselines3 from a YAML config.
+
+    jerkadm train --config configs/ppo_pole.yaml [--name NAME] [--total-timesteps N]
+
+A config (all keys optional except ``env_id``; unknown keys are an error)::
+
+    algo: ppo                   # ppo | sac
+    env_id: jerkadm/PoleContact-v0
+    env_kwargs: {}              # passed to gym.make
+    n_envs: 2                   # robots trained on side by side
+    vec_env: native             # native: one process, the batched JerkAdmittanceTuningVecEnv;
+                                # subproc: one process per env (SubprocVecEnv)
+    total_timesteps: 20000
+    seed: 0                     # training seeds lie below TRAIN_SEED_LIMIT
+    policy: MlpPolicy
+    policy_kwargs: {net_arch: [64, 64]}
+    algo_kwargs: {n_steps: 256} # any keyword of the SB3 algorithm
+    normalize: true             # VecNormalize (observations and rewards)
+    eval_freq: 2000             # env steps between evaluations (0: none)
+    n_eval_episodes: 5          # the same first episodes of VALIDATION_SEEDS at every evaluation
+    checkpoint_freq: 0          # env steps between checkpoints (0: only on Ctrl-C)
+    progress_bar: true
+    runs_dir: runs
+
+Each run writes ``runs/<name>/``: ``model.zip``, ``vecnormalize.pkl`` (when
+normalising), ``config.yaml`` (the resolved config), ``git_commit.txt``,
+``evaluations.npz`` (EvalCallback history), ``checkpoints/`` and
+``tensorboard/``.
+
+    jerkadm train --resume runs/NAME [--total-timesteps N]
+
+continues a run from ``checkpoints/latest.json``: the model, the VecNormalize statistics, the
+timestep count, the SAC replay buffer, the evaluation history and the TensorBoard step. A
+checkpoint is written every ``checkpoint_freq`` env steps (between rollouts) and on Ctrl-C;
+writes are atomic (write, then rename), so a kill mid-write leaves the previous one intact.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import subprocess
+import time
+from typing import Any
+
+import yaml
+
+from .config import (  # noqa: F401  (re-exported: the config's public names)
+    ALGOS,
+    INTERRUPTED_EXIT,
+    OBS_LAYOUT_KEY,
+    TORCH_THREADS,
+    VEC_ENVS,
+    TrainConfig,
+    load_config,
+    run_obs_layout,
+)
+
+__all__ = ["TrainConfig", "load_config", "train", "resume", "make_env_fn", "write_checkpoint", "latest_checkpoint"]
+
+
+def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=None):
+    """A thunk for SB3 vector envs: a Monitor-wrapped env seeded with seed + rank."""
+
+    def _thunk():
+        import gymnasium as gym
+        from stable_baselines3.common.monitor import Monitor
+
+        import jerkadm_env  # noqa: F401  (registers the ids in subprocesses)
+        from jerkadm_env.envs import SeedSequenceReset
+
+        env = gym.make(env_id, **env_kwargs)
+        keys = ("reward_vibration", "reward_responsiveness", "termination_reason")
+        env = Monitor(env, info_keywords=keys)
+        if eval_seeds is not None:
+            env = SeedSequenceReset(env, eval_seeds)
+        if eval_seeds is None:
+            env.reset(seed=seed + rank)  # an evaluation env's first reset is its first seed
+        env.action_space.seed(seed + rank)
+        return env
+
+    return _thunk
+
+
+def make_train_env(cfg: TrainConfig, seed: int | None = None):
+    """The training VecEnv: the native batched env in this process (default), or one process per env.
+    Sub-env i is seeded with seed + i either way (default seed: cfg.seed)."""
+    seed = cfg.seed if seed is None else seed
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    if cfg.vec_env == "native":
+        from .sb3_adapter import make_sb3_vec_env
+
+        venv = make_sb3_vec_env(cfg.env_id, cfg.n_envs, cfg.env_kwargs)
+        venv.seed(seed)
+        return venv
+    fns = [make_env_fn(cfg.env_id, cfg.env_kwargs, seed, i) for i in range(cfg.n_envs)]
+    return SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+
+
+def _git_commit() -> str:
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10
+            ).stdout.strip()
+            or "unknown"
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
+    """Train per ``cfg``; return the run directory.
+
+    With ``resume`` the run continues from the last checkpoint in its directory (see
+    :func:`write_checkpoint`): model, VecNormalize statistics, timestep count, SAC replay
+    buffer, evaluation history and TensorBoard step. Ctrl-C writes a checkpoint, then raises
+    KeyboardInterrupt.
+
+    Raises:
+        FileNotFoundError: ``resume`` and the run has no checkpoint.
+    """
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+
+    from jerkadm_env.envs import VALIDATION_SEEDS
+
+    name = cfg.name or f"{cfg.algo}_{cfg.env_id.split('/')[-1]}_s{cfg.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir = os.path.join(cfg.runs_dir, name)
+    ckpt = latest_checkpoint(run_dir) if resume else None
+    if resume and ckpt is None:
+        raise FileNotFoundError(f"{run_dir}: no checkpoint to resume from ({CHECKPOINT_POINTER} missing)")
+    state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
+    os.makedirs(run_dir, exist_ok=True)
+    with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
+        yaml.safe_dump(
+            {**dataclasses.asdict(cfg), "name": name, OBS_LAYOUT_KEY: run_obs_layout(cfg.env_kwargs)},
+            fh,
+            sort_keys=False,
+        )
+    with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
+        fh.write(_git_commit() + "\n")
+
+    # Small MLPs: one torch thread, so the env workers keep the other cores.
+    torch.set_num_threads(TORCH_THREADS)
+    # A resumed run's envs start from other training seeds than the first start's.
+    resumes = int(state.get("resumes", -1)) + 1 if ckpt else 0
+    env_seed = cfg.seed + cfg.n_envs * resumes
+    venv = make_train_env(cfg, env_seed)
+    eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS)])
+    if cfg.vec_env == "native":  # the same wrapper stack as the training env, for VecNormalize's sync
+        eval_env = VecMonitor(eval_env)
+    if cfg.normalize:
+        if ckpt:
+            venv = VecNormalize.load(os.path.join(ckpt, "vecnormalize.pkl"), venv)
+        else:
+            venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
+        eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
+
+    algo_cls = {"ppo": PPO, "sac": SAC}[cfg.algo]
+    tb_dir = os.path.join(run_dir, "tensorboard")
+    if ckpt:
+        model = algo_cls.load(
+            os.path.join(ckpt, "model.zip"), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose
+        )
+        if os.path.exists(os.path.join(ckpt, REPLAY_BUFFER)):
+            model.load_replay_buffer(os.path.join(ckpt, REPLAY_BUFFER))
+    else:
+        model = algo_cls(
+            cfg.policy,
+            venv,
+            seed=cfg.seed,
+            verbose=verbose,
+            policy_kwargs=cfg.policy_kwargs or None,
+            tensorboard_log=tb_dir,
+            device="cpu",
+            **_algo_kwargs(cfg),
+        )
+    eval_cb = None
+    if cfg.eval_freq:
+        eval_cb = _seeded_eval_callback(  # EvalCallback syncs the VecNormalize statistics itself
+            eval_env,
+            n_eval_episodes=cfg.n_eval_episodes,
+            eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
+            log_path=run_dir,
+            best_model_save_path=os.path.join(run_dir, "best"),
+            deterministic=True,
+            verbose=verbose,
+        )
+        if ckpt:
+            _restore_eval_history(eval_cb, ckpt, state, model.num_timesteps // cfg.n_envs)
+    saver = _checkpoint_callback(run_dir, cfg.checkpoint_freq, eval_cb, resumes)
+    callbacks = [c for c in (eval_cb, saver) if c is not None]
+    t0 = time.time()
+    remaining = cfg.total_timesteps - model.num_timesteps
+    try:
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining if ckpt else cfg.total_timesteps,
+                callback=CallbackList(callbacks),
+                progress_bar=cfg.progress_bar,
+                reset_num_timesteps=not ckpt,
+            )
+    except KeyboardInterrupt:
+        saver.save_interrupted(model)
+        _close_quietly(venv, eval_env)
+        raise
+    if cfg.checkpoint_freq:
+        saver.save(model)  # the finished state: a later --resume has nothing left to do
+    model.save(os.path.join(run_dir, "model.zip"))
+    if cfg.normalize:
+        venv.save(os.path.join(run_dir, "vecnormalize.pkl"))
+    with open(os.path.join(run_dir, "train_info.yaml"), "w") as fh:
+        yaml.safe_dump(
+            {
+                "wall_seconds": round(time.time() - t0, 1),
+                "total_timesteps": cfg.total_timesteps,
+                "num_timesteps": int(model.num_timesteps),
+                "resumed_from": int(state.get("num_timesteps", 0)),
+                "resumes": resumes,
+            },
+            fh,
+        )
+    venv.close()
+    eval_env.close()
+    return run_dir
+
+
+#: SB3's default SAC replay buffer (transitions).
+SAC_BUFFER_SIZE = 1_000_000
+
+
+def _algo_kwargs(cfg: TrainConfig) -> dict:
+    """The config's algorithm keywords; SAC's replay buffer, unless set, no larger than the run.
+
+    SB3 allocates and checkpoints the whole buffer: 1e6 transitions of the 89-number
+    observation are about 0.7 GB a checkpoint. A buffer that holds the whole run never drops a
+    transition, so training is the same; a run resumed with a larger ``total_timesteps`` keeps
+    the buffer it was made with (oldest transitions dropped first).
+    """
+    kwargs = dict(cfg.algo_kwargs)
+    if cfg.algo == "sac":
+        kwargs.setdefault("buffer_size", min(SAC_BUFFER_SIZE, cfg.total_timesteps))
+    return kwargs
+
+
+def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
+    """Continue the run in ``run_dir`` from its last checkpoint (its own config.yaml; ``overrides``
+    such as ``total_timesteps`` replace keys)."""
+    path = os.path.join(run_dir, "config.yaml")
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
+    run_dir = os.path.normpath(run_dir)
+    cfg = load_config(
+        path, **{**overrides, "runs_dir": os.path.dirname(run_dir) or ".", "name": os.path.basename(run_dir)}
+    )
+    return train(cfg, verbose=verbose, resume=True)
+
+
+# ------------------------------------------------------------------ checkpoints
+#: Under a run directory: one folder per checkpoint, and the file naming the latest.
+CHECKPOINT_DIR = "checkpoints"
+CHECKPOINT_POINTER = "latest.json"
+CHECKPOINT_STATE = "state.json"
+REPLAY_BUFFER = "replay_buffer.pkl"
+
+
+def _read_json(path: str) -> dict:
+    import json
+
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def _fsync_tree(path: str) -> None:
+    for root, _, files in os.walk(path):
+        for f in files:
+            with open(os.path.join(root, f), "rb") as fh:
+                os.fsync(fh.fileno())
+
+
+def latest_checkpoint(run_dir: str) -> str | None:
+    """The folder of the run's latest complete checkpoint, or None."""
+    pointer = os.path.join(run_dir, CHECKPOINT_DIR, CHECKPOINT_POINTER)
+    if not os.path.exists(pointer):
+        return None
+    return os.path.join(run_dir, CHECKPOINT_DIR, _read_json(pointer)["dir"])
+
+
+def write_checkpoint(run_dir: str, model, state: dict, eval_history: dict | None = None) -> str:
+    """Write a checkpoint of ``model`` atomically; return its folder.
+
+    Everything goes into a temporary folder first (model.zip, vecnormalize.pkl, the SAC replay
+    buffer, evaluations.npz, state.json with the timestep count), which is fsynced and renamed
+    into place; only then is ``checkpoints/latest.json`` replaced (write, then rename). A kill
+    at any point leaves the previous checkpoint the latest one, intact.
+    """
+    import json
+    import shutil
+    import tempfile
+
+    import numpy as np
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    root = os.path.join(run_dir, CHECKPOINT_DIR)
+    os.makedirs(root, exist_ok=True)
+    steps = int(state["num_timesteps"])
+    final = f"step_{steps:012d}_{int(time.time() * 1e6):x}"
+    tmp = tempfile.mkdtemp(prefix=".tmp-", dir=root)
+    try:
+        model.save(os.path.join(tmp, "model.zip"))
+        vecnorm = model.get_vec_normalize_env() if isinstance(model, BaseAlgorithm) else None
+        if vecnorm is not None:
+            vecnorm.save(os.path.join(tmp, "vecnormalize.pkl"))
+        if getattr(model, "replay_buffer", None) is not None:
+            model.save_replay_buffer(os.path.join(tmp, REPLAY_BUFFER))
+        if eval_history is not None:
+            np.savez(os.path.join(tmp, "evaluations.npz"), **eval_history)
+        with open(os.path.join(tmp, CHECKPOINT_STATE), "w") as fh:
+            json.dump(state, fh)
+        _fsync_tree(tmp)
+        os.rename(tmp, os.path.join(root, final))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    previous = latest_checkpoint(run_dir)
+    pointer_tmp = os.path.join(root, f".{CHECKPOINT_POINTER}.{os.getpid()}")
+    with open(pointer_tmp, "w") as fh:
+        json.dump({"dir": final, "num_timesteps": steps}, fh)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(pointer_tmp, os.path.join(root, CHECKPOINT_POINTER))
+    # keep this one and the one before; drop older ones and what killed writes left
+    keep = {final, os.path.basename(previous) if previous else None}
+    for old in os.listdir(root):
+        if (old.startswith("step_") or old.startswith(".tmp-")) and old not in keep:
+            shutil.rmtree(os.path.join(root, old), ignore_errors=True)
+    return os.path.join(root, final)
+
+
+def _eval_history(eval_cb) -> dict | None:
+    if eval_cb is None:
+        return None
+    return {
+        "timesteps": eval_cb.evaluations_timesteps,
+        "results": eval_cb.evaluations_results,
+        "ep_lengths": eval_cb.evaluations_length,
+    }
+
+
+def _restore_eval_history(eval_cb, ckpt: str, state: dict, n_calls: int) -> None:
+    """Give a new EvalCallback the history and schedule the checkpoint's one had."""
+    import numpy as np
+
+    path = os.path.join(ckpt, "evaluations.npz")
+    if os.path.exists(path):
+        with np.load(path) as doc:
+            eval_cb.evaluations_timesteps = [int(t) for t in doc["timesteps"]]
+            eval_cb.evaluations_results = [list(r) for r in doc["results"]]
+            eval_cb.evaluations_length = [list(n) for n in doc["ep_lengths"]]
+    eval_cb.best_mean_reward = float(state.get("best_mean_reward", -np.inf))
+    eval_cb.last_mean_reward = float(state.get("last_mean_reward", -np.inf))
+    eval_cb.n_calls = n_calls  # evaluations stay on the uninterrupted run's schedule
+
+
+def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
+    """A callback that checkpoints every ``freq`` env steps (0: only on Ctrl-C), between rollouts.
+
+    Between rollouts (at a rollout's start, after the previous one was trained on) the model,
+    its timestep count and the replay buffer agree, so PPO resumes on the same rollout
+    boundaries as an uninterrupted run.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpointer(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.last_saved = None
+            self.rollout_start = None
+
+        def _on_training_start(self) -> None:
+            self.last_saved = self.rollout_start = self.model.num_timesteps
+
+        def _on_rollout_start(self) -> None:
+            self.rollout_start = self.model.num_timesteps
+            if freq and self.model.num_timesteps - self.last_saved >= freq:
+                self.save(self.model)
+
+        def _on_step(self) -> bool:
+            return True
+
+        def save(self, model) -> str:
+            self.last_saved = model.num_timesteps
+            state = {"num_timesteps": int(model.num_timesteps), "resumes": resumes}
+            if eval_cb is not None:
+                state.update(
+                    best_mean_reward=float(eval_cb.best_mean_reward), last_mean_reward=float(eval_cb.last_mean_reward)
+                )
+            return write_checkpoint(run_dir, model, state, _eval_history(eval_cb))
+
+        def save_interrupted(self, model) -> str:
+            """On Ctrl-C: an on-policy algorithm drops its unfinished rollout (count back to its start;
+            gradient steps already taken on it, if the Ctrl-C came during its update, stay in the weights)."""
+            from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+            if isinstance(model, OnPolicyAlgorithm) and self.rollout_start is not None:
+                model.num_timesteps = self.rollout_start
+            path = self.save(model)
+            print(
+                f"interrupted at {model.num_timesteps} env steps; checkpoint {path}\n"
+                f"resume with: jerkadm train --resume {run_dir}",
+                flush=True,
+            )
+            return path
+
+    return Checkpointer()
+
+
+def _close_quietly(*venvs) -> None:
+    """Close vector envs whose workers a Ctrl-C may have killed already."""
+    for v in venvs:
+        with contextlib.suppress(EOFError, BrokenPipeError, ConnectionResetError, OSError):
+            v.close()
+
+
+def _seeded_eval_callback(eval_env, **kwargs):
+    """An EvalCallback that plays the same validation episodes at every evaluation."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class SeededEvalCallback(EvalCallback):
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.env_method("restart")
+            return super()._on_step()
+
+    return SeededEvalCallback(eval_env, **kwargs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..common.errors import CliParser
+    from .validate import checked_train_config
+
+    p = CliParser(prog="jerkadm train", description="Train a tuning policy (SB3) from a YAML config.")
+    p.add_argument("--config", help="YAML config (see agents/train.py)")
+    p.add_argument("--name", help="run name (directory under runs_dir)")
+    p.add_argument("--total-timesteps", type=int, dest="total_timesteps")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--runs-dir", dest="runs_dir")
+    p.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue runs/NAME from its last checkpoint (--total-timesteps may extend it)",
+    )
+    args = p.parse_args(argv)
+    try:
+        if args.resume:
+            if args.config or args.name or args.seed is not None or args.runs_dir:
+                p.error("--resume takes the run's own config; only --total-timesteps may go with it")
+            run = resume(args.resume, total_timesteps=args.total_timesteps)
+        else:
+            cfg = checked_train_config(
+                args.config,
+                name=args.name,
+                total_timesteps=args.total_timesteps,
+                seed=args.seed,
+                runs_dir=args.runs_dir,
+            )
+            run = train(cfg)
+    except KeyboardInterrupt:
+        return INTERRUPTED_EXIT
+    print(f"run: {run}")
+    return 0

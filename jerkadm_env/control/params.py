@@ -1,0 +1,189 @@
+"""The controller's parameters: admittance (M, B, K), limiter (V, A, J, P, H, J_s, J_y), Table 1.
+
+Units as in the paper's Table 1 (joint space): M in kg m^2, B in Nm s/rad, K in Nm/rad, V in
+rad/s, A in rad/s^2, J, J_s and J_y in rad/s^3, P in s, H in 1/s. Each parameter is a scalar or a
+per-joint array.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Literal
+
+import numpy as np
+
+__all__ = [
+    "Variant",
+    "VARIANTS",
+    "ArrayLike",
+    "AdmittanceParams",
+    "LimiterParams",
+    "check_condition_28",
+    "TABLE1_M",
+    "TABLE1_B",
+    "TABLE1_K",
+    "TABLE1_V",
+    "TABLE1_A",
+    "TABLE1_J",
+    "TABLE1_P",
+    "TABLE1_H",
+    "TABLE1_JS",
+    "TABLE1_JY",
+]
+
+#: The controller variants: the paper's cP, cN, and plain admittance.
+Variant = Literal["proposed", "simple", "linear"]
+VARIANTS: tuple[Variant, ...] = ("proposed", "simple", "linear")
+
+ArrayLike = float | np.ndarray
+
+
+def _as_param(name: str, value: ArrayLike, *, allow_zero: bool = False) -> np.ndarray:
+    """Return ``value`` as a read-only float array after checking it.
+
+    Raises ValueError when any element is not finite, or is not positive
+    (not non-negative where ``allow_zero``).
+    """
+    if isinstance(value, float):  # the common scalar case, without array reductions
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+        if value < 0.0 if allow_zero else value <= 0.0:
+            kind = "non-negative" if allow_zero else "positive"
+            raise ValueError(f"{name} must be {kind}, got {value!r}")
+        arr = np.array(value)
+        arr.setflags(write=False)
+        return arr
+    arr = np.array(value, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr!r}")
+    bad = arr < 0.0 if allow_zero else arr <= 0.0
+    if np.any(bad):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"{name} must be {kind}, got {arr!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _fmt(x: ArrayLike) -> str:
+    return np.array2string(np.asarray(x), precision=6, separator=", ")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class AdmittanceParams:
+    """Proxy dynamics of eq. (5): M (q'' - pd'') + B (q' - pd') + K (q - pd) = f + fd.
+
+    Each field is a scalar or a per-joint array (broadcast against the
+    controller's ``(..., n_dof)`` state).
+
+    Attributes:
+        M: virtual inertia, kg m^2 (> 0).
+        B: virtual viscosity, Nm s/rad (>= 0).
+        K: virtual stiffness, Nm/rad (>= 0; 0 gives the mass-damper of Fig. 1(c)).
+    """
+
+    M: ArrayLike
+    B: ArrayLike
+    K: ArrayLike
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "M", _as_param("M", self.M))
+        object.__setattr__(self, "B", _as_param("B", self.B, allow_zero=True))
+        object.__setattr__(self, "K", _as_param("K", self.K, allow_zero=True))
+
+    @classmethod
+    def table1(cls) -> AdmittanceParams:
+        """The paper's Table 1: M = 0.0625 kg m^2 (= B^2/4K), B = 0.5 Nm s/rad, K = 1 Nm/rad."""
+        return cls(M=TABLE1_M, B=TABLE1_B, K=TABLE1_K)
+
+    def replace(self, **changes: ArrayLike) -> AdmittanceParams:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LimiterParams:
+    """Limits of eqs. (7)-(8): |q' + P q''| <= V, |q''| <= A, q''' in J(q'').
+
+    Each field is a scalar or a per-joint array.
+
+    Attributes:
+        V: velocity limit, rad/s.
+        A: acceleration limit, rad/s^2.
+        J: jerk limit at low acceleration, rad/s^3.
+        P: time constant of the velocity limit, s.
+        H: slope of the jerk limit against acceleration (Fig. 2(c)), 1/s.
+        Js: intercept of the jerk limit (Fig. 2(c)), rad/s^3.
+        Jy: jerk limit at high acceleration, rad/s^3 (0 < Jy <= J; ERRATA item 1).
+    """
+
+    V: ArrayLike
+    A: ArrayLike
+    J: ArrayLike
+    P: ArrayLike
+    H: ArrayLike
+    Js: ArrayLike
+    Jy: ArrayLike
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            object.__setattr__(self, field.name, _as_param(field.name, getattr(self, field.name)))
+        if np.any(self.Jy > self.J):
+            raise ValueError(
+                f"Jy must not exceed J (ERRATA item 1: J_y <= J), got Jy={_fmt(self.Jy)}, J={_fmt(self.J)}"
+            )
+
+    @classmethod
+    def table1(cls) -> LimiterParams:
+        """The paper's Table 1: V 1.5 rad/s, A 5 rad/s^2, J 300 rad/s^3, P 0.015 s,
+        H 3000 1/s, Js 500 rad/s^3, Jy 30 rad/s^3."""
+        return cls(V=TABLE1_V, A=TABLE1_A, J=TABLE1_J, P=TABLE1_P, H=TABLE1_H, Js=TABLE1_JS, Jy=TABLE1_JY)
+
+    def replace(self, **changes: ArrayLike) -> LimiterParams:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """The fields by name."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+# Table 1 of the paper.
+TABLE1_M = 0.0625  # kg m^2
+TABLE1_B = 0.5  # Nm s/rad
+TABLE1_K = 1.0  # Nm/rad
+TABLE1_V = 1.5  # rad/s
+TABLE1_A = 5.0  # rad/s^2
+TABLE1_J = 300.0  # rad/s^3
+TABLE1_P = 0.015  # s
+TABLE1_H = 3000.0  # 1/s
+TABLE1_JS = 500.0  # rad/s^3
+TABLE1_JY = 30.0  # rad/s^3
+
+
+def check_condition_28(limiter: LimiterParams, dt: float, *, check_h: bool = True) -> None:
+    """Raise ValueError unless condition (28) holds: P >= A/J - T and H >= 1/P.
+
+    Args:
+        limiter: the limiter parameters (scalars or per-joint arrays).
+        dt: the control period T, s.
+        check_h: also check H >= 1/P (the simple variant cN does not use H).
+
+    Raises:
+        ValueError: naming condition (28) and the offending numbers.
+    """
+    p_min = limiter.A / limiter.J - dt
+    bad_p = p_min > limiter.P
+    if np.any(bad_p):
+        raise ValueError(
+            "condition (28) violated: P >= A/J - T requires "
+            f"P={_fmt(limiter.P)} s >= A/J - T = {_fmt(p_min)} s "
+            f"(A={_fmt(limiter.A)} rad/s^2, J={_fmt(limiter.J)} rad/s^3, T={dt} s)"
+        )
+    if check_h:
+        h_min = 1.0 / limiter.P
+        if np.any(h_min > limiter.H):
+            raise ValueError(
+                "condition (28) violated: H >= 1/P requires "
+                f"H={_fmt(limiter.H)} 1/s >= 1/P = {_fmt(h_min)} 1/s (P={_fmt(limiter.P)} s)"
+            )

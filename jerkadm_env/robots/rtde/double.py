@@ -1,0 +1,256 @@
+"""ur_rtde's two interfaces over the MuJoCo UR3e: the test double, and ``jerkadm deploy --sim``.
+
+:class:`SimRobot` is one simulated robot; :meth:`SimRobot.control` and
+:meth:`SimRobot.receive` have the signatures of ``RTDEControlInterface(host,
+frequency)`` and ``RTDEReceiveInterface(host, frequency)``, so that
+:class:`jerkadm_env.robots.rtde.plant.RTDEPlant` runs over it exactly as over a robot.
+The physics of one cycle runs inside ``waitPeriod`` (the robot's controller
+runs while the PC waits); ``waitPeriod`` then sleeps on the robot's clock to
+the cycle's deadline: a :class:`~jerkadm_env.robots.rtde.plant.VirtualClock` in tests, the
+real clock for ``--sim`` (real-time pacing).
+
+What the double adds to :class:`~jerkadm_env.robots.sim.plant.URPlant`:
+
+- the readings a real robot gives: current with seeded Gaussian noise, one
+  sample per cycle (the same sequence as the simulation's
+  :class:`~jerkadm_env.robots.sensing.ForceEstimator` draws for the same seed);
+- the world of an :class:`~jerkadm_env.tasks.experiment.Experiment` (the hand of
+  Exp I or III, the pole of Exp II), cycle by cycle;
+- a record of every call (:attr:`SimRobot.calls`) and injected faults
+  (:meth:`SimRobot.inject`): a NaN reading, an exception mid-run;
+- ur_rtde's watchdog: no kick within ``1 / min_frequency`` s of the robot's
+  clock stops the robot by itself.
+
+Units: rad, rad/s, rad/s^2, A, s, Hz.
+"""
+
+from __future__ import annotations
+
+import datetime
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..sensing import ForceEstimator
+from .plant import Clock, VirtualClock
+
+__all__ = ["SimRobot"]
+
+
+class SimRobot:
+    """A simulated UR3e behind ur_rtde's control and receive interfaces.
+
+    Args:
+        experiment: the world and plant (its ``plant``, ``task``); made with
+            ``compiled=False`` or not, only its plant and task are used.
+        clock: the robot's clock (default a :class:`VirtualClock`).
+        current_noise_std: Gaussian noise on getActualCurrent, A (scalar or (6,)).
+        seed: seed of that noise.
+        window_ticks: compute the hand's path in segments that end at
+            multiples of this many ticks (as the env's windows do), so that
+            its floating point equals the simulation's; None: between world
+            events only (as a whole-run Experiment).
+    """
+
+    def __init__(
+        self,
+        experiment,
+        *,
+        clock: Clock | None = None,
+        current_noise_std: float | np.ndarray = 0.0,
+        seed: int = 0,
+        window_ticks: int | None = None,
+    ) -> None:
+        self.experiment = experiment
+        self.plant = experiment.plant
+        self.task = experiment.task
+        self.clock = clock if clock is not None else VirtualClock()
+        self.period = self.plant.control_period
+        self.calls: list[tuple[str, int]] = []  # (call, cycle)
+        self.k = 0  # cycles the robot has run
+        self.window_ticks = window_ticks
+        self._noise = ForceEstimator(
+            self.plant.torque_constants,
+            0.0,
+            lambda q: np.zeros(6),
+            current_noise_std=current_noise_std,
+            rng=np.random.default_rng(seed),
+        )
+        self._noise_k = -1
+        self._noise_row = np.zeros(6)
+        self._faults: dict[str, list[tuple[int, Any]]] = {}
+        self.connected = False
+        self.script_running = False
+        self.watchdog_period: float | None = None
+        self._last_kick = 0.0
+        self.watchdog_tripped = False
+        n = self.task.ticks
+        self.contact = np.zeros(n, dtype=bool)  # simulation-only records, per cycle
+        self.hand_force = np.zeros((n, 3))
+        self._next_event = 0
+        self._targets = np.zeros((0, 3))
+        self._segment_end = 0
+        self._world(0)
+
+    # ------------------------------------------------------------ the ur_rtde classes
+    def control(self, host: str, frequency: float = -1.0) -> _Control:
+        """``RTDEControlInterface(host, frequency)`` on this robot."""
+        self._connect(host, frequency)
+        self.script_running = True
+        return _Control(self)
+
+    def receive(self, host: str, frequency: float = -1.0) -> _Receive:
+        """``RTDEReceiveInterface(host, frequency)`` on this robot."""
+        self._connect(host, frequency)
+        return _Receive(self)
+
+    def _connect(self, host: str, frequency: float) -> None:
+        if frequency > 0 and abs(1.0 / frequency - self.period) > 1e-12:
+            raise RuntimeError(f"the simulated robot runs at {1.0 / self.period:g} Hz, not {frequency:g} Hz")
+        self.connected = True
+
+    # ------------------------------------------------------------ faults and records
+    def inject(self, call: str, at_cycle: int, fault: BaseException | Callable[[np.ndarray], Any]) -> None:
+        """From cycle ``at_cycle`` on, ``call`` raises ``fault`` (an exception)
+        or returns ``fault(value)`` (a callable) instead of its value."""
+        self._faults.setdefault(call, []).append((int(at_cycle), fault))
+
+    def _record(self, name: str, value=None):
+        self.calls.append((name, self.k))
+        for at, fault in self._faults.get(name, ()):
+            if self.k >= at:
+                if isinstance(fault, BaseException):
+                    raise fault
+                value = fault(value)
+        return value
+
+    def names(self) -> list[str]:
+        """The recorded calls' names, in order."""
+        return [name for name, _ in self.calls]
+
+    # ------------------------------------------------------------ the robot's cycle
+    def _world(self, k: int) -> None:
+        """The experiment's world for cycle k: events, the hand's target, the records."""
+        plant, task = self.plant, self.task
+        if k >= task.ticks:
+            return
+        events = task.events
+        if self._next_event < len(events) and events[self._next_event] == k:
+            task.apply_event(k, plant)
+            self._next_event += 1
+        if k >= self._segment_end:
+            nxt = events[self._next_event] if self._next_event < len(events) else task.ticks
+            if self.window_ticks:
+                nxt = min(nxt, (k // self.window_ticks + 1) * self.window_ticks)
+            self._targets, self._segment_start, self._segment_end = task.hand_targets(k, nxt - k), k, nxt
+        if len(self._targets):
+            plant.set_hand_target(self._targets[k - self._segment_start])
+        if plant.hand_tendon_id >= 0:
+            self.hand_force[k] = plant.hand_force()
+        self.contact[k] = plant.ee_contact()
+
+    def run_cycle(self) -> None:
+        """One RTDE cycle of the robot: the physics for T, the watchdog, then the next cycle's world."""
+        if (
+            self.watchdog_period is not None
+            and self.script_running
+            and self.clock.now() - self._last_kick > self.watchdog_period
+        ):
+            self.watchdog_tripped = True
+            self.script_running = False
+            self.plant.speedStop()
+        self.plant.advance()
+        self.k += 1
+        self._world(self.k)
+
+    def current(self) -> np.ndarray:
+        """This cycle's motor currents with its noise sample, A."""
+        if self._noise_k != self.k:
+            self._noise_row = self._noise.noise_rows(1)[0]
+            self._noise_k = self.k
+        return self.plant.getActualCurrent() + self._noise_row
+
+
+class _Control:
+    """``rtde_control.RTDEControlInterface`` on a :class:`SimRobot`."""
+
+    def __init__(self, robot: SimRobot) -> None:
+        self.robot = robot
+
+    def _live(self, name: str) -> SimRobot:
+        r = self.robot
+        r._record(name)
+        if not r.connected:
+            raise RuntimeError(f"{name}: RTDE control interface is not connected")
+        return r
+
+    def setWatchdog(self, min_frequency: float = 10.0) -> bool:
+        r = self._live("setWatchdog")
+        r.watchdog_period, r._last_kick = 1.0 / min_frequency, r.clock.now()
+        return True
+
+    def kickWatchdog(self) -> bool:
+        r = self._live("kickWatchdog")
+        r._last_kick = r.clock.now()
+        return True
+
+    def initPeriod(self) -> datetime.timedelta:
+        return datetime.timedelta(seconds=self._live("initPeriod").clock.now())
+
+    def waitPeriod(self, t_start: datetime.timedelta) -> None:
+        r = self._live("waitPeriod")
+        r.run_cycle()
+        r.clock.sleep_until(t_start.total_seconds() + r.period)
+
+    def speedJ(self, qd, acceleration: float = 0.5, time: float = 0.0) -> bool:
+        r = self._live("speedJ")
+        if not r.script_running:
+            return False
+        return r.plant.speedJ(np.asarray(qd, dtype=np.float64), acceleration, 0.0)
+
+    def speedStop(self, a: float = 10.0) -> bool:
+        self._live("speedStop").plant.speedStop(a)
+        return True
+
+    def stopScript(self) -> None:
+        self._live("stopScript").script_running = False
+
+    def disconnect(self) -> None:
+        r = self.robot
+        r._record("disconnect")
+        r.connected = False
+
+    def isConnected(self) -> bool:
+        return self.robot.connected
+
+
+class _Receive:
+    """``rtde_receive.RTDEReceiveInterface`` on a :class:`SimRobot`."""
+
+    def __init__(self, robot: SimRobot) -> None:
+        self.robot = robot
+
+    def _read(self, name: str, value: np.ndarray) -> list[float]:
+        return list(self.robot._record(name, value))
+
+    def getActualQ(self) -> list[float]:
+        return self._read("getActualQ", self.robot.plant.getActualQ())
+
+    def getActualQd(self) -> list[float]:
+        return self._read("getActualQd", self.robot.plant.getActualQd())
+
+    def getActualCurrent(self) -> list[float]:
+        return self._read("getActualCurrent", self.robot.current())
+
+    def getTargetQd(self) -> list[float]:
+        return self._read("getTargetQd", self.robot.plant.getTargetQd())
+
+    def isProtectiveStopped(self) -> bool:
+        return bool(self.robot._record("isProtectiveStopped", self.robot.plant.isProtectiveStopped()))
+
+    def isConnected(self) -> bool:
+        return self.robot.connected
+
+    def disconnect(self) -> None:
+        self.robot._record("disconnect receive")

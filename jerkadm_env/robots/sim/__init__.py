@@ -1,0 +1,1 @@
+"""The simulated UR3e: the MuJoCo plant (:mod:`.plant`) and its compiled bookkeeping (:mod:`.kernels`)."""

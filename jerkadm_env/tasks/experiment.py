@@ -1,0 +1,408 @@
+"""The paper's Experiments I-III on the simulated UR3e.
+
+``run_experiment(name, variant, seed=0, **overrides) -> Trace`` runs one
+experiment with one controller variant. Defaults are the paper's Table 1 and
+Sec. 4; every field of :class:`ExperimentConfig` can be overridden by keyword
+(unknown keywords raise ValueError).
+
+exp1 (Sec. 4.3, Fig. 8)
+    Joint 0 only, pd = 0, F = 28 Nm. The other joints hold the pose
+    ``HOME_POSE``. The experimenter's hand is a spring-damper between a hand
+    trajectory and the "ee" site. Phases: ``rest`` (hand away), ``A`` (the
+    hand pushes: its target turns about the base axis by ``push_angle`` on a
+    minimum-jerk profile lasting ``push_time``, the robot follows once the
+    torque exceeds F, then comes to rest against the hand), ``B``
+    (the hand grasps firmly and holds: the stiffness rises to
+    ``grasp_stiffness`` with the target placed so that the hand's force does
+    not jump), ``release`` (zero force; the robot returns
+    to pd).
+exp2 (Sec. 4.4, Fig. 9)
+    Joint 0 only, F = 6 Nm. pd = -2.67 rad, then d(pd)/dt = -0.01 rad/s from
+    t = 1 s. The aluminium pole stands where the tool touches it at joint 0 =
+    pd0 - ``contact_offset`` (0.006 rad: about t = 1.6 s). Phases:
+    ``approach`` until the first contact, ``contact`` after.
+exp3 (Sec. 4.5, Fig. 10)
+    All joints, K = 0, F = {4, 6, 3, 1, 0.5, 0.4} Nm. The hand grasps the
+    tool (it also holds its orientation, through the scene's grip springs)
+    and moves the ee along a horizontal circle of radius ``circle_radius``.
+    Phase ``circle``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from ..control.admittance import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
+from ..control.status import Status
+from ..loop import window
+from ..loop.admittance_loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
+from ..robots.gravity import GravityModel
+from ..robots.sensing import ForceEstimator
+from ..robots.sim.plant import SERVO_BANDWIDTH_HZ, URPlant
+from .task import (  # noqa: F401  (re-exported: the experiments' public names)
+    EXP1_DEADZONE,
+    EXP2_CONTACT_OFFSET,
+    EXP2_DEADZONE,
+    EXP2_PD0,
+    EXP3_DEADZONE,
+    EXPERIMENTS,
+    HOME_POSE,
+    ExperimentConfig,
+    Task,
+    experiment_config,
+)
+
+__all__ = [
+    "EXPERIMENTS",
+    "Experiment",
+    "ExperimentConfig",
+    "Trace",
+    "run_experiment",
+    "experiment_config",
+    "HOME_POSE",
+]
+
+EXPERIMENT_SCENES = {"exp1": "hand", "exp2": "pole", "exp3": "hand"}
+
+
+@dataclasses.dataclass
+class Trace:
+    """Per-tick record of one experiment run.
+
+    Arrays have shape (ticks,) or (ticks, n), n = number of controlled joints
+    (``pd``, ``q_cmd``, ``v_cmd``, ``a_cmd``, ``j_cmd``, ``j_star``, ``f``,
+    ``bound``) or 6 (``q``, ``qd``, ``target_qd``, ``tau_motor``). Units: t s;
+    pd, q_cmd, q rad; v_cmd, qd, target_qd rad/s; a_cmd rad/s^2; j_cmd, j_star
+    rad/s^3; tau_motor (f_hat_c = k_c c) and f Nm. ``contact`` is True while
+    the tool touches the pole; ``phase`` names each tick's period.
+    """
+
+    name: str
+    variant: str
+    seed: int
+    config: ExperimentConfig
+    t: np.ndarray
+    pd: np.ndarray
+    q_cmd: np.ndarray
+    v_cmd: np.ndarray
+    a_cmd: np.ndarray
+    j_cmd: np.ndarray
+    j_star: np.ndarray
+    bound: np.ndarray
+    f: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    target_qd: np.ndarray
+    tau_motor: np.ndarray
+    contact: np.ndarray
+    phase: np.ndarray
+    stop_reason: str | None = None
+    hand_force: np.ndarray | None = None  # N, world, exp1/exp3
+    dt: float = 0.002  # s, the control period T (the plant's)
+    status: Status = Status.OK
+
+    @property
+    def joints(self) -> tuple[int, ...]:
+        return self.config.joints
+
+    def mask(self, phase: str) -> np.ndarray:
+        """Boolean mask of the ticks in ``phase``."""
+        return self.phase == phase
+
+
+def _ee_at(plant: URPlant, q: np.ndarray) -> np.ndarray:
+    """The ee site's world position (m) at pose q (rad); leaves the plant reset at q."""
+    plant.reset(np.asarray(q, dtype=float))
+    return plant.ee_position()
+
+
+def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
+    """Put the pole where the tool touches it when joint 0 reaches q_contact[0]
+    moving in the negative direction; returns the pole foot position (m)."""
+    import mujoco
+
+    ee = _ee_at(plant, q_contact)
+    radial = np.array([ee[0], ee[1], 0.0])
+    radial /= np.linalg.norm(radial)
+    motion = -np.array([-radial[1], radial[0], 0.0])  # d(ee)/d(q0) is z x r; q0 decreases
+    m = plant.model
+    r_pole = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "pole_geom")][0])
+    r_tool = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ee_geom")][0])
+    foot = np.array([ee[0], ee[1], 0.0]) + motion * (r_pole + r_tool)
+    plant.set_pole_position(foot)
+    return foot
+
+
+#: URPlant keyword arguments that set the servo's gains (then ``servo_bandwidth`` must stay nominal).
+SERVO_GAIN_KWARGS = ("servo_kp", "servo_kv", "servo_ki")
+
+
+def apply_robot(plant: URPlant, cfg: ExperimentConfig) -> None:
+    """Put the robot fields of ``cfg`` into ``plant`` (a new one or the previous episode's): the
+    servo bandwidth (Hz), the friction and armature factors, and the payload (kg, m).
+
+    Raises:
+        ValueError: ``cfg.plant_kwargs`` sets servo gains and ``servo_bandwidth`` is not the nominal one.
+    """
+    if any(key in cfg.plant_kwargs for key in SERVO_GAIN_KWARGS):
+        if cfg.servo_bandwidth != SERVO_BANDWIDTH_HZ:
+            raise ValueError(
+                f"servo_bandwidth = {cfg.servo_bandwidth} Hz and plant_kwargs servo gains both set the servo; give one"
+            )
+    else:
+        plant.set_servo_bandwidth(cfg.servo_bandwidth)
+    plant.set_friction(cfg.coulomb_scale, cfg.viscous_scale)
+    plant.set_armature_scale(cfg.armature_scale)
+    plant.set_payload(cfg.payload_mass, cfg.payload_com_z)
+
+
+class Experiment:
+    """One run of an experiment that can be advanced window by window.
+
+    Joins a :class:`~jerkadm_env.tasks.task.Task` (what is asked), the MuJoCo
+    plant (the world it acts on) and the loop. ``run_experiment`` runs it to
+    the end; the tuning environment runs it in windows of ``ticks_per_step``
+    ticks and changes the limiter between them.
+
+    Args:
+        cfg: the experiment configuration (see :func:`experiment_config`).
+        variant: controller variant.
+        seed: seed of the current noise.
+        limiter: initial limiter parameters (default: those in ``cfg``).
+        plant: a plant of the same scene to reuse (an env's previous episode's): its world is
+            restored and its deadtime set; a new one is built when None or of another scene
+            or when ``cfg.plant_kwargs`` are given.
+        compiled: run windows as one compiled call per segment between
+            world events (:func:`jerkadm_env.loop.window.run_window`); False runs
+            the reference: :meth:`AdmittanceLoop.tick` over the plant protocol,
+            tick by tick, with the numpy controller. Both give the same trace.
+    """
+
+    def __init__(
+        self,
+        cfg: ExperimentConfig,
+        variant: Variant,
+        seed: int = 0,
+        limiter: LimiterParams | None = None,
+        *,
+        compiled: bool = True,
+        plant: URPlant | None = None,
+    ):
+        self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
+        scene = EXPERIMENT_SCENES[cfg.name]
+        if plant is not None and plant.scene == scene and not cfg.plant_kwargs:
+            plant.restore_world()  # the previous episode's plant, as good as new after reset
+            plant.set_deadtime(cfg.deadtime)
+        else:
+            plant = URPlant(scene, deadtime=cfg.deadtime, **cfg.plant_kwargs)
+        apply_robot(plant, cfg)
+        self.plant = plant
+        self.T = plant.control_period
+        self.task = Task(cfg, self.T)
+        deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
+        self.estimator = ForceEstimator(
+            plant.torque_constants,
+            deadzone,
+            GravityModel(cfg.payload_mass, (0.0, 0.0, cfg.payload_com_z)),
+            current_noise_std=cfg.current_noise_std,
+            gravity_scale=cfg.gravity_scale,
+            rng=np.random.default_rng(seed),
+        )
+        ctrl = JerkLimitedAdmittance(
+            cfg.admittance(), limiter or cfg.limiter(), self.T, n_dof=len(cfg.joints), variant=variant
+        )
+        self.controller = ctrl
+        self.loop = AdmittanceLoop(plant, ctrl, self.estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
+        self.ticks = self.task.ticks
+        self.k = 0  # ticks run so far
+        self.phase = self.task.phase_names.copy()
+        self.contact = np.zeros(self.ticks, dtype=bool)
+        self.hand_force = np.zeros((self.ticks, 3))
+        q0 = np.asarray(cfg.q0, dtype=float)
+        self._joints = np.asarray(cfg.joints, dtype=np.intp)
+        if cfg.name == "exp2":
+            plant.set_pole_stiffness_scale(cfg.pole_stiffness_scale)
+            q_contact = q0.copy()
+            q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
+            place_pole_for_contact(plant, q_contact)
+        plant.reset(q0)
+        self.loop.reset(pd0=self.task.pd_at(0))
+        self._next_event = 0
+        self._touched = False
+        self._accel_step = np.full(6, cfg.speedj_acceleration * self.T)
+        m = plant.model
+        self._wcfg = np.array(
+            [
+                VARIANT_CODES[variant],
+                plant.hand_mocap_id,
+                plant.ee_site_id,
+                plant.hand_tendon_id,
+                plant.contact_sensor_index,
+            ],
+            dtype=np.int64,
+        )
+        self._hand_kd = np.zeros(2)
+        self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
+
+    def pd_at(self, k: int) -> np.ndarray:
+        """Desired position of the controlled joints at tick k, rad."""
+        return self.task.pd_at(k)
+
+    # ------------------------------------------------------------ running
+    @property
+    def done(self) -> bool:
+        """True once all ticks have run or the run stopped."""
+        return self.k >= self.ticks or self.loop.status != Status.OK
+
+    def run(self, ticks: int | None = None, limiter: LimiterParams | None = None, limiter_tick: int = 0) -> LoopLog:
+        """Run the next ``ticks`` ticks (default: to the end); return their log.
+
+        ``limiter``: new limiter parameters that take effect before the window's tick
+        ``limiter_tick`` (0: before its first); the parameters in force hold until then
+        (the decision a tuner makes during the previous window, applied when it is ready).
+        The log also holds ``contact`` (n,) and ``hand_force`` (n, 3), N.
+        """
+        k0 = self.k
+        n = self.ticks - k0 if ticks is None else max(min(int(ticks), self.ticks - k0), 0)
+        if limiter is not None and limiter_tick < 0:
+            raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
+        switch = k0 + int(limiter_tick) if limiter is not None else None
+        log = self.loop.new_log(n)
+        v0, a0 = self.controller.velocity, self.controller.acceleration
+        events = self.task.events
+        done = classified = 0
+        while done < n and self.loop.status == Status.OK:
+            k = self.k
+            if switch == k and limiter is not None:  # the bounds of the ticks so far are those of the old limiter
+                self.loop.classify_bounds(log, v0, a0, done, classified)
+                v0, a0, classified = self.controller.velocity, self.controller.acceleration, done
+                self.controller.set_limiter(limiter)
+                switch = None
+            if self._next_event < len(events) and events[self._next_event] == k:
+                self.task.apply_event(k, self.plant)
+                self._next_event += 1
+            nxt = events[self._next_event] if self._next_event < len(events) else self.ticks
+            if switch is not None:
+                nxt = min(nxt, switch)
+            m = min(k0 + n, nxt) - k
+            ran = (self._segment_compiled if self.compiled else self._segment_reference)(k, m, log, done)
+            done += ran
+            self.k += ran
+            if ran < m:
+                break
+        self.loop.classify_bounds(log, v0, a0, done, classified)
+        if self.cfg.name == "exp2" and done:
+            touched = np.logical_or.accumulate(self.contact[k0 : k0 + done]) | self._touched
+            self.phase[k0 : k0 + done] = np.where(touched, "contact", "approach")
+            self._touched = bool(touched[-1])
+        return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
+
+    def _world_rows(self, k: int, m: int):
+        return self.task.hand_targets(k, m), np.ascontiguousarray(self.task.pd(k, m))
+
+    def _segment_reference(self, k: int, m: int, log: dict, row: int) -> int:
+        """Ticks k..k+m-1 through the plant protocol, tick by tick (the reference)."""
+        plant, loop = self.plant, self.loop
+        targets, pd = self._world_rows(k, m)
+        hand = plant.hand_tendon_id >= 0
+        for i in range(m):
+            if len(targets):
+                plant.set_hand_target(targets[i])
+            if hand:
+                self.hand_force[k + i] = plant.hand_force()
+            self.contact[k + i] = plant.ee_contact()
+            if not loop.tick(pd[i], 0.0, log, row + i):
+                return i
+            if loop.status == Status.DIVERGED:
+                return i + 1
+        return m
+
+    def _segment_compiled(self, k: int, m: int, log: dict, row: int) -> int:
+        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.loop.window.run_window`."""
+        plant, est, ctrl = self.plant, self.estimator, self.controller
+        targets, pd = self._world_rows(k, m)
+        t = plant.hand_tendon_id
+        if t >= 0:
+            self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
+        d = plant.data
+        rows = slice(row, row + m)
+        logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (
+            self.contact[k : k + m],
+            self.hand_force[k : k + m],
+        )
+        counters = np.zeros(1, dtype=np.int64)
+        gm = est.gravity
+        if not isinstance(gm, GravityModel):
+            raise TypeError("the compiled tick needs a GravityModel as the estimator's gravity model")
+        ran, code = window.run_window(
+            m,
+            plant.kernel_arrays(),
+            (d.mocap_pos, d.site_xpos, d.ten_velocity, self._hand_kd),
+            (
+                plant.motor_torque_view,
+                est.torque_constants,
+                est.deadzone,
+                est.gravity_scale,
+                gm.dh,
+                gm.masses,
+                gm.coms,
+                gm.g,
+            ),
+            (ctrl.state, ctrl.coeffs, counters),
+            self._wcfg,
+            self._joints,
+            pd,
+            np.zeros(len(self._joints)),
+            self._accel_step,
+            est.noise_rows(m),
+            np.ascontiguousarray(targets),
+            logs,
+        )
+        ctrl.steps += ran + (code in (window.ST_PROTECTIVE_STOP,))
+        ctrl.empty_set_count += int(counters[0])
+        if code != window.ST_OK:
+            status = Status(code)
+            if status == Status.PROTECTIVE_STOP:
+                reason = f"protective stop: {plant.protective_stop_reason}"
+            elif status == Status.DIVERGED:
+                plant.diverged = True
+                reason = DIVERGED_REASON
+            elif status == Status.NONFINITE_READING:
+                reason = "diverged: non-finite robot readings"
+            else:
+                reason = "diverged: non-finite input or command in the controller"
+            self.loop.status, self.loop.stop_reason = status, reason
+        return int(ran)
+
+    def trace(self, log: LoopLog) -> Trace:
+        """The :class:`Trace` of a log that covers the run from tick 0."""
+        n = log.ticks
+        return Trace(
+            name=self.cfg.name,
+            variant=self.variant,
+            seed=self.seed,
+            config=self.cfg,
+            t=np.arange(n) * self.T,
+            **{name: getattr(log, name) for name in LOG_FIELDS},
+            contact=self.contact[:n].copy(),
+            phase=self.phase[:n].astype(str),
+            stop_reason=log.stop_reason,
+            hand_force=self.hand_force[:n].copy() if self.cfg.name != "exp2" else None,
+            dt=self.T,
+            status=log.status,
+        )
+
+
+#: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).
+KERNEL_LOG_FIELDS = tuple(name for name in LOG_FIELDS if name != "bound")
+
+
+def run_experiment(name: str, variant: Variant, seed: int = 0, **overrides: Any) -> Trace:
+    """Run experiment ``name`` ("exp1", "exp2", "exp3") with ``variant``
+    ("proposed", "simple", "linear"); see the module doc and :class:`Trace`."""
+    exp = Experiment(experiment_config(name, **overrides), variant, seed)
+    return exp.trace(exp.run())

@@ -1,0 +1,365 @@
+"""Tasks: what an episode asks of the robot, shared by the simulator and a real arm.
+
+A task is the part of an experiment that does not depend on the plant:
+its duration, the desired position p_d(k) as an array, the phase labels,
+the schedule of events at which the world changes (the hand arrives,
+grasps, lets go), the hand's trajectory between them, and the randomised
+family an environment draws episodes from (:data:`RANDOMIZATION`,
+:func:`draw_config`). The world the task acts on (hand, pole, contact) is
+a set of named :class:`jerkadm_env.robots.sim.plant.URPlant` methods; Experiment
+(:mod:`jerkadm_env.tasks.experiment`) joins the two with the loop.
+
+Units: s, rad, m, N/m, N s/m, Nm.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from ..control.admittance import AdmittanceParams, LimiterParams
+from ..loop.admittance_loop import SPEEDJ_ACCELERATION
+from ..robots.sim.plant import SERVO_BANDWIDTH_HZ
+
+__all__ = [
+    "EXPERIMENTS",
+    "ExperimentConfig",
+    "experiment_config",
+    "Task",
+    "RANDOMIZATION",
+    "DEADTIME_STEP",
+    "draw_config",
+    "drawn_fields",
+    "check_ranges",
+    "HOME_POSE",
+]
+
+#: Pose of all experiments (rad; joint 0 replaced by pd0 in exp2): upper arm
+#: raised, forearm level, tool pointing radially outwards. A force on the tool
+#: tangent to joint 0's motion then loads joint 0 (lever ~0.49 m) and none of
+#: the 9 Nm wrist joints, which with the tool pointing down would see up to
+#: 0.16 Nm per N and stop the robot before joint 0 passes its 28 Nm deadzone.
+HOME_POSE = (0.0, -1.2, 1.2, -math.pi / 2, 0.0, 0.0)
+#: Experiment II's initial joint 0 angle (rad, paper Sec. 4.4).
+EXP2_PD0 = -2.67
+#: Paper Sec. 4.4: d(pd)/dt = -0.01 rad/s from t = 1 s.
+EXP2_PD_RATE = -0.01
+EXP2_RAMP_START = 1.0
+#: Joint 0 travel from pd0 to first contact (rad): 0.6 s at 0.01 rad/s.
+EXP2_CONTACT_OFFSET = 0.006
+
+#: Deadzones F (Nm) of the paper: Exp I 28 Nm, Exp II 6 Nm, Exp III per joint.
+EXP1_DEADZONE = 28.0
+EXP2_DEADZONE = 6.0
+EXP3_DEADZONE = (4.0, 6.0, 3.0, 1.0, 0.5, 0.4)
+
+#: Standard deviation of the simulated current noise, A (a few percent of the
+#: rated current of a UR3e joint; with k_t = 18 Nm/A, 0.02 A is 0.36 Nm).
+DEFAULT_CURRENT_NOISE = 0.02
+
+EXPERIMENTS = ("exp1", "exp2", "exp3")
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything one experiment run depends on (units in the comments)."""
+
+    name: str
+    duration: float  # s
+    joints: tuple[int, ...]  # admittance-controlled joints
+    q0: tuple[float, ...]  # rad, initial pose of all six joints
+    deadzone: float | tuple[float, ...]  # Nm, F of (34) for all six joints
+    # Table 1
+    M: float = 0.0625  # kg m^2
+    B: float = 0.5  # Nm s/rad
+    K: float = 1.0  # Nm/rad
+    V: float = 1.5  # rad/s
+    A: float = 5.0  # rad/s^2
+    J: float = 300.0  # rad/s^3
+    P: float = 0.015  # s
+    H: float = 3000.0  # 1/s
+    Js: float = 500.0  # rad/s^3
+    Jy: float = 30.0  # rad/s^3
+    # robot and sensing
+    deadtime: float = 0.006  # s
+    speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
+    current_noise_std: float = DEFAULT_CURRENT_NOISE  # A
+    gravity_scale: float = 1.0  # gravity-model calibration factor (the real f_g / the model's)
+    # the robot itself: what identify cannot pin down (URPlant.set_servo_bandwidth, set_friction, ...)
+    servo_bandwidth: float = SERVO_BANDWIDTH_HZ  # Hz, the servo's closed-loop triple pole
+    coulomb_scale: float = 1.0  # x the model's Coulomb friction (UR3E_COULOMB_FRICTION, Nm)
+    viscous_scale: float = 1.0  # x the model's viscous friction (UR3E_VISCOUS_FRICTION, Nm s/rad)
+    armature_scale: float = 1.0  # x the model's rotor inertia (UR3E_ARMATURE, kg m^2)
+    payload_mass: float = 0.0  # kg, a point mass on the flange z axis (the force estimate knows it)
+    payload_com_z: float = 0.0  # m, its distance from the flange along z
+    plant_kwargs: dict = dataclasses.field(default_factory=dict)  # URPlant keyword arguments
+    # exp1: the hand
+    t_push: float = 0.5  # s, start of Period A
+    t_grasp: float = 3.5  # s, start of Period B
+    t_release: float = 6.0  # s, end of Period B
+    push_angle: float = 0.6  # rad, hand travel about the base axis in Period A
+    push_time: float = 2.2  # s, duration of that travel; the robot then comes to rest before B
+    push_stiffness: float = 800.0  # N/m, a relaxed pushing arm
+    push_damping: float = 40.0  # N s/m
+    grasp_stiffness: float = 3000.0  # N/m, a firm grip
+    grasp_damping: float = 80.0  # N s/m
+    # exp2: the pole
+    pd0: float = EXP2_PD0  # rad
+    pd_rate: float = EXP2_PD_RATE  # rad/s
+    ramp_start: float = EXP2_RAMP_START  # s
+    contact_offset: float = EXP2_CONTACT_OFFSET  # rad
+    pole_stiffness_scale: float = 1.0  # contact stiffness / the scene's 5e4 N/m (damping ratio kept)
+    # exp3: the circle
+    circle_radius: float = 0.08  # m
+    circle_period: float = 4.0  # s
+    circle_ramp: float = 1.0  # s, time to reach full angular speed
+    hand_stiffness: float = 800.0  # N/m
+    hand_damping: float = 40.0  # N s/m
+    grip_stiffness: float = 150.0  # N/m of each grip spring: ~6 Nm/rad holding the tool's orientation
+    grip_damping: float = 5.0  # N s/m
+
+    def admittance(self) -> AdmittanceParams:
+        return AdmittanceParams(M=self.M, B=self.B, K=self.K)
+
+    def limiter(self) -> LimiterParams:
+        return LimiterParams(V=self.V, A=self.A, J=self.J, P=self.P, H=self.H, Js=self.Js, Jy=self.Jy)
+
+
+_DEFAULTS: dict[str, dict[str, Any]] = {
+    "exp1": dict(duration=9.0, joints=(0,), q0=HOME_POSE, deadzone=EXP1_DEADZONE),
+    "exp2": dict(
+        duration=4.0,
+        joints=(0,),
+        q0=(EXP2_PD0,) + HOME_POSE[1:],
+        deadzone=EXP2_DEADZONE,
+    ),
+    "exp3": dict(duration=9.0, joints=tuple(range(6)), q0=HOME_POSE, deadzone=EXP3_DEADZONE, K=0.0),
+}
+
+
+def experiment_config(name: str, **overrides: Any) -> ExperimentConfig:
+    """The configuration of experiment ``name`` with ``overrides`` applied.
+
+    Raises:
+        ValueError: for an unknown experiment or an unknown override.
+    """
+    if name not in _DEFAULTS:
+        raise ValueError(f"unknown experiment {name!r}; choose one of {EXPERIMENTS}")
+    valid = {f.name for f in dataclasses.fields(ExperimentConfig)} - {"name"}
+    unknown = sorted(set(overrides) - valid)
+    if unknown:
+        raise ValueError(f"unknown override(s) {unknown} for {name}; valid: {sorted(valid)}")
+    fields = {**_DEFAULTS[name], **overrides}
+    return ExperimentConfig(name=name, **fields)
+
+
+#: The randomised family of each experiment: field -> (low, high), drawn
+#: uniformly (deadtime on a DEADTIME_STEP grid, the fields of LOG_UNIFORM
+#: log-uniformly) by :func:`draw_config`, group by group in this order:
+#: "common", the experiment's, then "robot".
+#:
+#: "robot" is what ``jerkadm identify`` cannot pin down on a real UR3e (UR publishes none
+#: of it), so a tuner trained on these draws does not rely on the model's guesses:
+#:
+#: - ``servo_bandwidth`` 15-40 Hz: the model's 25 Hz is a design choice, not a measurement;
+#:   a factor 1.6 either way spans a softer servo (at 15 Hz its stiffness at a 0.4 m lever,
+#:   ~1e5 N/m, nears the pole's 5e4 N/m) and a stiffer one than any UR documents.
+#: - ``coulomb_scale``, ``viscous_scale`` 0.5-2: the model's friction is an estimate of 2-4 %
+#:   of rated torque; strain-wave gear friction varies about twofold with temperature and load.
+#: - ``armature_scale`` 0.75-1.33: the rotor inertias are estimated from the motor class
+#:   (1e-6..2e-5 kg m^2 at the rotor), a third either way.
+#: - ``gravity_scale`` 0.95-1.05: what is left after identify's calibration, the spread of
+#:   UR's published link masses against a real arm (a few percent).
+#: - ``payload_mass`` 0-0.5 kg at ``payload_com_z`` 0-0.06 m: the light tools of force-control
+#:   tasks (a rod, a probe, a small gripper), well inside the UR3e's rated 3 kg.
+RANDOMIZATION: dict[str, dict[str, tuple[float, float]]] = {
+    "common": {"deadtime": (0.004, 0.008), "current_noise_std": (0.01, 0.04)},
+    "exp1": {
+        "push_stiffness": (500.0, 1200.0),
+        "push_damping": (25.0, 60.0),
+        "grasp_stiffness": (2000.0, 4000.0),
+        "grasp_damping": (60.0, 120.0),
+        "push_angle": (0.4, 0.7),
+        "push_time": (1.8, 2.6),
+    },
+    "exp2": {"pole_stiffness_scale": (0.4, 2.0), "contact_offset": (0.003, 0.012)},
+    "exp3": {"hand_stiffness": (500.0, 1200.0), "circle_radius": (0.05, 0.1), "circle_period": (3.5, 5.0)},
+    "robot": {
+        "servo_bandwidth": (15.0, 40.0),
+        "coulomb_scale": (0.5, 2.0),
+        "viscous_scale": (0.5, 2.0),
+        "armature_scale": (0.75, 1.33),
+        "gravity_scale": (0.95, 1.05),
+        "payload_mass": (0.0, 0.5),
+        "payload_com_z": (0.0, 0.06),
+    },
+}
+#: The physics timestep (s): deadtimes are drawn as multiples of it.
+DEADTIME_STEP = 0.0005
+#: Fields drawn on a log scale.
+LOG_UNIFORM = ("pole_stiffness_scale", "servo_bandwidth", "coulomb_scale", "viscous_scale")
+#: The order in which the groups of RANDOMIZATION are drawn (after the experiment's own).
+DRAW_GROUPS = ("common", None, "robot")
+
+
+def drawn_fields(name: str) -> dict[str, tuple[float, float]]:
+    """Every field experiment ``name`` draws, with its (low, high) range, in drawing order."""
+    out: dict[str, tuple[float, float]] = {}
+    for group in DRAW_GROUPS:
+        out.update(RANDOMIZATION[group or name])
+    return out
+
+
+def check_ranges(ranges: dict[str, Any] | None) -> dict[str, tuple[float, float]]:
+    """``ranges`` (field -> (low, high)) checked against the drawn fields of every experiment.
+
+    Raises:
+        ValueError: an unknown field, a range that is not two finite numbers, or low > high.
+    """
+    known = {key for name in EXPERIMENTS for key in drawn_fields(name)}
+    out: dict[str, tuple[float, float]] = {}
+    for key, value in (ranges or {}).items():
+        if key not in known:
+            raise ValueError(f"randomization: {key!r} is not a drawn field; drawn: {sorted(known)}")
+        try:
+            lo, hi = (float(x) for x in value)
+        except (TypeError, ValueError):
+            raise ValueError(f"randomization[{key!r}] must be (low, high), got {value!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ValueError(f"randomization[{key!r}] must be finite with low <= high, got {value!r}")
+        if key in LOG_UNIFORM and lo <= 0.0:
+            raise ValueError(f"randomization[{key!r}] is drawn log-uniformly and needs low > 0, got {value!r}")
+        out[key] = (lo, hi)
+    return out
+
+
+def draw_config(
+    name: str,
+    rng: np.random.Generator,
+    *,
+    randomize: bool = True,
+    ranges: dict[str, tuple[float, float]] | None = None,
+    **overrides: Any,
+) -> ExperimentConfig:
+    """One episode of experiment ``name``: its randomised fields drawn from ``rng``
+    (when ``randomize``; ``ranges`` replaces the (low, high) of any field, see
+    :func:`check_ranges`), then ``overrides`` applied (they win)."""
+    draws: dict[str, Any] = {}
+    if randomize:
+        fields = {**drawn_fields(name), **{k: v for k, v in (ranges or {}).items() if k in drawn_fields(name)}}
+        for key, (lo, hi) in fields.items():
+            if key == "deadtime":
+                steps = rng.integers(round(lo / DEADTIME_STEP), round(hi / DEADTIME_STEP) + 1)
+                draws[key] = float(steps) * DEADTIME_STEP
+            elif key in LOG_UNIFORM:
+                draws[key] = float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+            else:
+                draws[key] = float(rng.uniform(lo, hi))
+    return experiment_config(name, **{**draws, **overrides})
+
+
+def _min_jerk(s: np.ndarray | float) -> np.ndarray | float:
+    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (clipped)."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def rotate_z(p: np.ndarray, angles) -> np.ndarray:
+    """Point p (m, (3,)) turned about the base z axis by each of ``angles`` (rad); (n, 3).
+    Scalar math per angle, as the hand's path has always been computed (numpy's vectorised
+    cos/sin may differ in the last bit, and contact amplifies such differences)."""
+    out = np.empty((len(angles), 3))
+    for i, angle in enumerate(angles):
+        c, s = math.cos(angle), math.sin(angle)
+        out[i] = (c * p[0] - s * p[1], s * p[0] + c * p[1], p[2])
+    return out
+
+
+class Task:
+    """What experiment ``cfg.name`` asks, tick by tick (T = ``dt`` s).
+
+    Attributes:
+        ticks: episode length in control ticks (derived once from the duration).
+        phase_names: the phase label of every tick that does not depend on
+            the robot (exp2's approach/contact comes from the contact itself).
+        events: sorted ticks before which the world changes (see :meth:`apply_event`).
+    """
+
+    def __init__(self, cfg: ExperimentConfig, dt: float) -> None:
+        self.cfg, self.dt = cfg, float(dt)
+        self.ticks = int(round(cfg.duration / self.dt))
+        self.joints = tuple(cfg.joints)
+        t = np.arange(self.ticks) * self.dt
+        if cfg.name == "exp1":
+            self.phase_names = np.select(
+                [t < cfg.t_push, t < cfg.t_grasp, t < cfg.t_release], ["rest", "A", "B"], "release"
+            ).astype(object)
+        elif cfg.name == "exp3":
+            self.phase_names = np.full(self.ticks, "circle", dtype=object)
+        else:
+            self.phase_names = np.full(self.ticks, "approach", dtype=object)
+        changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
+        self.events = tuple(changes) if cfg.name == "exp1" else (0,)
+        self._origin = np.zeros(3)
+
+    def pd(self, k0: int, n: int) -> np.ndarray:
+        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c)."""
+        cfg, k = self.cfg, np.arange(k0, k0 + n)
+        if cfg.name == "exp2":
+            pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
+            return pd[:, None]
+        q0 = np.asarray(cfg.q0, dtype=float)[list(self.joints)]
+        return np.broadcast_to(q0, (n, len(self.joints)))
+
+    def pd_at(self, k: int) -> np.ndarray:
+        """p_d at tick k, rad, (n_c,)."""
+        return self.pd(k, 1)[0]
+
+    def apply_event(self, k: int, plant) -> None:
+        """Change the world before tick k, through named plant methods."""
+        cfg, phase = self.cfg, self.phase_names[k]
+        if cfg.name == "exp1":
+            if phase == "rest":
+                plant.set_hand_stiffness(0.0, 0.0)
+                plant.set_hand_target(plant.ee_position())
+            elif phase == "A":  # the hand arrives at the ee
+                self._origin = plant.ee_position()
+                plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
+            elif phase == "B":
+                # The hand grips the ee where it is and keeps pushing as hard as
+                # it did: the stiffer spring is pre-stretched so that the force
+                # stays continuous.
+                plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
+                plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
+            else:
+                plant.set_hand_stiffness(0.0, 0.0)
+        elif cfg.name == "exp3":
+            self._origin = plant.ee_position()
+            plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
+            plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
+
+    def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) where the hand stays put.
+        A segment never crosses an event."""
+        cfg = self.cfg
+        t = np.arange(k0, k0 + n) * self.dt
+        if cfg.name == "exp1" and n and self.phase_names[k0] == "A":
+            return rotate_z(
+                self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t]
+            )
+        if cfg.name == "exp3":
+            omega = 2.0 * math.pi / cfg.circle_period
+            center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
+            out = np.empty((n, 3))
+            for i, tk in enumerate(t.tolist()):
+                angle = (
+                    omega * tk * tk / (2.0 * cfg.circle_ramp)
+                    if tk < cfg.circle_ramp
+                    else omega * (tk - cfg.circle_ramp / 2.0)
+                )
+                out[i] = center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0])
+            return out
+        return np.zeros((0, 3))
