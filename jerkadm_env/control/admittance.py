@@ -88,6 +88,16 @@ from .params import (
 #: Backends of :class:`JerkLimitedAdmittance`: the numpy reference and its compiled twin.
 BACKENDS = ("numpy", "compiled")
 
+
+def default_backend() -> str:
+    """``"compiled"`` when numba imports (the fast path), ``"numpy"`` (the reference) otherwise."""
+    try:
+        from . import compiled  # noqa: F401
+    except ImportError:
+        return "numpy"
+    return "compiled"
+
+
 __all__ = [
     "AdmittanceParams",
     "LimiterParams",
@@ -282,8 +292,9 @@ class JerkLimitedAdmittance:
         enforce_condition_28: check (28) on construction and in
             :meth:`set_limiter` (default). Turning it off is for studying what
             breaking (28) does; the controller stays finite (see module doc).
-        backend: ``"numpy"`` (the reference) or ``"compiled"`` (numba; the
-            same numbers, a fraction of the time per step).
+        backend: ``"compiled"`` (numba; the same numbers to 1e-12, a fraction
+            of the time per step) or ``"numpy"`` (the reference). None (the
+            default): compiled when numba imports, the reference otherwise.
 
     The controller starts at rest at q = 0; call :meth:`reset` to place it.
 
@@ -308,8 +319,10 @@ class JerkLimitedAdmittance:
         *,
         batch_shape: tuple[int, ...] = (),
         enforce_condition_28: bool = True,
-        backend: str = "numpy",
+        backend: str | None = None,
     ) -> None:
+        if backend is None:
+            backend = default_backend()
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
         if backend not in BACKENDS:
