@@ -448,8 +448,6 @@ class Condition:
     env_kwargs: dict
 
 
-#: The scene's nominal pole stiffness (N/m); ``pole_stiffness_scale`` multiplies it (training draws 0.4-2).
-POLE_STIFFNESS_NOMINAL = 5.0e4
 #: Named suites for ``jerkadm evaluate --suite``. ``ood``: outside the training randomisation
 #: (deadtime 4-8 ms, pole 0.4-2 x nominal, grasp 2000-4000 N/m, servo 15-40 Hz, friction 0.5-2 x),
 #: each with the rest randomised as in training.
