@@ -1,6 +1,6 @@
 """The ``jerkadm`` command line.
 
-    jerkadm quickstart            train a small tuner and compare it with every baseline
+    jerkadm quickstart            the shipped tuner against every baseline; a short training run
     jerkadm train --config FILE   train a tuning policy (SB3) from a YAML config (--resume runs/NAME continues one)
     jerkadm sweep ...             train a config for many seeds, shared by several machines
     jerkadm tune-fixed ...        search the best fixed parameters (Optuna)
@@ -136,13 +136,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(DEBUG_FLAG, action="store_true", help="show the traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("quickstart", help="train a small tuner, evaluate it against every baseline (a few minutes)")
+    p = sub.add_parser(
+        "quickstart",
+        help="the shipped tuner against every baseline, then a short training run as proof that training works (~3 min)",
+    )
     p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
     p.add_argument(
         "--timesteps",
         type=positive_int,
         default=None,
-        help="env steps of training and of the BestFixed search (default 40000)",
+        help="env steps of the short training run (default 40000)",
     )
     p.add_argument("--episodes", type=positive_int, default=20, help="held-out evaluation episodes (default 20)")
     p.add_argument("--seed", type=int, default=0)

@@ -1,14 +1,15 @@
-"""``jerkadm quickstart``: train a small tuner, compare it with every baseline.
+"""``jerkadm quickstart``: the shipped tuner against every baseline, then proof that training works here.
 
-On 2 CPU cores it takes a few minutes with the defaults:
+On 2 CPU cores it takes about three minutes with the defaults:
 
-1. train PPO on ``jerkadm/PoleContact-v0`` (Experiment II's randomised
-   family) for ``--timesteps`` env steps (default 40000, 16 robots in the native vector env);
-2. at the same time, in a second process, search the best fixed parameters
-   (BestFixed) with Optuna, with the same number of env steps, 16 trials at a
-   time in the native vector env;
-3. evaluate the tuner, Table1, SimpleJerk (cN), Linear and BestFixed on the
-   held-out evaluation seeds; print the table; write it and the plots.
+1. **the headline**: the shipped PoleContact tuner (``models/pole``, PPO trained for 400,000 env
+   steps on Experiment II's randomised family, the robot's unknowns included; loaded only after
+   its files match ``models/pole/SHA256SUMS``) against its BestFixed (searched with the same
+   400,000 env steps), Table 1, SimpleJerk (cN) and Linear (plain admittance) on the held-out
+   evaluation seeds, paired by seed; then the same on the paper's nominal setting;
+2. **proof that training works on this machine**: a short PPO run (``--timesteps``, default
+   40,000 env steps, 16 robots in the native vector env) from scratch, against Table 1 on the
+   same seeds. A short run is not the shipped tuner: it shows the pipeline, not the result.
 """
 
 from __future__ import annotations
@@ -18,14 +19,17 @@ import os
 import shutil
 import time
 
-from .baselines import BASELINES, BestFixed, tune_fixed
+from .baselines import BASELINES, BestFixed
 from .evaluate import evaluate, load_run, markdown_table, paired_differences, paired_table, write_outputs
+from .integrity import load_shipped
 from .train import TrainConfig, train
 
-#: Processes of the BestFixed search: one, playing BEST_FIXED_BATCH trials side by side in the
-#: native vector env on both cores (two processes of 8 gained nothing on the 2-core machine).
-BEST_FIXED_WORKERS = 1
-BEST_FIXED_BATCH = 16
+#: The shipped PoleContact tuner and its BestFixed (``scripts/ship_results.py ship``).
+SHIPPED_MODEL_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "models", "pole")
+SHIPPED_BEST_FIXED = "best_fixed_PoleContact-v0.json"
+#: Labels of the shipped tuner and of the short run in the tables.
+SHIPPED = "shipped tuner"
+SHORT = "short run"
 
 #: The built-in default (also in configs/ppo_pole_fast.yaml): 16 robots in the native vector env.
 QUICKSTART_CONFIG = dict(
@@ -56,94 +60,87 @@ QUICKSTART_CONFIG = dict(
 )
 
 
-def _timed(fn, *args, **kwargs):
-    """``(fn(*args, **kwargs), seconds)`` (for the search run in a worker process)."""
-    t0 = time.time()
-    out = fn(*args, **kwargs)
-    return out, time.time() - t0
+def _stage(policies, env_id: str, seeds, env_kwargs: dict | None, out_dir: str, tuner: str) -> dict:
+    """Evaluate ``policies`` on ``seeds``; print and write the tables; the summary and the tuner's paired rows."""
+    episodes = evaluate(policies, [env_id], seeds, env_kwargs=env_kwargs, verbose=False)
+    rows = write_outputs(episodes, out_dir)
+    paired = [r for r in paired_differences(episodes) if r["policy"] == tuner]
+    print(markdown_table(rows))
+    print(paired_table(paired))
+    return {"summary": rows, "paired": paired, "episodes": episodes}
 
 
 def quickstart(
-    out_dir: str = "runs/quickstart", timesteps: int | None = None, episodes: int = 20, seed: int = 0
+    out_dir: str = "runs/quickstart",
+    timesteps: int | None = None,
+    episodes: int = 20,
+    seed: int = 0,
+    models: str = SHIPPED_MODEL_DIR,
 ) -> dict:
-    """Run the three stages; return a summary (also written to ``out_dir/quickstart.json``)."""
+    """Run both stages; return a summary (also written to ``out_dir/quickstart.json``)."""
+    from jerkadm_env.envs import EVAL_SEEDS
+
     t_all = time.time()
     if os.path.isdir(out_dir):
-        # A rerun starts over: the BestFixed study in the old directory would
-        # otherwise be resumed with its budget already spent.
         print(f"replacing the previous run in {out_dir}", flush=True)
         shutil.rmtree(out_dir)
+    os.makedirs(out_dir)
+    seeds = EVAL_SEEDS[:episodes]
+    tuner = load_shipped(models, name=SHIPPED)
+    env_id = tuner.env_id or "jerkadm/PoleContact-v0"
+    best = BestFixed.load(os.path.join(models, SHIPPED_BEST_FIXED))
+    baselines = [make() for make in BASELINES.values()]
+    print(
+        f"[1/2] the shipped tuner ({os.path.relpath(models)}, PPO, 400,000 env steps) against BestFixed "
+        f"(searched with the same env steps), Table 1, cN and plain admittance on {episodes} held-out seeds "
+        f"of {env_id} ...",
+        flush=True,
+    )
+    t0 = time.time()
+    shipped = _stage([tuner, best, *baselines], env_id, seeds, None, os.path.join(out_dir, "shipped"), SHIPPED)
+    print("      ... and on the paper's nominal setting (randomize=False):", flush=True)
+    nominal = _stage(
+        [tuner, best, *baselines], env_id, seeds, {"randomize": False}, os.path.join(out_dir, "nominal"), SHIPPED
+    )
+    t_shipped = time.time() - t0
+
     cfg = TrainConfig(
         **{
             **QUICKSTART_CONFIG,
             "seed": seed,
-            "runs_dir": os.path.dirname(out_dir) or ".",
-            "name": os.path.basename(out_dir),
+            "runs_dir": out_dir,
+            "name": "short_run",
             **({"total_timesteps": timesteps} if timesteps else {}),
         }
     )
-    run_dir = os.path.join(cfg.runs_dir, cfg.name)
-    bf_out = os.path.join(run_dir, "best_fixed.json")
     print(
-        f"[1/3] training PPO on {cfg.env_id} for {cfg.total_timesteps} env steps ({cfg.n_envs} envs), and beside it",
+        f"[2/2] proof that training works here: PPO from scratch for {cfg.total_timesteps} env steps "
+        f"({cfg.n_envs} robots), far short of the shipped 400,000 ...",
         flush=True,
     )
-    print(
-        f"[2/3] searching BestFixed with Optuna, {cfg.total_timesteps} env steps, in a second process ...", flush=True
-    )
-    # Side by side: neither keeps both cores busy alone (measured: 112 % CPU one after the other).
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
     t0 = time.time()
-    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
-        search = pool.submit(
-            _timed,
-            tune_fixed,
-            cfg.env_id,
-            cfg.total_timesteps,
-            seed=seed,
-            out=bf_out,
-            n_workers=BEST_FIXED_WORKERS,
-            batch=BEST_FIXED_BATCH,
-            verbose=False,
-        )
-        run_dir = train(cfg, verbose=0)
-        t_train = time.time() - t0
-        print(f"      training done in {t_train:.0f} s -> {run_dir}", flush=True)
-        best, t_search = search.result()
-    print(f"      BestFixed done in {t_search:.0f} s: {best['trials']} trials, limiter {best['limiter']}", flush=True)
-
-    print(f"[3/3] evaluating on {episodes} held-out seeds ...", flush=True)
-    from jerkadm_env.envs import EVAL_SEEDS
-
-    policies = [load_run(run_dir, name="PPO tuner"), BestFixed.load(os.path.join(run_dir, "best_fixed.json"))]
-    policies += [make() for make in BASELINES.values()]
-    t0 = time.time()
-    episodes_ = evaluate(policies, [cfg.env_id], EVAL_SEEDS[:episodes], env_kwargs=cfg.env_kwargs)
-    rows = write_outputs(episodes_, os.path.join(run_dir, "evaluation"))
-    t_eval = time.time() - t0
-    table = markdown_table(rows)
-    print()
-    print(table)
-    paired = [r for r in paired_differences(episodes_) if r["policy"] == "PPO tuner"]
-    print(paired_table(paired))
+    run_dir = train(cfg, verbose=0)
+    t_train = time.time() - t0
+    short = evaluate([load_run(run_dir, name=SHORT)], [env_id], seeds, verbose=False)
+    table1 = [e for e in shipped["episodes"] if e.policy == "Table1"]
+    short_paired = [r for r in paired_differences(short + table1) if r["policy"] == SHORT]
+    print(f"      trained in {t_train:.0f} s -> {run_dir}")
+    print(paired_table(short_paired))
     summary = {
-        "env_id": cfg.env_id,
-        "train_timesteps": cfg.total_timesteps,
-        "best_fixed_env_steps": best["env_steps"],
+        "env_id": env_id,
+        "shipped_model": os.path.relpath(models),
         "eval_episodes": episodes,
-        "seconds": {
-            "train": round(t_train, 1),
-            "best_fixed": round(t_search, 1),
-            "evaluate": round(t_eval, 1),
-            "total": round(time.time() - t_all, 1),
+        "shipped": {k: shipped[k] for k in ("summary", "paired")},
+        "nominal": {k: nominal[k] for k in ("summary", "paired")},
+        "short_run": {
+            "train_timesteps": cfg.total_timesteps,
+            "return": float(sum(e.values["return"] for e in short) / len(short)),
+            "paired": short_paired,
         },
-        "summary": rows,
-        "paired": paired,
+        "seconds": {"shipped": round(t_shipped, 1), "train": round(t_train, 1), "total": round(time.time() - t_all, 1)},
     }
-    with open(os.path.join(run_dir, "quickstart.json"), "w") as fh:
+    with open(os.path.join(out_dir, "quickstart.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
-    print(f"wrote {run_dir}/evaluation/ (summary.md, paired.md, summary.csv, results.csv, traces_*.png, pareto.png)")
+    print(f"wrote {out_dir}/ (shipped/, nominal/: summary.md, paired.md, summary.csv, results.csv, plots)")
     print(f"total wall time {summary['seconds']['total']:.0f} s")
     return summary

@@ -131,8 +131,9 @@ def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
     return TrainConfig(**doc)
 
 
-def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=None):
-    """A thunk for SB3 vector envs: a Monitor-wrapped env seeded with seed + rank."""
+def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=None, monitor: bool = True):
+    """A thunk for SB3 vector envs: an env seeded with seed + rank, Monitor-wrapped unless ``monitor``
+    is False (a VecMonitor over the vector env records the episodes instead)."""
 
     def _thunk():
         import gymnasium as gym
@@ -141,9 +142,11 @@ def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=
         import jerkadm_env  # noqa: F401  (registers the ids in subprocesses)
         from jerkadm_env.envs import SeedSequenceReset
 
+        from .sb3_adapter import MONITOR_KEYS
+
         env = gym.make(env_id, **env_kwargs)
-        keys = ("reward_vibration", "reward_responsiveness", "termination_reason")
-        env = Monitor(env, info_keywords=keys)
+        if monitor:
+            env = Monitor(env, info_keywords=MONITOR_KEYS)
         if eval_seeds is not None:
             env = SeedSequenceReset(env, eval_seeds)
         if eval_seeds is None:
@@ -199,6 +202,8 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
+    from .sb3_adapter import MONITOR_KEYS
+
     from jerkadm_env.envs import VALIDATION_SEEDS
 
     name = cfg.name or f"{cfg.algo}_{cfg.env_id.split('/')[-1]}_s{cfg.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
@@ -223,9 +228,12 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     resumes = int(state.get("resumes", -1)) + 1 if ckpt else 0
     env_seed = cfg.seed + cfg.n_envs * resumes
     venv = make_train_env(cfg, env_seed)
-    eval_env = DummyVecEnv([make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS)])
-    if cfg.vec_env == "native":  # the same wrapper stack as the training env, for VecNormalize's sync
-        eval_env = VecMonitor(eval_env)
+    native = cfg.vec_env == "native"
+    eval_env = DummyVecEnv(
+        [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS, monitor=not native)]
+    )
+    if native:  # the same wrapper stack as the training env, for VecNormalize's sync
+        eval_env = VecMonitor(eval_env, info_keywords=MONITOR_KEYS)
     if cfg.normalize:
         if ckpt:
             venv = VecNormalize.load(os.path.join(ckpt, "vecnormalize.pkl"), venv)

@@ -188,3 +188,28 @@ def test_training_evaluations_replay_the_same_validation_episodes():
 def run_episode_returns(seed):
     ep = run_episode(Table1(), ENV, seed)
     return ep.values["return"], ep
+
+
+def test_native_training_wraps_each_env_in_one_monitor_only(tmp_path):
+    """The native vector env's evaluation env gets a VecMonitor and no Monitor inside it, so SB3 does
+    not warn of a doubled wrapping in the middle of the quickstart's output."""
+    import warnings
+
+    from agents.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        env_id=ENV,
+        n_envs=2,
+        vec_env="native",
+        total_timesteps=64,
+        algo_kwargs={"n_steps": 32, "batch_size": 32},
+        eval_freq=32,
+        n_eval_episodes=1,
+        progress_bar=False,
+        runs_dir=str(tmp_path),
+        name="monitor",
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        train(cfg, verbose=0)
+    assert not [w for w in caught if "Monitor" in str(w.message)], [str(w.message) for w in caught]

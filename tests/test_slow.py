@@ -25,12 +25,16 @@ def test_reproduce_verdicts_do_not_depend_on_the_noise_seed(tmp_path, seed):
 
 
 def test_quickstart_end_to_end(tmp_path):
-    from agents.quickstart import quickstart
+    """The headline is the shipped tuner against every baseline (randomised and nominal), then a short
+    run from scratch; a rerun replaces the previous one and gives the same headline."""
+    from agents.quickstart import SHIPPED, SHORT, quickstart
 
     summary = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)
-    policies = [r["policy"] for r in summary["summary"]]
-    assert policies == ["PPO tuner", "BestFixed", "Table1", "SimpleJerk", "Linear"]
-    assert (tmp_path / "qs" / "evaluation" / "summary.md").exists()
-    again = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)  # a rerun searches again
-    # one search process: the same trials again (a resumed study would count the old ones too)
-    assert again["best_fixed_env_steps"] == summary["best_fixed_env_steps"] >= 1024
+    for part in ("shipped", "nominal"):
+        policies = [r["policy"] for r in summary[part]["summary"]]
+        assert policies == [SHIPPED, "BestFixed", "Table1", "SimpleJerk", "Linear"]
+        assert (tmp_path / "qs" / part / "summary.md").exists()
+    assert [r["versus"] for r in summary["short_run"]["paired"]] == ["Table1"]
+    assert summary["short_run"]["paired"][0]["policy"] == SHORT
+    again = quickstart(str(tmp_path / "qs"), timesteps=1024, episodes=3)
+    assert again["shipped"]["paired"] == summary["shipped"]["paired"]

@@ -1,0 +1,215 @@
+"""Evaluate the shipped tuners' study (``scripts/ship_study.sh``) into ``results/``, and ship models.
+
+    python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
+    python scripts/ship_results.py ship runs/ship            # models/pole, models/mixed (+ SHA256SUMS)
+    python scripts/ship_results.py table                     # the README's tables from results/
+
+Long runs are not tests. Every comparison is on the 20 EVAL seeds (never trained on), paired by
+seed, with 95 % bootstrap intervals (``agents.evaluate``):
+
+- PoleContact, per training seed: the tuner against BestFixed (searched with the same 400,000 env
+  steps), Table 1, cN and plain admittance; the same on the paper's nominal setting
+  (``randomize=False``); for the shipped seed also the OOD suite and the per-episode hindsight
+  oracle (``jerkadm headroom``).
+- Mixed-v0 (the general tuner), per training seed: on HandGuide, PoleContact and Circle6D against
+  each task's own BestFixed (each searched with 400,000 env steps) and Table 1.
+
+The shipped model is training seed 0, chosen before any result was seen (not the best of three).
+Each JSON holds the command, the commit, the load average, and every episode's return.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+RESULTS_DIR = "results"
+MODELS_DIR = "models"
+TUNER = "PPO tuner"
+#: The training seed that is shipped (fixed in advance).
+SHIPPED_SEED = 0
+SEEDS = (0, 1, 2)
+TASKS = {
+    "pole": {"env": "jerkadm/PoleContact-v0", "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"}},
+    "mixed": {
+        "env": "jerkadm/Mixed-v0",
+        "best_fixed": {
+            "jerkadm/HandGuide-v0": "bf_handguide",
+            "jerkadm/PoleContact-v0": "bf_pole",
+            "jerkadm/Circle6D-v0": "bf_circle6d",
+        },
+    },
+}
+#: What travels with a shipped model: the run's files and its BestFixed result(s).
+SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+def _rows(episodes) -> list[dict]:
+    return [{"policy": e.policy, "env": e.env_id, "seed": e.seed, "return": e.values["return"]} for e in episodes]
+
+
+def _compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
+    from agents.evaluate import evaluate, paired_differences, summarize
+
+    episodes = evaluate(policies, env_ids, seeds, env_kwargs=env_kwargs, verbose=False)
+    return {
+        "summary": summarize(episodes),
+        "paired": [r for r in paired_differences(episodes) if r["policy"] == TUNER],
+        "episodes": _rows(episodes),
+    }
+
+
+def evaluate_task(task: str, study: str, episodes: int) -> dict:
+    from agents.baselines import BASELINES, BestFixed
+    from agents.evaluate import evaluate_suite, load_run, paired_differences, suite_table, summarize
+    from agents.headroom import headroom
+    from jerkadm_env.envs import EVAL_SEEDS
+
+    spec = TASKS[task]
+    seeds = list(EVAL_SEEDS[:episodes])
+    searched = {env: os.path.join(study, f"{name}.json") for env, name in spec["best_fixed"].items()}
+    missing = sorted(env for env, path in searched.items() if not os.path.exists(path))
+    for env in missing:  # a search not run yet: that env is compared with the fixed baselines only
+        print(f"{task}: no BestFixed search for {env} in {study}", flush=True)
+    fixed = {env: BestFixed.load(path) for env, path in searched.items() if env not in missing}
+    baselines = [make() for make in BASELINES.values()]
+    doc: dict = {
+        "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+        "study": study,
+        "study_commit": _read(os.path.join(study, f"{task}_s0", "git_commit.txt")),
+        "commit": _git("rev-parse", "HEAD"),
+        "eval_seeds": seeds,
+        "load_at_start": os.getloadavg(),
+        "best_fixed": {env: _read_json(path) for env, path in searched.items() if env not in missing},
+        "best_fixed_missing": missing,
+        "seeds": [],
+    }
+    for seed in SEEDS:
+        run_dir = os.path.join(study, f"{task}_s{seed}")
+        if not os.path.exists(os.path.join(run_dir, "model.zip")):
+            print(f"{task} seed {seed}: not trained yet ({run_dir})", flush=True)
+            continue
+        t0 = time.time()
+        tuner = load_run(run_dir, name=TUNER)
+        row: dict = {"seed": seed, "run_dir": run_dir, "eval": {}}
+        for env_id in searched:
+            own = [fixed[env_id]] if env_id in fixed else []
+            row["eval"][env_id] = _compare([tuner, *own, *baselines], [env_id], seeds)
+        if task == "pole":
+            env_id = spec["env"]
+            row["nominal"] = _compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
+            if seed == SHIPPED_SEED:
+                eps = evaluate_suite([tuner, fixed[env_id], *baselines], "ood", seeds, verbose=False)
+                row["ood"] = {
+                    "summary": summarize(eps),
+                    "paired": [r for r in paired_differences(eps) if r["policy"] == TUNER],
+                    "table": suite_table(eps, TUNER),
+                    "episodes": _rows(eps),
+                }
+                row["headroom"] = headroom(env_id, seeds, tuner=tuner, best_fixed=fixed[env_id], verbose=False)
+        row["seconds"] = round(time.time() - t0, 1)
+        doc["seeds"].append(row)
+        for env_id, part in row["eval"].items():
+            for r in part["paired"]:
+                print(
+                    f"{task} s{seed} {env_id}: tuner - {r['versus']} {r['mean_difference']:+.2f} "
+                    f"[{r['lo']:+.2f}, {r['hi']:+.2f}] ({r['higher_on']}/{r['seeds']})",
+                    flush=True,
+                )
+    doc["load_at_end"] = os.getloadavg()
+    return doc
+
+
+def _read(path: str) -> str:
+    try:
+        with open(path) as fh:
+            return fh.read().strip()
+    except OSError:
+        return "unknown"
+
+
+def _read_json(path: str) -> dict:
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def ship(study: str) -> None:
+    """models/<task>/: the shipped seed's run files, its BestFixed result(s), SHA256SUMS."""
+    from agents.integrity import write_manifest
+
+    for task, spec in TASKS.items():
+        src = os.path.join(study, f"{task}_s{SHIPPED_SEED}")
+        dst = os.path.join(MODELS_DIR, task)
+        os.makedirs(dst, exist_ok=True)
+        for name in SHIPPED_RUN_FILES:
+            shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
+        for env_id, bf in spec["best_fixed"].items():
+            shutil.copy2(os.path.join(study, f"{bf}.json"), os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json"))
+        with open(os.path.join(dst, "git_commit.txt"), "w") as fh:
+            fh.write(_read(os.path.join(src, "git_commit.txt")) + "\n")
+        write_manifest(dst)
+        print(f"shipped {src} -> {dst}")
+
+
+def table(paths: list[str]) -> str:
+    """Markdown: per task, training seed and env, the tuner's paired difference to each baseline."""
+    lines = ["| tuner | setting | env | training seed | tuner − | mean difference of return [95 %] | higher on |"]
+    lines.append("|---|---|---|---|---|---|---|")
+    for path in paths:
+        doc = _read_json(path)
+        task = os.path.splitext(os.path.basename(path))[0].removeprefix("shipped_")
+        for s in doc["seeds"]:
+            parts = [("randomised", s["eval"])] + ([("nominal", {"": s["nominal"]})] if "nominal" in s else [])
+            for setting, by_env in parts:
+                for part in by_env.values():
+                    for r in part["paired"]:
+                        lines.append(
+                            f"| {task} | {setting} | {r['env'].split('/')[-1]} | {s['seed']} | {r['versus']} | "
+                            f"{r['mean_difference']:+.2f} [{r['lo']:+.2f}, {r['hi']:+.2f}] | "
+                            f"{r['higher_on']}/{r['seeds']} |"
+                        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    e = sub.add_parser("evaluate")
+    e.add_argument("study", nargs="?", default="runs/ship")
+    e.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    e.add_argument("--episodes", type=int, default=20)
+    s = sub.add_parser("ship")
+    s.add_argument("study", nargs="?", default="runs/ship")
+    t = sub.add_parser("table")
+    t.add_argument("paths", nargs="*", default=[os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS])
+    args = p.parse_args(argv)
+    if args.cmd == "evaluate":
+        for task in args.tasks:
+            doc = evaluate_task(task, args.study, args.episodes)
+            out = os.path.join(RESULTS_DIR, f"shipped_{task}.json")
+            with open(out, "w") as fh:
+                json.dump(doc, fh, indent=1)
+            print(f"wrote {out}")
+    elif args.cmd == "ship":
+        ship(args.study)
+    else:
+        print(table(args.paths), end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
