@@ -202,9 +202,9 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    from .sb3_adapter import MONITOR_KEYS
-
     from jerkadm_env.envs import VALIDATION_SEEDS
+
+    from .sb3_adapter import MONITOR_KEYS
 
     name = cfg.name or f"{cfg.algo}_{cfg.env_id.split('/')[-1]}_s{cfg.seed}_{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir = os.path.join(cfg.runs_dir, name)
