@@ -158,7 +158,9 @@ def ship(study: str) -> None:
         for name in SHIPPED_RUN_FILES:
             shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
         for env_id, bf in spec["best_fixed"].items():
-            shutil.copy2(os.path.join(study, f"{bf}.json"), os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json"))
+            shutil.copy2(
+                os.path.join(study, f"{bf}.json"), os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json")
+            )
         with open(os.path.join(dst, "git_commit.txt"), "w") as fh:
             fh.write(_read(os.path.join(src, "git_commit.txt")) + "\n")
         write_manifest(dst)
