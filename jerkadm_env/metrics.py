@@ -6,7 +6,7 @@ The paper judges vibration by eye and ear in the time traces of the motor
 torque f_hat_c = k_c c and of the commanded acceleration a (Figs. 8-10):
 the robot's own motion (a hand pushing, a slow approach) lies below a few Hz,
 the chatter the jerk limiter suppresses lies at tens of Hz. jerkadm measures
-vibration as the **band-limited RMS above** ``VIBRATION_CUTOFF_HZ`` (10 Hz),
+vibration as the **band-limited RMS above** ``CHATTER_CUTOFF_HZ`` (10 Hz),
 up to the Nyquist frequency of the 2 ms control period (250 Hz): the RMS of
 the part of the signal whose spectrum lies in that band (Parseval on the
 real FFT of the segment, unwindowed, so that the figure equals the
@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "CHATTER_CUTOFF_HZ",
     "VIBRATION_CUTOFF_HZ",
     "band_rms",
     "detrend_linear",
@@ -25,8 +26,11 @@ __all__ = [
     "spectral_centroid",
 ]
 
-#: Lower edge of the vibration band, Hz (see module doc).
-VIBRATION_CUTOFF_HZ = 10.0
+#: Lower edge of the band in which the metrics (and the paper's figures) measure chatter, Hz (see
+#: module doc). The env's reward looks lower (``DEFAULT_REWARD_VIBRATION_CUTOFF_HZ``, 2 Hz).
+CHATTER_CUTOFF_HZ = 10.0
+#: The old name of ``CHATTER_CUTOFF_HZ``.
+VIBRATION_CUTOFF_HZ = CHATTER_CUTOFF_HZ
 #: Contact shorter or gaps shorter than this many ticks are merged (debounce).
 CONTACT_DEBOUNCE_TICKS = 2
 
@@ -45,7 +49,7 @@ def detrend_linear(x: np.ndarray) -> np.ndarray:
 def band_rms(
     x: np.ndarray,
     dt: float,
-    f_lo: float = VIBRATION_CUTOFF_HZ,
+    f_lo: float = CHATTER_CUTOFF_HZ,
     f_hi: float | None = None,
     *,
     detrend: str = "mean",
@@ -88,7 +92,7 @@ def band_rms(
     return np.sqrt(power.sum(axis=0)) / n
 
 
-def spectral_centroid(x: np.ndarray, dt: float, f_lo: float = VIBRATION_CUTOFF_HZ) -> np.ndarray:
+def spectral_centroid(x: np.ndarray, dt: float, f_lo: float = CHATTER_CUTOFF_HZ) -> np.ndarray:
     """Power-weighted mean frequency of ``x`` above ``f_lo``, Hz (0 where there is no power)."""
     x = np.asarray(x, dtype=np.float64)
     n = x.shape[0]

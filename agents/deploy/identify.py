@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from jerkadm_env.control.params import CONTROL_FREQUENCY
 from jerkadm_env.control.status import Status
 from jerkadm_env.robots.gravity import GravityModel
 from jerkadm_env.robots.rtde.plant import RTDEPlant
@@ -240,7 +241,7 @@ def add_parser(sub) -> None:
     where.add_argument("--sim", action="store_true", help="on the MuJoCo UR3e (with --sim-deadtime and --sim-noise)")
     p.add_argument("--joint", type=int, default=0, help="joint of the deadtime step (default 0)")
     p.add_argument("--out", default="out/plant.json", help="the plant config to write (default out/plant.json)")
-    p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz")
+    p.add_argument("--frequency", type=float, default=CONTROL_FREQUENCY, help="RTDE rate, Hz")
     p.add_argument("--payload-mass", type=float, default=0.0, help="kg on the flange (the tool), for the gravity model")
     p.add_argument("--payload-com", default="0,0,0", help="its centre of mass in the flange frame, m (x,y,z)")
     p.add_argument("--sim-deadtime", type=float, default=SIM_DEADTIME, help="--sim: the simulated deadtime, s")

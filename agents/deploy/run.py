@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from jerkadm_env.control.admittance import JerkLimitedAdmittance
+from jerkadm_env.control.params import CONTROL_FREQUENCY
 from jerkadm_env.control.status import Status
 from jerkadm_env.envs.measure import window_features
 from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
@@ -53,6 +54,7 @@ from jerkadm_env.robots.sim.plant import UR3E_TORQUE_CONSTANTS, UR3E_TORQUE_LIMI
 from jerkadm_env.tasks.task import EXP1_DEADZONE
 
 from ..common.parsing import floats
+from ..training.config import TORCH_THREADS
 
 __all__ = [
     "DeployConfig",
@@ -145,7 +147,7 @@ class Tuner:
         #: the tick of each window at which a decision takes effect (the env's decision contract)
         self.decision_delay = env.decision_delay
         self.max_param_rate = env.max_param_rate
-        cfg = env._exp.cfg
+        cfg = env.experiment.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
         self.V, self.A = env._V, env._A
         self.joints = np.asarray(joints, dtype=np.intp)
@@ -599,11 +601,9 @@ DEFAULT_ENV_ID = "jerkadm/PoleContact-v0"
 #: Host name the --sim robot answers to (nothing is contacted).
 SIM_HOST = "sim"
 #: RTDE rate of the simulated UR3e, Hz (its control period is 2 ms).
-SIM_FREQUENCY = 500.0
+SIM_FREQUENCY = CONTROL_FREQUENCY
 #: The world of a --sim run: the hand of the paper's Exp I pushes and grasps the tool.
 SIM_EXPERIMENT = "exp1"
-#: Torch threads of a deployment's policy inference.
-TORCH_THREADS = 1
 #: Log written when --log is not given.
 DEFAULT_LOG = "out/deploy.npz"
 
@@ -624,7 +624,7 @@ def add_parser(sub) -> None:
     p.add_argument("--joints", default="0", help="admittance-controlled joints, e.g. 0 or 0,1,2 (default 0)")
     p.add_argument("--duration", type=float, default=DEFAULT_DURATION, help="s (default %(default)s)")
     p.add_argument("--log", default=DEFAULT_LOG, help="the log to write (.npz; a .png figure beside it)")
-    p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz (default %(default)s)")
+    p.add_argument("--frequency", type=float, default=CONTROL_FREQUENCY, help="RTDE rate, Hz (default %(default)s)")
     p.add_argument(
         "--deadzone", default=str(EXP1_DEADZONE), help="F of (34), Nm: one number or six (default Exp I's 28)"
     )

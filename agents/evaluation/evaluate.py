@@ -160,19 +160,18 @@ def load_run(
 
     import torch
     import yaml
-    from stable_baselines3 import PPO, SAC
 
-    from ..training.config import TORCH_THREADS
+    from ..training.config import RUN_CONFIG, RUN_VECNORMALIZE, TORCH_THREADS, algorithm_class
 
     # a small MLP: one torch thread (more only spin against the simulator on a small machine)
     torch.set_num_threads(TORCH_THREADS)
     read = verified_reader(run_dir, sha256)
-    cfg = yaml.safe_load(read("config.yaml"))
-    algo = {"ppo": PPO, "sac": SAC}[cfg["algo"]]
+    cfg = yaml.safe_load(read(RUN_CONFIG))
+    algo = algorithm_class(cfg["algo"])
     model = algo.load(io.BytesIO(read(model_file)), device="cpu")
     normalizer = None
-    if os.path.exists(os.path.join(run_dir, "vecnormalize.pkl")):
-        normalizer = pickle.loads(read("vecnormalize.pkl"))
+    if os.path.exists(os.path.join(run_dir, RUN_VECNORMALIZE)):
+        normalizer = pickle.loads(read(RUN_VECNORMALIZE))
         normalizer.training = False
         normalizer.norm_reward = False
     policy = TrainedPolicy(

@@ -27,6 +27,7 @@ import re
 from collections.abc import Iterable, Mapping
 
 from ..common.errors import UsageError
+from ..training.config import RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE
 
 __all__ = [
     "IntegrityError",
@@ -43,7 +44,7 @@ __all__ = [
 #: File name of a directory's hash record.
 MANIFEST_NAME = "SHA256SUMS"
 #: The files of a training run that are loaded (and so must be recorded).
-RUN_MODEL_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
+RUN_MODEL_FILES = (RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE)
 #: Endings of files that are unpickled when loaded (a shipped one needs a record).
 MODEL_SUFFIXES = (".zip", ".pkl", ".pickle", ".pt", ".pth")
 #: Bytes read at a time while hashing a file.

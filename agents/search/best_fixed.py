@@ -340,9 +340,9 @@ class TrialBook:
                 and t.datetime_start
                 and t.datetime_start < too_old
             ):
-                self._fail(t, "abandoned before its worker took it up")
+                self.fail(t, "abandoned before its worker took it up")
 
-    def _fail(self, frozen, reason: str) -> None:
+    def fail(self, frozen, reason: str) -> None:
         """Mark one trial FAIL and hand it to the storage's retry callback."""
         import optuna
         from optuna.trial import TrialState
@@ -448,7 +448,7 @@ class TrialBook:
             self.held.clear()
         for trial in held:
             try:
-                self._fail(self._frozen(trial), reason)
+                self.fail(self._frozen(trial), reason)
             except Exception as exc:  # noqa: BLE001 (the server may be gone; the heartbeat then does it)
                 _warn(
                     f"worker {self.worker}: could not fail trial {trial.number} ({exc.__class__.__name__}); "
@@ -682,7 +682,7 @@ def _fail_trials_of(args: tuple, workers: set[str]) -> None:
     try:
         for t in book.trials((TrialState.RUNNING,)):
             if t.user_attrs.get("worker") in workers:
-                book._fail(t, "interrupted")
+                book.fail(t, "interrupted")
     finally:
         book.close()
 

@@ -12,6 +12,10 @@ from typing import Any
 import yaml
 
 __all__ = [
+    "algorithm_class",
+    "RUN_CONFIG",
+    "RUN_MODEL",
+    "RUN_VECNORMALIZE",
     "TrainConfig",
     "ALGOS",
     "OBS_LAYOUT_KEY",
@@ -62,7 +66,21 @@ class TrainConfig:
             raise ValueError(f"seed must lie in [0, {TRAIN_SEED_LIMIT - 10_000}) to stay clear of the evaluation seeds")
 
 
+#: The SB3 algorithms a config can name (``algo``); :func:`algorithm_class` maps each to its class.
 ALGOS = ("ppo", "sac")
+
+
+def algorithm_class(algo: str) -> type:
+    """The stable-baselines3 class of ``algo`` (one of ``ALGOS``); imports stable-baselines3."""
+    from stable_baselines3 import PPO, SAC
+
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+#: The files of a run directory: the resolved config, the model and the VecNormalize statistics.
+RUN_CONFIG = "config.yaml"
+RUN_MODEL = "model.zip"
+RUN_VECNORMALIZE = "vecnormalize.pkl"
 #: The key of config.yaml that records the observation layout the run was trained on.
 OBS_LAYOUT_KEY = "obs_layout"
 

@@ -50,9 +50,13 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     ALGOS,
     INTERRUPTED_EXIT,
     OBS_LAYOUT_KEY,
+    RUN_CONFIG,
+    RUN_MODEL,
+    RUN_VECNORMALIZE,
     TORCH_THREADS,
     VEC_ENVS,
     TrainConfig,
+    algorithm_class,
     load_config,
     run_obs_layout,
 )
@@ -127,7 +131,6 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         FileNotFoundError: ``resume`` and the run has no checkpoint.
     """
     import torch
-    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
@@ -142,7 +145,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         raise FileNotFoundError(f"{run_dir}: no checkpoint to resume from ({CHECKPOINT_POINTER} missing)")
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     os.makedirs(run_dir, exist_ok=True)
-    with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
+    with open(os.path.join(run_dir, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(
             {**dataclasses.asdict(cfg), "name": name, OBS_LAYOUT_KEY: run_obs_layout(cfg.env_kwargs)},
             fh,
@@ -165,16 +168,16 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         eval_env = VecMonitor(eval_env, info_keywords=MONITOR_KEYS)
     if cfg.normalize:
         if ckpt:
-            venv = VecNormalize.load(os.path.join(ckpt, "vecnormalize.pkl"), venv)
+            venv = VecNormalize.load(os.path.join(ckpt, RUN_VECNORMALIZE), venv)
         else:
             venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
 
-    algo_cls = {"ppo": PPO, "sac": SAC}[cfg.algo]
+    algo_cls = algorithm_class(cfg.algo)
     tb_dir = os.path.join(run_dir, "tensorboard")
     if ckpt:
         model = algo_cls.load(
-            os.path.join(ckpt, "model.zip"), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose
+            os.path.join(ckpt, RUN_MODEL), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose
         )
         if os.path.exists(os.path.join(ckpt, REPLAY_BUFFER)):
             model.load_replay_buffer(os.path.join(ckpt, REPLAY_BUFFER))
@@ -220,9 +223,9 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         raise
     if cfg.checkpoint_freq:
         saver.save(model)  # the finished state: a later --resume has nothing left to do
-    model.save(os.path.join(run_dir, "model.zip"))
+    model.save(os.path.join(run_dir, RUN_MODEL))
     if cfg.normalize:
-        venv.save(os.path.join(run_dir, "vecnormalize.pkl"))
+        venv.save(os.path.join(run_dir, RUN_VECNORMALIZE))
     with open(os.path.join(run_dir, "train_info.yaml"), "w") as fh:
         yaml.safe_dump(
             {
@@ -260,7 +263,7 @@ def _algo_kwargs(cfg: TrainConfig) -> dict:
 def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
     """Continue the run in ``run_dir`` from its last checkpoint (its own config.yaml; ``overrides``
     such as ``total_timesteps`` replace keys)."""
-    path = os.path.join(run_dir, "config.yaml")
+    path = os.path.join(run_dir, RUN_CONFIG)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
     run_dir = os.path.normpath(run_dir)
@@ -321,10 +324,10 @@ def write_checkpoint(run_dir: str, model, state: dict, eval_history: dict | None
     final = f"step_{steps:012d}_{int(time.time() * 1e6):x}"
     tmp = tempfile.mkdtemp(prefix=".tmp-", dir=root)
     try:
-        model.save(os.path.join(tmp, "model.zip"))
+        model.save(os.path.join(tmp, RUN_MODEL))
         vecnorm = model.get_vec_normalize_env() if isinstance(model, BaseAlgorithm) else None
         if vecnorm is not None:
-            vecnorm.save(os.path.join(tmp, "vecnormalize.pkl"))
+            vecnorm.save(os.path.join(tmp, RUN_VECNORMALIZE))
         if getattr(model, "replay_buffer", None) is not None:
             model.save_replay_buffer(os.path.join(tmp, REPLAY_BUFFER))
         if eval_history is not None:

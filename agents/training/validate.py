@@ -14,6 +14,7 @@ import os
 from typing import Any
 
 from ..common.errors import UsageError
+from .config import RUN_CONFIG, RUN_MODEL
 
 __all__ = ["check_env_config", "check_algo_kwargs", "checked_train_config", "check_run_dir", "check_file", "json_dict"]
 
@@ -24,7 +25,7 @@ TRAIN_SETS = ("seed", "verbose", "policy_kwargs", "tensorboard_log", "device")
 #: Config keys whose value is a mapping of keywords.
 MAPPING_KEYS = ("env_kwargs", "policy_kwargs", "algo_kwargs")
 #: Files a training run directory must hold for ``evaluate --run`` and ``video --policy``.
-RUN_FILES = ("config.yaml", "model.zip")
+RUN_FILES = (RUN_CONFIG, RUN_MODEL)
 
 
 def check_env_config(env_id: str, env_kwargs: dict[str, Any] | None = None) -> None:
@@ -98,9 +99,8 @@ def checked_train_config(path: str | None, **overrides: Any):
     keywords, and that the env id with the env kwargs makes and resets.
     """
     import yaml
-    from stable_baselines3 import PPO, SAC
 
-    from .config import load_config
+    from .config import algorithm_class, load_config
 
     if path is not None:
         check_file(path, "config file")
@@ -113,7 +113,7 @@ def checked_train_config(path: str | None, **overrides: Any):
     for key in MAPPING_KEYS:
         if not isinstance(getattr(cfg, key), dict):
             raise UsageError(f"{key} must be a mapping (e.g. {{}}), got {getattr(cfg, key)!r}")
-    check_algo_kwargs({"ppo": PPO, "sac": SAC}[cfg.algo], cfg.algo_kwargs)
+    check_algo_kwargs(algorithm_class(cfg.algo), cfg.algo_kwargs)
     check_env_config(cfg.env_id, cfg.env_kwargs)
     return cfg
 

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from .admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams, Variant
+from .params import CONTROL_PERIOD
 
 __all__ = [
     "DEFAULT_DT",
@@ -64,7 +65,7 @@ __all__ = [
 ]
 
 #: Control period of the UR e-series RTDE interface, s.
-DEFAULT_DT = 0.002
+DEFAULT_DT = CONTROL_PERIOD
 
 #: Default number of whole periods of the input over which (30) is evaluated.
 DEFAULT_PERIODS = 4

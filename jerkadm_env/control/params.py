@@ -20,6 +20,8 @@ __all__ = [
     "AdmittanceParams",
     "LimiterParams",
     "check_condition_28",
+    "CONTROL_FREQUENCY",
+    "CONTROL_PERIOD",
     "TABLE1_M",
     "TABLE1_B",
     "TABLE1_K",
@@ -147,6 +149,11 @@ class LimiterParams:
         """The fields by name."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
+
+#: The control rate: the RTDE cycle of a UR e-series, Hz (ur_rtde's 500 Hz).
+CONTROL_FREQUENCY = 500.0
+#: The control period T = 1 / 500 Hz = 2 ms, s: the controller's, the plant's and the robot's.
+CONTROL_PERIOD = 1.0 / CONTROL_FREQUENCY
 
 # Table 1 of the paper.
 TABLE1_M = 0.0625  # kg m^2

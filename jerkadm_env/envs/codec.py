@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.params import TABLE1_A, TABLE1_V, LimiterParams
+from ..control.params import CONTROL_PERIOD, TABLE1_A, TABLE1_V, LimiterParams
 
 __all__ = [
     "ActionCodec",
@@ -50,7 +50,7 @@ N_PARAMS = 5
 #: Slack of the inverse mapping's range check (normalised units).
 RANGE_TOLERANCE = 1e-9
 #: The UR e-series control period T, s.
-DEFAULT_PERIOD = 0.002
+DEFAULT_PERIOD = CONTROL_PERIOD
 
 
 class ActionCodec:

@@ -17,7 +17,7 @@ import functools
 import numba
 import numpy as np
 
-from ..metrics import VIBRATION_CUTOFF_HZ
+from ..metrics import CHATTER_CUTOFF_HZ
 from .codec import J_MAX
 
 __all__ = ["window_features", "vibration_band_rms", "N_FEATURES", "TAU_SCALE", "TAU_VIB_SCALE", "ACC_VIB_SCALE"]
@@ -150,9 +150,9 @@ def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) 
     _detrend_into(tau, True, signals, 0)
     _detrend_into(a_cmd, True, signals, 1)
     _detrend_into(tau, False, signals, 2)
-    power, freqs, band = _band_power(signals, dt, VIBRATION_CUTOFF_HZ)
+    power, freqs, band = _band_power(signals, dt, CHATTER_CUTOFF_HZ)
     band_rms = np.sqrt((band * power[:, :2]).sum(axis=0)) / n  # (2, B, c)
-    centroid_power = power[:, 2] * (freqs[:, 0] >= VIBRATION_CUTOFF_HZ)
+    centroid_power = power[:, 2] * (freqs[:, 0] >= CHATTER_CUTOFF_HZ)
     total = centroid_power.sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         centroid = np.where(

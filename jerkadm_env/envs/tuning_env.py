@@ -77,7 +77,9 @@ DEFAULT_STOP_PENALTY = 5.0
 #: Figs. 8 and 10 (tens of Hz) and the bouncing of Fig. 9 (a few Hz) count,
 #: the hand's and the desired position's motion (below 1 Hz) does not.
 DEFAULT_VIBRATION_WINDOW = 0.5  # s
-DEFAULT_VIBRATION_CUTOFF_HZ = 2.0  # Hz
+DEFAULT_REWARD_VIBRATION_CUTOFF_HZ = 2.0  # Hz, the reward's band (the metrics' chatter band starts at 10 Hz)
+#: The old name of ``DEFAULT_REWARD_VIBRATION_CUTOFF_HZ``.
+DEFAULT_VIBRATION_CUTOFF_HZ = DEFAULT_REWARD_VIBRATION_CUTOFF_HZ
 #: ``preference="random"``: w drawn uniformly from [0, 1] at every reset.
 PREFERENCE_RANDOM = "random"
 #: Version of the observation layout (the table in the class docstring). Runs record it with
@@ -336,7 +338,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         stop_penalty: float = DEFAULT_STOP_PENALTY,
         max_param_rate: float | None = None,
         vibration_window: float = DEFAULT_VIBRATION_WINDOW,
-        vibration_cutoff_hz: float = DEFAULT_VIBRATION_CUTOFF_HZ,
+        vibration_cutoff_hz: float = DEFAULT_REWARD_VIBRATION_CUTOFF_HZ,
         episode_seconds: float | None = None,
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,

@@ -14,8 +14,9 @@ import dataclasses
 import numpy as np
 
 from ..control.admittance import VARIANTS, AdmittanceParams, JerkLimitedAdmittance, LimiterParams, Variant
+from ..control.params import CONTROL_PERIOD
 
-DEMO_DT = 0.002  # s, control period (UR e-series RTDE)
+DEMO_DT = CONTROL_PERIOD  # s, control period (UR e-series RTDE)
 DEMO_PUSH = 20.0  # Nm, constant push
 DEMO_DURATION = 1.0  # s
 

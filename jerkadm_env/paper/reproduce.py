@@ -5,7 +5,7 @@
 the paper, the measured numbers and whether the simulation shows it.
 
 The vibration metric is :func:`jerkadm_env.metrics.band_rms`: the RMS of
-the part of a signal above ``VIBRATION_CUTOFF_HZ`` (10 Hz), of the motor
+the part of a signal above ``CHATTER_CUTOFF_HZ`` (10 Hz), of the motor
 torque estimate f_hat_c = k_c c (Nm, summed over the controlled joints) and
 of the commanded acceleration a_k (rad/s^2, summed likewise), per period of
 each experiment. The thresholds below are fixed before looking at results
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import Variant
-from ..metrics import VIBRATION_CUTOFF_HZ, band_rms, contact_losses
+from ..metrics import CHATTER_CUTOFF_HZ, band_rms, contact_losses
 from ..robots.sim.plant import CONTROL_PERIOD, DEFAULT_DEADTIME, URPlant
 from ..tasks.experiment import HOME_POSE, Trace, run_experiment
 
@@ -328,7 +328,7 @@ def reproduce(
     doc = {
         "metric": {
             "vibration": (
-                f"RMS of the signal's content above {VIBRATION_CUTOFF_HZ:g} Hz (band_rms, Parseval on the FFT "
+                f"RMS of the signal's content above {CHATTER_CUTOFF_HZ:g} Hz (band_rms, Parseval on the FFT "
                 "of each period), summed over the controlled joints"
             ),
             "vib_tau_Nm": "of f_hat_c = k_c c, the motor torque estimate (Nm)",

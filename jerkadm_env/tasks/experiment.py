@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
+from ..control.params import CONTROL_PERIOD
 from ..control.status import Status
 from ..loop import window
 from ..loop.admittance_loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
@@ -102,7 +103,7 @@ class Trace:
     phase: np.ndarray
     stop_reason: str | None = None
     hand_force: np.ndarray | None = None  # N, world, exp1/exp3
-    dt: float = 0.002  # s, the control period T (the plant's)
+    dt: float = CONTROL_PERIOD  # s, the control period T (the plant's)
     status: Status = Status.OK
 
     @property

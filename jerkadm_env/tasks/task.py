@@ -21,8 +21,21 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import AdmittanceParams, LimiterParams
+from ..control.params import (
+    TABLE1_A,
+    TABLE1_B,
+    TABLE1_H,
+    TABLE1_J,
+    TABLE1_JS,
+    TABLE1_JY,
+    TABLE1_K,
+    TABLE1_M,
+    TABLE1_P,
+    TABLE1_V,
+)
 from ..loop.admittance_loop import SPEEDJ_ACCELERATION
 from ..robots.sim.plant import SERVO_BANDWIDTH_HZ
+from ..robots.ur3e import DEFAULT_DEADTIME
 
 __all__ = [
     "EXPERIMENTS",
@@ -73,18 +86,18 @@ class ExperimentConfig:
     q0: tuple[float, ...]  # rad, initial pose of all six joints
     deadzone: float | tuple[float, ...]  # Nm, F of (34) for all six joints
     # Table 1
-    M: float = 0.0625  # kg m^2
-    B: float = 0.5  # Nm s/rad
-    K: float = 1.0  # Nm/rad
-    V: float = 1.5  # rad/s
-    A: float = 5.0  # rad/s^2
-    J: float = 300.0  # rad/s^3
-    P: float = 0.015  # s
-    H: float = 3000.0  # 1/s
-    Js: float = 500.0  # rad/s^3
-    Jy: float = 30.0  # rad/s^3
+    M: float = TABLE1_M  # kg m^2
+    B: float = TABLE1_B  # Nm s/rad
+    K: float = TABLE1_K  # Nm/rad
+    V: float = TABLE1_V  # rad/s
+    A: float = TABLE1_A  # rad/s^2
+    J: float = TABLE1_J  # rad/s^3
+    P: float = TABLE1_P  # s
+    H: float = TABLE1_H  # 1/s
+    Js: float = TABLE1_JS  # rad/s^3
+    Jy: float = TABLE1_JY  # rad/s^3
     # robot and sensing
-    deadtime: float = 0.006  # s
+    deadtime: float = DEFAULT_DEADTIME  # s
     speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
     current_noise_std: float = DEFAULT_CURRENT_NOISE  # A
     gravity_scale: float = 1.0  # gravity-model calibration factor (the real f_g / the model's)

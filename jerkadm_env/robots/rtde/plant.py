@@ -44,6 +44,7 @@ from typing import Protocol
 import numpy as np
 
 from ...control.status import Status
+from ..ur3e import CONTROL_FREQUENCY, N_JOINTS, SPEEDSTOP_DECELERATION
 
 __all__ = [
     "RTDEPlant",
@@ -61,17 +62,15 @@ __all__ = [
 #: The RTDE port of a UR controller (both interfaces connect there first).
 RTDE_PORT = 30004
 #: RTDE rate of an e-series controller, Hz (T = 2 ms).
-DEFAULT_FREQUENCY = 500.0
+DEFAULT_FREQUENCY = CONTROL_FREQUENCY
 #: ur_rtde's watchdog: the robot stops if it is not kicked at least this often, Hz (100 ms).
 DEFAULT_WATCHDOG_FREQUENCY = 10.0
 #: Consecutive ticks over the period T that stop the robot.
 DEFAULT_OVERRUN_STREAK = 5
 #: Deceleration of speedStop at the end of a run or after a fault, rad/s^2 (ur_rtde's default).
-DEFAULT_STOP_DECELERATION = 10.0
+DEFAULT_STOP_DECELERATION = SPEEDSTOP_DECELERATION
 #: What to install for the robot backend.
 ROBOT_EXTRA = 'pip install "jerkadm[robot]"'
-#: Joints of a UR arm.
-N_JOINTS = 6
 #: MonotonicClock sleeps with time.sleep until this long before a deadline, then spins, s.
 SPIN_MARGIN = 2e-4
 

@@ -68,39 +68,28 @@ import mujoco
 import numpy as np
 
 from ...control.status import Status
+from ..ur3e import (  # noqa: F401  (re-exported: the plant's public constants)
+    CONTROL_PERIOD,
+    DEFAULT_DEADTIME,
+    JOINT_NAMES,
+    N_JOINTS,
+    SPEEDSTOP_DECELERATION,
+    UR3E_ARMATURE,
+    UR3E_COULOMB_FRICTION,
+    UR3E_MAX_SPEEDS,
+    UR3E_TORQUE_CONSTANTS,
+    UR3E_TORQUE_LIMITS,
+    UR3E_VISCOUS_FRICTION,
+)
 from . import kernels
 
 # --- rates -----------------------------------------------------------------
-#: RTDE control cycle T of the UR e-series (s).
-CONTROL_PERIOD = 0.002
 #: Largest MuJoCo timestep accepted (s): stiff contact needs <= 0.5 ms.
 MAX_TIMESTEP = 0.0005
-#: Deadtime from speedJ to the internal controller measured on the UR3e (s).
-DEFAULT_DEADTIME = 0.006
 #: Relative tolerance when checking that T and D are integer multiples of dt.
 RATIO_TOLERANCE = 1e-9
 
-# --- UR3e data ---------------------------------------------------------------
-N_JOINTS = 6
-JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
-#: Motor torque constants k_t (Nm/A), as estimated in the paper (Sec. 4.1).
-UR3E_TORQUE_CONSTANTS = np.array([18.0, 18.0, 9.5, 4.0, 4.0, 4.0])
-#: Maximum joint torques (Nm), UR3e (joint sizes 2/2/1/0/0/0).
-UR3E_TORQUE_LIMITS = np.array([54.0, 54.0, 28.0, 9.0, 9.0, 9.0])
-#: Maximum joint speeds (rad/s): 180 deg/s (base, shoulder, elbow), 360 deg/s (wrists).
-UR3E_MAX_SPEEDS = np.deg2rad([180.0, 180.0, 180.0, 360.0, 360.0, 360.0])
-#: The model's drive-train estimates (``assets/ur3e.xml``; UR publishes none): Coulomb friction
-#: (Nm), viscous friction (Nm s/rad) and reflected rotor inertia (kg m^2) per joint.
-UR3E_COULOMB_FRICTION = np.array([2.0, 2.0, 1.0, 0.3, 0.2, 0.15])
-UR3E_VISCOUS_FRICTION = np.array([2.0, 2.0, 1.0, 0.3, 0.2, 0.15])
-UR3E_ARMATURE = np.array([0.12, 0.12, 0.06, 0.025, 0.025, 0.025])
+# --- UR3e data: jerkadm_env.robots.ur3e -------------------------------------
 
 # --- servo -------------------------------------------------------------------
 #: Nominal joint inertias used to size the default gains (kg m^2): diagonal of
@@ -139,7 +128,7 @@ SATURATION_MARGIN = 1e-6
 #: Default speedJ acceleration A* (rad/s^2), as in ur_rtde.
 DEFAULT_SPEEDJ_ACCELERATION = 0.5
 #: Default speedStop deceleration (rad/s^2), as in ur_rtde.
-DEFAULT_SPEEDSTOP_DECELERATION = 10.0
+DEFAULT_SPEEDSTOP_DECELERATION = SPEEDSTOP_DECELERATION
 
 # --- scenes --------------------------------------------------------------------
 ASSET_DIR = os.path.join(os.path.dirname(__file__), "assets")
