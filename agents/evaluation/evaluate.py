@@ -47,6 +47,7 @@ import gymnasium as gym
 import numpy as np
 
 import jerkadm_env  # noqa: F401
+from jerkadm_env.control.status import Status
 from jerkadm_env.envs import EVAL_SEEDS
 from jerkadm_env.metrics import contact_losses
 
@@ -209,7 +210,7 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
         policy.check_env(env)  # never evaluate a model on an observation it was not trained on
     obs, _ = env.reset(seed=seed)
     ret, vib, resp, vib_tau, resp_err, steps = 0.0, 0.0, 0.0, 0.0, 0.0, 0
-    reason = ""
+    status = Status.OK
     while True:
         action, _ = policy.predict(obs, deterministic=True)
         obs, r, term, trunc, info = env.step(action)
@@ -220,7 +221,7 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
         resp_err += info["resp_err_rad"]
         steps += 1
         if term or trunc:
-            reason = info["termination_reason"]
+            status = Status(info["status"])
             break
     trace = env.unwrapped.episode_trace()
     env.close()
@@ -231,8 +232,8 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
         "vib_tau_Nm": vib_tau / steps,
         "resp_err_rad": resp_err / steps,
         "bounces": float(contact_losses(trace.contact)) if trace.name == "exp2" else 0.0,
-        "stops": float(reason.startswith("protective stop")),
-        "diverged": float(reason.startswith("diverged")),
+        "stops": float(status == Status.PROTECTIVE_STOP),
+        "diverged": float(status.is_divergence),
         "steps": float(steps),
     }
     return Episode(getattr(policy, "name", type(policy).__name__), env_id, seed, values, trace if keep_trace else None)

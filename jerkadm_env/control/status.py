@@ -30,6 +30,11 @@ class Status(enum.IntEnum):
     SAFETY_STOP = 5
 
     @property
+    def is_divergence(self) -> bool:
+        """True for the statuses whose reason reads "diverged": the physics, the readings or the controller."""
+        return self in (Status.DIVERGED, Status.NONFINITE_READING, Status.CONTROLLER_ERROR)
+
+    @property
     def is_stop(self) -> bool:
         """True for every status that ends a run."""
         return self is not Status.OK
