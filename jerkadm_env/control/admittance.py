@@ -247,8 +247,10 @@ def step_reference(state: np.ndarray, coeffs: np.ndarray, variant: int, f, pd, f
 
 
 def interval_bounds(c: np.ndarray, variant: int, v1, a1, base_a=None):
-    """(24e)-(24j): the bounds (Vb, Vt, Ab, At, Jb, Jt) of L_k from v_{k-1} (rad/s)
-    and a_{k-1} (rad/s^2), rad/s^3, with the coefficient rows ``c``."""
+    """(24e)-(24j): the bounds (Vb, Vt, Ab, At, Jb, Jt) of L_k, rad/s^3.
+
+    They follow from v_{k-1} (rad/s) and a_{k-1} (rad/s^2) with the coefficient rows ``c``.
+    """
     if base_a is None:
         base_a = a1 * c[C_NEG_INV_T]
     base_v = c[C_VV] * v1
@@ -441,9 +443,11 @@ class JerkLimitedAdmittance:
         return self.state[S_JSTAR].copy()
 
     def state_view(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q_k, v_k, a_k, j_k, j*_k) of the last step without copies (rad, rad/s,
-        rad/s^2, rad/s^3, rad/s^3). For hot loops: they are views of ``state``,
-        which the next step overwrites; copy them to keep them."""
+        """(q_k, v_k, a_k, j_k, j*_k) of the last step without copies.
+
+        In rad, rad/s, rad/s^2, rad/s^3 and rad/s^3. For hot loops: they are views of
+        ``state``, which the next step overwrites; copy them to keep them.
+        """
         s = self.state
         return s[S_Q], s[S_V], s[S_A], s[S_JERK], s[S_JSTAR]
 
@@ -521,8 +525,9 @@ class JerkLimitedAdmittance:
 
 
 class IdealAdmittance:
-    """The plain admittance law (5) over a window, in one shot: what
-    ``JerkLimitedAdmittance(..., variant="linear")`` would command.
+    """The plain admittance law (5) over a window, in one shot.
+
+    What ``JerkLimitedAdmittance(..., variant="linear")`` would command.
 
     In e = q - pd, (24a) is the linear recursion
     e_k = c1 e_{k-1} - c2 e_{k-2} + c3 (f_k + fd_k), so a window's response

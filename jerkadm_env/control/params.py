@@ -137,8 +137,11 @@ class LimiterParams:
 
     @classmethod
     def table1(cls) -> LimiterParams:
-        """The paper's Table 1: V 1.5 rad/s, A 5 rad/s^2, J 300 rad/s^3, P 0.015 s,
-        H 3000 1/s, Js 500 rad/s^3, Jy 30 rad/s^3."""
+        """The paper's Table 1.
+
+        V 1.5 rad/s, A 5 rad/s^2, J 300 rad/s^3, P 0.015 s, H 3000 1/s, Js 500 rad/s^3,
+        Jy 30 rad/s^3.
+        """
         return cls(V=TABLE1_V, A=TABLE1_A, J=TABLE1_J, P=TABLE1_P, H=TABLE1_H, Js=TABLE1_JS, Jy=TABLE1_JY)
 
     def replace(self, **changes: ArrayLike) -> LimiterParams:

@@ -43,8 +43,10 @@ __all__ = [
 
 #: Env scenario -> paper experiment.
 SCENARIOS = {"hand_guide": "exp1", "pole_contact": "exp2", "circle6d": "exp3"}
-#: Episode length (s) of each scenario (the task's duration; the env truncates at its end).
-EPISODE_SECONDS = {"hand_guide": 9.0, "pole_contact": 4.0, "circle6d": 9.0, "mixed": 9.0}
+#: Episode length (s) of each scenario: its task's duration (the env truncates at its end); the
+#: mixture's is its longest task's.
+EPISODE_SECONDS = {scenario: experiment_config(exp).duration for scenario, exp in SCENARIOS.items()}
+EPISODE_SECONDS["mixed"] = max(EPISODE_SECONDS.values())
 
 #: Held-out evaluation seeds. Training runs seed their environments with
 #: seeds below ``TRAIN_SEED_LIMIT``, so no evaluation episode is ever trained on.
