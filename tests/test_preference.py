@@ -177,9 +177,19 @@ def test_ood_suite_runs_and_an_unknown_suite_lists_the_known_ones(tiny_run, tmp_
     out = tmp_path / "ood"
     assert main(["evaluate", "--run", tiny_run, "--suite", "ood", "--episodes", "1", "--out", str(out)]) == 0
     table = (out / "suite_ood.md").read_text()
-    for cond in ("deadtime 9 ms", "pole 2.5x", "pole 0.3x", "grasp 5000 N/m"):
+    conditions = (
+        "deadtime 9 ms",
+        "deadtime 12 ms",
+        "servo 10 Hz",
+        "PoleContact friction 3x",
+        "pole 2.5x",
+        "pole 0.3x",
+        "grasp 5000 N/m",
+        "HandGuide friction 3x",
+    )
+    for cond in conditions:
         assert cond in table
-    assert table.count("| Table1 |") == 4 and "stopped episodes" in table
+    assert table.count("| Table1 |") == len(conditions) and "stopped episodes" in table
 
 
 @pytest.fixture(scope="module")
