@@ -15,15 +15,22 @@ Three small, slow experiments through :class:`jerkadm_env.rtde.RTDEPlant`
    undone (the joint comes back) and repeated ``STEP_REPEATS`` times (median);
 3. **gravity model**: at a few poses ``POSE_OFFSET`` rad from the start
    (shoulder and elbow, one at a time), the held torque k_c c against the
-   model f_g(q) of (34): a least-squares scale and the residual, Nm.
+   model f_g(q) of (34): a least-squares scale and the residual, Nm;
+4. **servo bandwidth and friction** (:mod:`agents.identify_dynamics`): small
+   velocity steps from rest (the servo law fitted to the current), and
+   constant-speed moves both ways (the held torque against speed: Coulomb and
+   viscous friction), on the same joint, each move undone.
 
-The plant config (JSON) holds ``env_kwargs`` that the env, ``jerkadm train``
-(config key ``env_kwargs``), ``jerkadm reproduce --plant-config`` and
-``jerkadm deploy --sim --plant-config`` accept: ``deadtime`` and
-``overrides: {current_noise_std, gravity_scale}``; and ``measured``, the
-numbers behind them.
+The plant config (JSON, version ``PLANT_CONFIG_VERSION``; version 1 files,
+without servo and friction, are still read) holds ``env_kwargs`` that the env,
+``jerkadm reproduce --plant-config`` and ``jerkadm deploy --sim
+--plant-config`` accept: ``deadtime`` and ``overrides: {current_noise_std,
+gravity_scale, servo_bandwidth, coulomb_scale, viscous_scale}``;
+``uncertainty``, one standard error of each; and ``measured``, the numbers
+behind them. ``jerkadm train --plant-config`` centres the env's draws on the
+values, +- ``RANGE_SIGMAS`` standard errors (:func:`plant_randomization`).
 
-Units: rad, rad/s, rad/s^2, A, Nm, s.
+Units: rad, rad/s, rad/s^2, A, Nm, Nm s/rad, s, Hz.
 """
 
 from __future__ import annotations
@@ -44,7 +51,15 @@ from jerkadm_env.tasks import DEADTIME_STEP
 
 from .deploy import DEFAULT_TORQUE_LIMITS, SafetyEnvelope, joint_window
 
-__all__ = ["identify", "write_plant_config", "read_plant_config", "add_parser", "command"]
+__all__ = [
+    "identify",
+    "write_plant_config",
+    "read_plant_config",
+    "load_plant_config",
+    "plant_randomization",
+    "add_parser",
+    "command",
+]
 
 #: Seconds of rest for the current noise.
 REST_SECONDS = 1.0
@@ -77,7 +92,9 @@ MIN_GRAVITY_TORQUE = 1.0
 IDENTIFY_SPEED_LIMIT = 0.3
 WINDOW_MARGIN = 0.1
 #: Format of the plant config.
-PLANT_CONFIG_VERSION = 1
+PLANT_CONFIG_VERSION = 2
+#: Versions of the plant config this jerkadm reads (1: deadtime, noise and gravity; 2: servo and friction too).
+READ_PLANT_CONFIG_VERSIONS = (1, 2)
 
 
 class IdentifyError(RuntimeError):
@@ -185,6 +202,58 @@ def _gravity(session: _Session, start: np.ndarray) -> dict[str, Any]:
     }
 
 
+def _dynamics(session: _Session, joint: int, start: np.ndarray) -> dict[str, Any]:
+    """The servo step and the friction moves of :mod:`agents.identify_dynamics` on ``joint``, back at ``start``."""
+    from .identify_dynamics import measure_friction, measure_servo
+
+    servo = measure_servo(session, joint)
+    friction = measure_friction(session, joint)
+    session.move_to(start)
+    return {"servo": servo, "friction": friction}
+
+
+def with_dynamics(doc: dict[str, Any], dynamics: dict[str, Any]) -> dict[str, Any]:
+    """The plant config ``doc`` with the servo bandwidth and friction of ``dynamics`` (:func:`_dynamics`),
+    as ExperimentConfig overrides (servo_bandwidth Hz; coulomb_scale, viscous_scale: the measured friction
+    over the model's, ``UR3E_COULOMB_FRICTION`` Nm and ``UR3E_VISCOUS_FRICTION`` Nm s/rad, of that joint), and
+    ``uncertainty``: one standard error of each identified value, in its units."""
+    from jerkadm_env import robot
+
+    servo, friction = dynamics["servo"], dynamics["friction"]
+    j = friction["joint"]
+    coulomb, viscous = float(robot.UR3E_COULOMB_FRICTION[j]), float(robot.UR3E_VISCOUS_FRICTION[j])
+    measured = doc["measured"]
+    gravity = measured["gravity"]
+    overrides = doc["env_kwargs"]["overrides"]
+    overrides.update(
+        servo_bandwidth=servo["bandwidth_hz"],
+        coulomb_scale=friction["coulomb_Nm"] / coulomb,
+        viscous_scale=friction["viscous_Nm_s_per_rad"] / viscous,
+    )
+    noise = np.asarray(measured["current_noise_std_A"])
+    doc["uncertainty"] = {
+        "deadtime": measured["control_period_s"] / 2.0,  # read on the RTDE cycle's grid
+        "current_noise_std": float(np.std(noise, ddof=1)),  # the joints' spread about the one value the env takes
+        "gravity_scale": _gravity_scale_error(gravity),
+        "servo_bandwidth": servo["bandwidth_std_error_hz"],
+        "coulomb_scale": friction["coulomb_std_error_Nm"] / coulomb,
+        "viscous_scale": friction["viscous_std_error_Nm_s_per_rad"] / viscous,
+    }
+    measured.update(servo=servo, friction=friction)
+    doc["version"] = PLANT_CONFIG_VERSION
+    return doc
+
+
+def _gravity_scale_error(gravity: dict[str, Any]) -> float:
+    """The standard error of the least-squares gravity scale of :func:`_gravity` (its residuals, loaded joints)."""
+    tau, f_g = np.asarray(gravity["held_torque_Nm"]), np.asarray(gravity["model_torque_Nm"])
+    loaded = np.sqrt(np.mean(f_g**2, axis=0)) > MIN_GRAVITY_TORQUE
+    if not loaded.any():
+        return 0.0
+    residual = tau[:, loaded] - gravity["scale"] * f_g[:, loaded]
+    return float(np.sqrt(np.sum(residual**2) / max(residual.size - 1, 1) / np.sum(f_g[:, loaded] ** 2)))
+
+
 def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = None) -> dict[str, Any]:
     """Run the three measurements on ``plant`` (connected, at rest); return the plant config.
 
@@ -203,6 +272,7 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
         noise = _noise(rest_current)
         deadtimes = _deadtime(session, joint)
         gravity = _gravity(session, start)
+        dynamics = _dynamics(session, joint, start)
     except KeyboardInterrupt:
         plant.stop(Status.SAFETY_STOP, "interrupted (Ctrl-C)")
         raise
@@ -211,20 +281,23 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
         raise
     plant.stop()
     deadtime = float(np.nanmedian(deadtimes))
-    return {
-        "version": PLANT_CONFIG_VERSION,
-        "env_kwargs": {
-            "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
-            "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
+    return with_dynamics(
+        {
+            "version": PLANT_CONFIG_VERSION,
+            "env_kwargs": {
+                "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
+                "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
+            },
+            "measured": {
+                "control_period_s": plant.control_period,
+                "deadtime_s": deadtimes,
+                "deadtime_joint": joint,
+                "current_noise_std_A": noise.tolist(),
+                "gravity": gravity,
+            },
         },
-        "measured": {
-            "control_period_s": plant.control_period,
-            "deadtime_s": deadtimes,
-            "deadtime_joint": joint,
-            "current_noise_std_A": noise.tolist(),
-            "gravity": gravity,
-        },
-    }
+        dynamics,
+    )
 
 
 def write_plant_config(path: str, doc: dict[str, Any]) -> str:
@@ -235,8 +308,8 @@ def write_plant_config(path: str, doc: dict[str, Any]) -> str:
     return path
 
 
-def read_plant_config(path: str) -> dict[str, Any]:
-    """The ``env_kwargs`` of a plant config (``deadtime`` s, ``overrides``); UsageError for a bad file."""
+def load_plant_config(path: str) -> dict[str, Any]:
+    """A plant config of any version in READ_PLANT_CONFIG_VERSIONS (none recorded: 1), checked; UsageError for a bad file."""
     from .errors import UsageError
     from .validate import check_file
 
@@ -245,12 +318,72 @@ def read_plant_config(path: str) -> dict[str, Any]:
         with open(path, encoding="utf-8") as fh:
             doc = json.load(fh)
         kwargs = doc["env_kwargs"]
-    except (ValueError, KeyError, TypeError) as exc:
+        version = doc.get("version", 1)
+        uncertainty = doc.get("uncertainty", {})
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise UsageError(f"{path} is not a plant config from jerkadm identify (JSON with env_kwargs): {exc}") from None
+    if version not in READ_PLANT_CONFIG_VERSIONS:
+        raise UsageError(
+            f"{path}: plant config version {version!r}; this jerkadm reads versions {list(READ_PLANT_CONFIG_VERSIONS)}"
+        )
     unknown = set(kwargs) - {"deadtime", "overrides"}
     if unknown or not isinstance(kwargs.get("overrides", {}), dict):
         raise UsageError(f"{path}: env_kwargs holds {sorted(unknown)}; a plant config has deadtime and overrides")
-    return kwargs
+    if not isinstance(uncertainty, dict) or not all(
+        isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in uncertainty.values()
+    ):
+        raise UsageError(f"{path}: uncertainty must map fields to standard errors >= 0, got {uncertainty!r}")
+    return doc
+
+
+def read_plant_config(path: str) -> dict[str, Any]:
+    """The ``env_kwargs`` of a plant config (``deadtime`` s, ``overrides``); UsageError for a bad file."""
+    return load_plant_config(path)["env_kwargs"]
+
+
+#: The range of each identified value in training: value +- this many standard errors.
+RANGE_SIGMAS = 2.0
+#: Physical bounds of the identified values, in their units: the ranges are clipped to them.
+PHYSICAL_BOUNDS = {
+    "deadtime": (0.0, math.inf),  # s
+    "current_noise_std": (0.0, math.inf),  # A
+    "gravity_scale": (0.0, math.inf),
+    "servo_bandwidth": (1.0, math.inf),  # Hz
+    "coulomb_scale": (0.0, math.inf),
+    "viscous_scale": (0.0, math.inf),
+}
+
+
+def plant_randomization(doc: dict[str, Any]) -> dict[str, Any]:
+    """The env kwargs that centre the env's draws on a plant config ``doc`` (:func:`load_plant_config`).
+
+    Each value with a recorded uncertainty s becomes the range value +- RANGE_SIGMAS s, clipped to
+    PHYSICAL_BOUNDS (the deadtime's on its DEADTIME_STEP grid), in ``randomization``; values without one
+    (a version-1 file) stay pinned, as ``deadtime`` and ``overrides``.
+    """
+    kwargs = doc["env_kwargs"]
+    values = {**kwargs.get("overrides", {}), **({"deadtime": kwargs["deadtime"]} if "deadtime" in kwargs else {})}
+    sigma = doc.get("uncertainty", {})
+    ranges: dict[str, list[float]] = {}
+    pinned: dict[str, float] = {}
+    for name, value in values.items():
+        if name not in sigma:
+            pinned[name] = value
+            continue
+        bound_lo, bound_hi = PHYSICAL_BOUNDS.get(name, (-math.inf, math.inf))
+        lo = min(max(value - RANGE_SIGMAS * sigma[name], bound_lo), bound_hi)
+        hi = max(min(value + RANGE_SIGMAS * sigma[name], bound_hi), bound_lo)
+        if name == "deadtime":
+            lo, hi = (round(x / DEADTIME_STEP) * DEADTIME_STEP for x in (lo, hi))
+        ranges[name] = [float(lo), float(hi)]
+    out: dict[str, Any] = {}
+    if "deadtime" in pinned:
+        out["deadtime"] = pinned.pop("deadtime")
+    if pinned:
+        out["overrides"] = pinned
+    if ranges:
+        out["randomization"] = ranges
+    return out
 
 
 # ------------------------------------------------------------------ the command line
@@ -261,10 +394,13 @@ SIM_CURRENT_NOISE = 0.02
 
 def add_parser(sub) -> None:
     """Register ``jerkadm identify`` on the subcommands ``sub``."""
-    p = sub.add_parser("identify", help="measure deadtime, current noise and gravity-model error; write a plant config")
+    p = sub.add_parser(
+        "identify",
+        help="measure deadtime, current noise, gravity-model error, servo bandwidth and friction; write a plant config",
+    )
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--host", help="the robot's IP address (needs the [robot] extra)")
-    where.add_argument("--sim", action="store_true", help="on the MuJoCo UR3e (with --sim-deadtime and --sim-noise)")
+    where.add_argument("--sim", action="store_true", help="on the MuJoCo UR3e (with the --sim-* values to recover)")
     p.add_argument("--joint", type=int, default=0, help="joint of the deadtime step (default 0)")
     p.add_argument("--out", default="out/plant.json", help="the plant config to write (default out/plant.json)")
     p.add_argument("--frequency", type=float, default=500.0, help="RTDE rate, Hz")
@@ -273,18 +409,69 @@ def add_parser(sub) -> None:
     p.add_argument("--sim-deadtime", type=float, default=SIM_DEADTIME, help="--sim: the simulated deadtime, s")
     p.add_argument("--sim-noise", type=float, default=SIM_CURRENT_NOISE, help="--sim: the simulated current noise, A")
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise")
+    add_sim_robot_arguments(p)
     p.set_defaults(func=command)
 
 
-def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None) -> RTDEPlant:
-    """An RTDEPlant over the simulated UR3e (Exp I's pose, nobody touching it) with this deadtime and noise."""
+#: --sim: the simulated robot's servo and friction (flag -> ExperimentConfig field, help); defaults: the model's.
+SIM_ROBOT_FLAGS = {
+    "--sim-servo-bandwidth": ("servo_bandwidth", "the servo's closed-loop bandwidth, Hz"),
+    "--sim-coulomb-scale": ("coulomb_scale", "Coulomb friction over the model's"),
+    "--sim-viscous-scale": ("viscous_scale", "viscous friction over the model's"),
+}
+
+
+def add_sim_robot_arguments(p) -> None:
+    """The --sim-* flags of the simulated robot's servo and friction (SIM_ROBOT_FLAGS)."""
+    for flag, (field, text) in SIM_ROBOT_FLAGS.items():
+        p.add_argument(flag, dest=f"sim_{field}", type=float, default=None, help=f"--sim: {text}")
+
+
+def sim_robot_overrides(args) -> dict[str, float]:
+    """The ExperimentConfig fields of the --sim-* flags given; UsageError for a value <= 0."""
+    from .errors import UsageError
+
+    out = {}
+    for flag, (field, _) in SIM_ROBOT_FLAGS.items():
+        value = getattr(args, f"sim_{field}", None)
+        if value is None:
+            continue
+        if not (math.isfinite(value) and value > 0):
+            raise UsageError(f"{flag} must be a finite number > 0, got {value}")
+        out[field] = value
+    return out
+
+
+def dynamics_summary(doc: dict[str, Any]) -> str:
+    """One line of the servo bandwidth and friction of a plant config, each with its standard error."""
+    m, sigma = doc["measured"], doc["uncertainty"]
+    servo, friction = m["servo"], m["friction"]
+    return (
+        f"identify: servo bandwidth {servo['bandwidth_hz']:.2f} +- {servo['bandwidth_std_error_hz']:.2f} Hz; "
+        f"joint {friction['joint']} friction: Coulomb {friction['coulomb_Nm']:.3f} +- "
+        f"{friction['coulomb_std_error_Nm']:.3f} Nm (scale {doc['env_kwargs']['overrides']['coulomb_scale']:.3f} +- "
+        f"{sigma['coulomb_scale']:.3f}), viscous {friction['viscous_Nm_s_per_rad']:.3f} +- "
+        f"{friction['viscous_std_error_Nm_s_per_rad']:.3f} Nm s/rad (scale "
+        f"{doc['env_kwargs']['overrides']['viscous_scale']:.3f} +- {sigma['viscous_scale']:.3f})"
+    )
+
+
+def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None, **robot: float) -> RTDEPlant:
+    """An RTDEPlant over the simulated UR3e (Exp I's pose, nobody touching it) with this deadtime and noise;
+    ``robot``: more ExperimentConfig fields of the robot (servo_bandwidth Hz, coulomb_scale, viscous_scale ...)."""
     from jerkadm_env.rtde import VirtualClock
     from jerkadm_env.rtde_sim import SimRobot
     from jerkadm_env.scenarios import Experiment, experiment_config
 
     exp = Experiment(
         experiment_config(
-            "exp1", deadtime=deadtime, current_noise_std=noise, t_push=math.inf, t_grasp=math.inf, t_release=math.inf
+            "exp1",
+            deadtime=deadtime,
+            current_noise_std=noise,
+            t_push=math.inf,
+            t_grasp=math.inf,
+            t_release=math.inf,
+            **robot,
         ),
         "proposed",
         seed=seed,
@@ -312,7 +499,7 @@ def command(args) -> int:
         raise UsageError(str(exc)) from exc
     try:
         plant = (
-            sim_plant(args.sim_deadtime, args.sim_noise, args.seed)
+            sim_plant(args.sim_deadtime, args.sim_noise, args.seed, **sim_robot_overrides(args))
             if args.sim
             else RTDEPlant(args.host, args.frequency)
         )
@@ -331,5 +518,6 @@ def command(args) -> int:
         f"current noise {[round(x, 4) for x in m['current_noise_std_A']]} A; gravity scale {m['gravity']['scale']:.4f}, "
         f"model error RMS {[round(x, 3) for x in m['gravity']['model_error_rms_Nm']]} Nm"
     )
-    print(f"identify: wrote {path} (train with env_kwargs from it; jerkadm reproduce --plant-config {path})")
+    print(dynamics_summary(doc))
+    print(f"identify: wrote {path} (jerkadm train --plant-config {path}; jerkadm reproduce --plant-config {path})")
     return 0
