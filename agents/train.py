@@ -21,6 +21,15 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     checkpoint_freq: 0          # env steps between checkpoints (0: only on Ctrl-C)
     progress_bar: true
     runs_dir: runs
+    init_from: null             # models/<name> or runs/NAME: fine-tune its weights (and VecNormalize statistics)
+
+``jerkadm train --plant-config plant.json`` (from ``jerkadm identify``) centres
+the env's draws on the identified robot: each value +- 2 standard errors goes
+into ``env_kwargs.randomization`` (:func:`agents.identify.plant_randomization`),
+and the plant config is recorded in the run's ``config.yaml`` (key
+``plant_config``). ``--init-from DIR`` starts from a trained tuner (a shipped one
+is checked against its ``SHA256SUMS``); one whose observation layout, algo or
+decision delay differ from the config's is refused by name.
 
 Each run writes ``runs/<name>/``: ``model.zip``, ``vecnormalize.pkl`` (when
 normalising), ``config.yaml`` (the resolved config), ``git_commit.txt``,
@@ -70,6 +79,8 @@ class TrainConfig:
     progress_bar: bool = True
     runs_dir: str = "runs"
     name: str | None = None
+    init_from: str | None = None  # a run or shipped model (models/<name>) whose weights the run starts from
+    plant_config: dict | None = None  # the plant config (jerkadm identify) whose draws env_kwargs holds, as read
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -91,6 +102,8 @@ class TrainConfig:
 ALGOS = ("ppo", "sac")
 #: The key of config.yaml that records the observation layout the run was trained on.
 OBS_LAYOUT_KEY = "obs_layout"
+#: The key of config.yaml that records the decision delay (ticks) the run was trained with.
+DECISION_DELAY_KEY = "decision_delay"
 
 
 def run_obs_layout(env_kwargs: dict | None) -> dict:
@@ -205,6 +218,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     if resume and ckpt is None:
         raise FileNotFoundError(f"{run_dir}: no checkpoint to resume from ({CHECKPOINT_POINTER} missing)")
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
+    init = load_init(cfg) if cfg.init_from and not ckpt else None  # refused before the run directory is made
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
         yaml.safe_dump(
@@ -250,6 +264,8 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             device="cpu",
             **_algo_kwargs(cfg),
         )
+        if init is not None:
+            start_from(model, venv, init, cfg.init_from)
     eval_cb = None
     if cfg.eval_freq:
         eval_cb = _seeded_eval_callback(  # EvalCallback syncs the VecNormalize statistics itself
@@ -329,6 +345,120 @@ def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
         path, **{**overrides, "runs_dir": os.path.dirname(run_dir) or ".", "name": os.path.basename(run_dir)}
     )
     return train(cfg, verbose=verbose, resume=True)
+
+
+# ------------------------------------------------------------------ starting from a trained tuner
+def _init_record(directory: str) -> tuple[dict, dict[str, str] | None]:
+    """The config.yaml of ``directory`` and its SHA-256 record (None: a run without SHA256SUMS),
+    the config checked against the record before anything is unpickled."""
+    from .errors import UsageError
+    from .integrity import MANIFEST_NAME, read_manifest, verified_reader
+    from .validate import check_run_dir
+
+    check_run_dir(directory)
+    manifest = os.path.join(directory, MANIFEST_NAME)
+    sha256 = read_manifest(manifest) if os.path.isfile(manifest) else None
+    doc = yaml.safe_load(verified_reader(directory, sha256)("config.yaml"))
+    if not isinstance(doc, dict) or "algo" not in doc:
+        raise UsageError(f"--init-from {directory}: its config.yaml is not a jerkadm run's (no algo)")
+    return doc, sha256
+
+
+def _decision_delay(env_kwargs: dict | None) -> int:
+    """The decision delay (ticks) of an env made with ``env_kwargs``."""
+    from jerkadm_env.envs import tuning_env
+
+    default = getattr(tuning_env, "DEFAULT_DECISION_DELAY", 0)
+    return int((env_kwargs or {}).get("decision_delay", default))
+
+
+def check_init_from(cfg: TrainConfig) -> None:
+    """Refuse, by name, a ``cfg.init_from`` whose algo, observation layout or decision delay differ
+    from ``cfg``'s, or whose VecNormalize statistics ``cfg.normalize`` cannot take; nothing is unpickled.
+
+    Raises:
+        UsageError: naming what differs, with both values.
+    """
+    from .errors import UsageError
+    from .integrity import RUN_MODEL_FILES, verified_reader
+
+    assert cfg.init_from is not None
+    doc, sha256 = _init_record(cfg.init_from)
+    where = f"--init-from {cfg.init_from}"
+    if sha256 is not None:  # a shipped model: every file it loads matches its record, before anything else
+        read = verified_reader(cfg.init_from, sha256)
+        for name in RUN_MODEL_FILES:
+            if os.path.isfile(os.path.join(cfg.init_from, name)):
+                read(name)
+    if doc["algo"] != cfg.algo:
+        raise UsageError(f"{where}: algo {doc['algo']!r} differs from the config's {cfg.algo!r}")
+    theirs, ours = doc.get(OBS_LAYOUT_KEY), run_obs_layout(cfg.env_kwargs)
+    if theirs is not None:
+        differ = sorted(k for k in ours if k in theirs and theirs[k] != ours[k])
+        if differ:
+            raise UsageError(
+                f"{where}: observation layout differs from the config's in {differ}: "
+                f"{ {k: theirs[k] for k in differ} } against { {k: ours[k] for k in differ} }"
+            )
+    delay_theirs = int(doc.get(DECISION_DELAY_KEY, _decision_delay(doc.get("env_kwargs"))))
+    delay_ours = _decision_delay(cfg.env_kwargs)
+    if delay_theirs != delay_ours:
+        raise UsageError(f"{where}: decision_delay {delay_theirs} ticks differs from the config's {delay_ours}")
+    has_stats = os.path.isfile(os.path.join(cfg.init_from, "vecnormalize.pkl"))
+    if has_stats != bool(cfg.normalize):
+        what = "has VecNormalize statistics" if has_stats else "has no VecNormalize statistics"
+        raise UsageError(f"{where}: it {what}, the config has normalize: {bool(cfg.normalize)}")
+
+
+def load_init(cfg: TrainConfig):
+    """The trained tuner of ``cfg.init_from`` (:class:`agents.evaluate.TrainedPolicy`), once :func:`check_init_from`
+    passes: through :func:`agents.integrity.load_shipped` where it has a SHA256SUMS, else as a run you trust."""
+    from .evaluate import load_run
+    from .integrity import load_shipped
+
+    check_init_from(cfg)
+    assert cfg.init_from is not None
+    _, sha256 = _init_record(cfg.init_from)
+    return load_shipped(cfg.init_from) if sha256 is not None else load_run(cfg.init_from)
+
+
+def start_from(model, venv, init, where: str) -> None:
+    """Give ``model`` the weights of ``init`` (a TrainedPolicy) and ``venv`` (a VecNormalize, if normalising)
+    its observation and return statistics."""
+    import copy
+
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .errors import UsageError
+
+    try:
+        model.policy.load_state_dict(init.model.policy.state_dict())
+    except RuntimeError as exc:
+        first = str(exc).splitlines()[1:2] or [str(exc)]
+        raise UsageError(
+            f"--init-from {where}: its network differs from the config's policy_kwargs: {first[0].strip()}"
+        ) from None
+    if isinstance(venv, VecNormalize) and init.obs_normalizer is not None:
+        venv.obs_rms = copy.deepcopy(init.obs_normalizer.obs_rms)
+        venv.ret_rms = copy.deepcopy(init.obs_normalizer.ret_rms)
+
+
+def with_plant_config(cfg: TrainConfig, path: str) -> TrainConfig:
+    """``cfg`` with its env's draws centred on the plant config at ``path`` (:func:`agents.identify.plant_randomization`),
+    merged into ``env_kwargs`` (the plant config's ranges and values win), and the plant config recorded."""
+    from .identify import load_plant_config, plant_randomization
+    from .integrity import file_sha256
+
+    doc = load_plant_config(path)
+    plant = plant_randomization(doc)
+    env_kwargs = dict(cfg.env_kwargs)
+    for key in ("randomization", "overrides"):
+        if key in plant:
+            env_kwargs[key] = {**dict(env_kwargs.get(key) or {}), **plant[key]}
+    if "deadtime" in plant:
+        env_kwargs["deadtime"] = plant["deadtime"]
+    record = {"path": path, "sha256": file_sha256(path), **doc}
+    return dataclasses.replace(cfg, env_kwargs=env_kwargs, plant_config=record)
 
 
 # ------------------------------------------------------------------ checkpoints
@@ -512,7 +642,7 @@ def _seeded_eval_callback(eval_env, **kwargs):
 
 def main(argv: list[str] | None = None) -> int:
     from .errors import CliParser
-    from .validate import checked_train_config
+    from .validate import check_env_config, checked_train_config
 
     p = CliParser(prog="jerkadm train", description="Train a tuning policy (SB3) from a YAML config.")
     p.add_argument("--config", help="YAML config (see agents/train.py)")
@@ -525,10 +655,27 @@ def main(argv: list[str] | None = None) -> int:
         metavar="RUN_DIR",
         help="continue runs/NAME from its last checkpoint (--total-timesteps may extend it)",
     )
+    p.add_argument(
+        "--plant-config",
+        metavar="FILE",
+        help="a plant config from jerkadm identify: the env's draws centred on it (value +- 2 standard errors)",
+    )
+    p.add_argument(
+        "--init-from",
+        metavar="DIR",
+        help="fine-tune a trained tuner (models/<name>, checked against its SHA256SUMS, or runs/NAME)",
+    )
     args = p.parse_args(argv)
     try:
         if args.resume:
-            if args.config or args.name or args.seed is not None or args.runs_dir:
+            if (
+                args.config
+                or args.name
+                or args.seed is not None
+                or args.runs_dir
+                or args.plant_config
+                or args.init_from
+            ):
                 p.error("--resume takes the run's own config; only --total-timesteps may go with it")
             run = resume(args.resume, total_timesteps=args.total_timesteps)
         else:
@@ -538,7 +685,13 @@ def main(argv: list[str] | None = None) -> int:
                 total_timesteps=args.total_timesteps,
                 seed=args.seed,
                 runs_dir=args.runs_dir,
+                init_from=args.init_from,
             )
+            if args.plant_config:
+                cfg = with_plant_config(cfg, args.plant_config)
+                check_env_config(cfg.env_id, cfg.env_kwargs)
+            if cfg.init_from:
+                check_init_from(cfg)
             run = train(cfg)
     except KeyboardInterrupt:
         return INTERRUPTED_EXIT
