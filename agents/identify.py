@@ -232,7 +232,7 @@ def with_dynamics(doc: dict[str, Any], dynamics: dict[str, Any]) -> dict[str, An
     )
     noise = np.asarray(measured["current_noise_std_A"])
     doc["uncertainty"] = {
-        "deadtime": measured["control_period_s"] / 2.0,  # read on the RTDE cycle's grid
+        "deadtime": measured["control_period_s"] / RANGE_SIGMAS,  # read on the RTDE cycle's grid: T is 2 sigma
         "current_noise_std": float(np.std(noise, ddof=1)),  # the joints' spread about the one value the env takes
         "gravity_scale": _gravity_scale_error(gravity),
         "servo_bandwidth": servo["bandwidth_std_error_hz"],
@@ -358,8 +358,9 @@ def plant_randomization(doc: dict[str, Any]) -> dict[str, Any]:
     """The env kwargs that centre the env's draws on a plant config ``doc`` (:func:`load_plant_config`).
 
     Each value with a recorded uncertainty s becomes the range value +- RANGE_SIGMAS s, clipped to
-    PHYSICAL_BOUNDS (the deadtime's on its DEADTIME_STEP grid), in ``randomization``; values without one
-    (a version-1 file) stay pinned, as ``deadtime`` and ``overrides``.
+    PHYSICAL_BOUNDS, in ``randomization``; the deadtime's is one-sided (identify reads it as the first
+    RTDE cycle at or after it, so it lies up to one period T = RANGE_SIGMAS s below), on the DEADTIME_STEP
+    grid. Values without one (a version-1 file) stay pinned, as ``deadtime`` and ``overrides``.
     """
     kwargs = doc["env_kwargs"]
     values = {**kwargs.get("overrides", {}), **({"deadtime": kwargs["deadtime"]} if "deadtime" in kwargs else {})}
@@ -373,8 +374,9 @@ def plant_randomization(doc: dict[str, Any]) -> dict[str, Any]:
         bound_lo, bound_hi = PHYSICAL_BOUNDS.get(name, (-math.inf, math.inf))
         lo = min(max(value - RANGE_SIGMAS * sigma[name], bound_lo), bound_hi)
         hi = max(min(value + RANGE_SIGMAS * sigma[name], bound_hi), bound_lo)
-        if name == "deadtime":
-            lo, hi = (round(x / DEADTIME_STEP) * DEADTIME_STEP for x in (lo, hi))
+        if name == "deadtime":  # read as the first RTDE cycle at or after it: within 2 sigma (= T) below
+            lo = max(value - RANGE_SIGMAS * sigma[name] + DEADTIME_STEP, bound_lo)
+            lo, hi = (round(x / DEADTIME_STEP) * DEADTIME_STEP for x in (lo, value))
         ranges[name] = [float(lo), float(hi)]
     out: dict[str, Any] = {}
     if "deadtime" in pinned:
