@@ -376,7 +376,7 @@ def plant_randomization(doc: dict[str, Any]) -> dict[str, Any]:
         hi = max(min(value + RANGE_SIGMAS * sigma[name], bound_hi), bound_lo)
         if name == "deadtime":  # read as the first RTDE cycle at or after it: within 2 sigma (= T) below
             lo = max(value - RANGE_SIGMAS * sigma[name] + DEADTIME_STEP, bound_lo)
-            lo, hi = (round(x / DEADTIME_STEP) * DEADTIME_STEP for x in (lo, value))
+            lo, hi = (round(round(x / DEADTIME_STEP) * DEADTIME_STEP, 9) for x in (lo, value))
         ranges[name] = [float(lo), float(hi)]
     out: dict[str, Any] = {}
     if "deadtime" in pinned:

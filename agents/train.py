@@ -102,8 +102,6 @@ class TrainConfig:
 ALGOS = ("ppo", "sac")
 #: The key of config.yaml that records the observation layout the run was trained on.
 OBS_LAYOUT_KEY = "obs_layout"
-#: The key of config.yaml that records the decision delay (ticks) the run was trained with.
-DECISION_DELAY_KEY = "decision_delay"
 
 
 def run_obs_layout(env_kwargs: dict | None) -> dict:
@@ -366,14 +364,6 @@ def _init_record(directory: str) -> tuple[dict, dict[str, str] | None]:
     return doc, sha256
 
 
-def _decision_delay(env_kwargs: dict | None) -> int:
-    """The decision delay (ticks) of an env made with ``env_kwargs``."""
-    from jerkadm_env.envs import tuning_env
-
-    default = getattr(tuning_env, "DEFAULT_DECISION_DELAY", 0)
-    return int((env_kwargs or {}).get("decision_delay", default))
-
-
 def check_init_from(cfg: TrainConfig) -> None:
     """Refuse, by name, a ``cfg.init_from`` whose algo, observation layout or decision delay differ
     from ``cfg``'s, or whose VecNormalize statistics ``cfg.normalize`` cannot take; nothing is unpickled.
@@ -394,18 +384,17 @@ def check_init_from(cfg: TrainConfig) -> None:
                 read(name)
     if doc["algo"] != cfg.algo:
         raise UsageError(f"{where}: algo {doc['algo']!r} differs from the config's {cfg.algo!r}")
-    theirs, ours = doc.get(OBS_LAYOUT_KEY), run_obs_layout(cfg.env_kwargs)
-    if theirs is not None:
-        differ = sorted(k for k in ours if k in theirs and theirs[k] != ours[k])
-        if differ:
-            raise UsageError(
-                f"{where}: observation layout differs from the config's in {differ}: "
-                f"{ {k: theirs[k] for k in differ} } against { {k: ours[k] for k in differ} }"
-            )
-    delay_theirs = int(doc.get(DECISION_DELAY_KEY, _decision_delay(doc.get("env_kwargs"))))
-    delay_ours = _decision_delay(cfg.env_kwargs)
+    theirs, ours = doc.get(OBS_LAYOUT_KEY) or {}, run_obs_layout(cfg.env_kwargs)
+    # a run recorded before decisions were delayed applied them at once (tick 0), as evaluate reads it
+    delay_theirs, delay_ours = int(theirs.get("decision_delay", 0)), int(ours["decision_delay"])
     if delay_theirs != delay_ours:
         raise UsageError(f"{where}: decision_delay {delay_theirs} ticks differs from the config's {delay_ours}")
+    differ = sorted(k for k in ours if k in theirs and k != "decision_delay" and theirs[k] != ours[k])
+    if differ:
+        raise UsageError(
+            f"{where}: observation layout differs from the config's in {differ}: "
+            f"{ {k: theirs[k] for k in differ} } against { {k: ours[k] for k in differ} }"
+        )
     has_stats = os.path.isfile(os.path.join(cfg.init_from, "vecnormalize.pkl"))
     if has_stats != bool(cfg.normalize):
         what = "has VecNormalize statistics" if has_stats else "has no VecNormalize statistics"
