@@ -10,7 +10,7 @@
     jerkadm demo                  controller demo (pure numpy, no robot)
     jerkadm video ...             render one episode offscreen to an mp4
     jerkadm deploy ...            run a tuned controller on a UR e-series arm over RTDE (--sim: on the simulator)
-    jerkadm identify ...          measure deadtime, current noise and gravity-model error of a robot (--sim)
+    jerkadm identify ...          measure deadtime, noise, gravity model, servo bandwidth and friction of a robot (--sim)
 
 A user mistake (a missing file, an unknown env id or config key, env
 kwargs the env rejects, a storage without its driver) ends as one line on
@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plant-config",
         default=None,
-        help="a plant config from jerkadm identify: your robot's deadtime and current noise",
+        help="a plant config from jerkadm identify: your robot's deadtime, noise, servo and friction",
     )
     p.set_defaults(func=_cmd_reproduce)
     p = sub.add_parser(
