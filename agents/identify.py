@@ -281,23 +281,21 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
         raise
     plant.stop()
     deadtime = float(np.nanmedian(deadtimes))
-    return with_dynamics(
-        {
-            "version": PLANT_CONFIG_VERSION,
-            "env_kwargs": {
-                "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
-                "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
-            },
-            "measured": {
-                "control_period_s": plant.control_period,
-                "deadtime_s": deadtimes,
-                "deadtime_joint": joint,
-                "current_noise_std_A": noise.tolist(),
-                "gravity": gravity,
-            },
+    doc = {
+        "version": PLANT_CONFIG_VERSION,
+        "env_kwargs": {
+            "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
+            "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
         },
-        dynamics,
-    )
+        "measured": {
+            "control_period_s": plant.control_period,
+            "deadtime_s": deadtimes,
+            "deadtime_joint": joint,
+            "current_noise_std_A": noise.tolist(),
+            "gravity": gravity,
+        },
+    }
+    return with_dynamics(doc, dynamics)
 
 
 def write_plant_config(path: str, doc: dict[str, Any]) -> str:
