@@ -1,7 +1,7 @@
 """Old path of the SHA-256 checks, kept for users and the README: thin re-exports.
 
-The checks live in :mod:`agents.evaluation.integrity`; :func:`load_shipped` lives beside
-``load_run`` in :mod:`agents.evaluation.evaluate` and is imported from there on first use, so that
+The checks live in :mod:`agents.training.integrity`; :func:`load_shipped` lives beside
+``load_run`` in :mod:`agents.training.runs` and is imported from there on first use, so that
 importing this module stays as light as before (no Gymnasium, no torch)::
 
     from agents.integrity import load_shipped
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .evaluation.integrity import (
+from .training.integrity import (
     CHUNK,
     MANIFEST_NAME,
     MODEL_SUFFIXES,
@@ -45,7 +45,7 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name == "load_shipped":
-        from .evaluation.evaluate import load_shipped
+        from .training.runs import load_shipped
 
         return load_shipped
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -149,7 +149,7 @@ def _read_json(path: str) -> dict:
 
 def ship(study: str) -> None:
     """models/<task>/: the shipped seed's run files, its BestFixed result(s), SHA256SUMS."""
-    from agents.evaluation.integrity import write_manifest
+    from agents.training.integrity import write_manifest
 
     for task, spec in TASKS.items():
         src = os.path.join(study, f"{task}_s{SHIPPED_SEED}")

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from agents.evaluation.evaluate import load_run, load_shipped
-from agents.evaluation.integrity import (
+from agents.training.integrity import (
     MANIFEST_NAME,
     MODEL_SUFFIXES,
     IntegrityError,

@@ -766,7 +766,7 @@ def command(args, clock=None) -> int:
     cfg = config_from_args(args)
     plant_config = None
     if args.plant_config:
-        from .plant_config import read_plant_config
+        from ..training.plant_config import read_plant_config
 
         plant_config = read_plant_config(args.plant_config)
         scale = plant_config.get("overrides", {}).get("gravity_scale")

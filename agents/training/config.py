@@ -48,6 +48,8 @@ class TrainConfig:
     progress_bar: bool = True
     runs_dir: str = "runs"
     name: str | None = None
+    init_from: str | None = None  # a run or shipped model (models/<name>) whose weights the run starts from
+    plant_config: dict | None = None  # the plant config (jerkadm identify) whose draws env_kwargs holds, as read
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:

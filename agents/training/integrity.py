@@ -10,7 +10,7 @@ The record is a ``SHA256SUMS`` file in the format of ``sha256sum`` (one
 ``<64 hex digits>  <path>`` a line, paths relative to the file's
 directory), so ``sha256sum -c SHA256SUMS`` checks it too::
 
-    from agents.integrity import load_shipped  # (agents.evaluation.evaluate.load_shipped)
+    from agents.integrity import load_shipped  # (agents.training.runs.load_shipped)
 
     policy = load_shipped("models/ppo_pole")  # load_run with models/ppo_pole/SHA256SUMS checked
 
@@ -27,7 +27,7 @@ import re
 from collections.abc import Iterable, Mapping
 
 from ..common.errors import UsageError
-from ..training.config import RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE
+from .config import RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE
 
 __all__ = [
     "IntegrityError",
