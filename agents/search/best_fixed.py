@@ -9,6 +9,7 @@ winner as the :class:`~agents.evaluation.policies.BestFixed` result file.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import time
@@ -531,20 +532,24 @@ def _play(book: TrialBook, venv, trials: list, seed: int, episodes_per_trial: in
         book.tell(t, float(np.mean(r)), int(n))
 
 
-def _search(
-    env_id: str,
-    env_kwargs: dict[str, Any],
-    budget_steps: int,
-    episodes_per_trial: int,
-    seed: int,
-    storage: str | None,
-    study_name: str,
-    worker: int,
-    batch: int,
-    heartbeat_interval: int,
-    grace_period: int,
-    verbose: bool,
-) -> None:
+@dataclasses.dataclass(frozen=True)
+class SearchSpec:
+    """What every worker of one BestFixed search shares (see :func:`tune_fixed` for each field)."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    budget_steps: int
+    episodes_per_trial: int
+    seed: int
+    storage: str | None
+    study_name: str
+    batch: int
+    heartbeat_interval: int
+    grace_period: int
+    verbose: bool
+
+
+def _search(spec: SearchSpec, worker: int) -> None:
     """One search worker: ask a batch, play it, tell, until the study's env steps reach the budget.
 
     Past the budget it still plays the WAITING retries, and waits until no other worker holds
@@ -552,6 +557,14 @@ def _search(
     stale), so that whichever worker finishes leaves a finished study. Any exception, Ctrl-C
     included, fails the trials it holds (they are retried) before it propagates.
     """
+    env_id, env_kwargs, budget_steps, episodes_per_trial = (
+        spec.env_id,
+        spec.env_kwargs,
+        spec.budget_steps,
+        spec.episodes_per_trial,
+    )
+    seed, storage, study_name, batch = spec.seed, spec.storage, spec.study_name, spec.batch
+    heartbeat_interval, grace_period, verbose = spec.heartbeat_interval, spec.grace_period, spec.verbose
     study = _load_study(study_name, storage, heartbeat_interval, grace_period, _sampler_seed(seed, worker, storage))
     book = TrialBook(study, _worker_id(), _action_space(env_id, env_kwargs), grace_period=grace_period)
     venv = make_batch_env(env_id, batch, env_kwargs)
@@ -582,12 +595,12 @@ def _search(
         venv.close()
 
 
-def _worker_main(*args) -> None:
+def _worker_main(spec: SearchSpec, worker: int) -> None:
     """A spawned worker process: :func:`_search`, with Ctrl-C as a quiet exit (code 130)."""
     import sys
 
     try:
-        _search(*args)
+        _search(spec, worker)
     except KeyboardInterrupt:
         sys.exit(130)
 
@@ -640,7 +653,7 @@ def study_progress(study) -> dict[str, int]:
     return out
 
 
-def _run_workers(args: tuple, n_workers: int) -> list[int]:
+def _run_workers(spec: SearchSpec, n_workers: int) -> list[int]:
     """Spawn ``n_workers`` :func:`_search` processes and wait; return their exit codes.
 
     Ctrl-C: each worker fails the trials it holds; any that does not end within
@@ -650,7 +663,7 @@ def _run_workers(args: tuple, n_workers: int) -> list[int]:
     import signal
 
     ctx = mp.get_context("spawn")
-    procs = [ctx.Process(target=_worker_main, args=(*args[:7], w, *args[7:])) for w in range(n_workers)]
+    procs = [ctx.Process(target=_worker_main, args=(spec, w)) for w in range(n_workers)]
     for p in procs:
         p.start()
     try:
@@ -667,18 +680,17 @@ def _run_workers(args: tuple, n_workers: int) -> list[int]:
                 if p.is_alive():
                     p.kill()
                     p.join()
-            _fail_trials_of(args, {_worker_id(p.pid) for p in procs})
+            _fail_trials_of(spec, {_worker_id(p.pid) for p in procs})
         raise
     return [p.exitcode for p in procs]
 
 
-def _fail_trials_of(args: tuple, workers: set[str]) -> None:
+def _fail_trials_of(spec: SearchSpec, workers: set[str]) -> None:
     """Fail (and retry) the RUNNING trials that the given workers still hold."""
     from optuna.trial import TrialState
 
-    _, _, _, _, seed, storage, study_name, _, heartbeat_interval, grace_period, _ = args
-    study = _load_study(study_name, storage, heartbeat_interval, grace_period, seed)
-    book = TrialBook(study, _worker_id(), {}, grace_period=grace_period)
+    study = _load_study(spec.study_name, spec.storage, spec.heartbeat_interval, spec.grace_period, spec.seed)
+    book = TrialBook(study, _worker_id(), {}, grace_period=spec.grace_period)
     try:
         for t in book.trials((TrialState.RUNNING,)):
             if t.user_attrs.get("worker") in workers:
@@ -770,18 +782,18 @@ def tune_fixed(
         _MEMORY_STUDIES[study_name] = study
     t0 = time.time()
     space = _action_space(env_id, env_kwargs)
-    args = (
-        env_id,
-        env_kwargs,
-        budget_steps,
-        episodes_per_trial,
-        seed,
-        storage,
-        study_name,
-        batch,
-        heartbeat_interval,
-        grace_period,
-        verbose,
+    spec = SearchSpec(
+        env_id=env_id,
+        env_kwargs=env_kwargs,
+        budget_steps=budget_steps,
+        episodes_per_trial=episodes_per_trial,
+        seed=seed,
+        storage=storage,
+        study_name=study_name,
+        batch=batch,
+        heartbeat_interval=heartbeat_interval,
+        grace_period=grace_period,
+        verbose=verbose,
     )
     try:
         if len(study.trials) == 0:
@@ -789,18 +801,18 @@ def tune_fixed(
             table1 = Table1(bool(env_kwargs.get("per_joint", False))).action
             study.enqueue_trial({k: float(v) for k, v in zip(space, table1, strict=True)}, skip_if_exists=True)
         if n_workers > 1:
-            codes = _run_workers(args, n_workers)
+            codes = _run_workers(spec, n_workers)
             study = optuna.load_study(
                 study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period)
             )
             progress = study_progress(study)
             if any(codes) and (progress["env_steps"] < budget_steps or progress["RUNNING"] or progress["WAITING"]):
                 _warn(f"workers ended with exit codes {codes}; finishing the study in this process")
-                _search(*args[:7], n_workers, *args[7:])
+                _search(spec, n_workers)
             elif any(codes):
                 _warn(f"workers ended with exit codes {codes}; the others finished the study (its trials were retried)")
         else:
-            _search(*args[:7], 0, *args[7:])
+            _search(spec, 0)
         if storage is not None:  # what a fresh reader of the storage sees
             study = optuna.load_study(
                 study_name=study_name, storage=open_storage(storage, heartbeat_interval, grace_period)
