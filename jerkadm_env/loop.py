@@ -206,9 +206,15 @@ class AdmittanceLoop:
             log["qd"][k] = plant.getActualQd()
             log["target_qd"][k] = plant.getTargetQd()
             log["tau_motor"][k] = tau_motor
-        plant.speedJ(self._command, self.speedj_acceleration)
+        sent = plant.speedJ(self._command, self.speedj_acceleration)
         if plant.isProtectiveStopped():
             return self._stop(Status.PROTECTIVE_STOP, f"protective stop: {plant.protective_stop_reason}")
+        if not sent:  # the robot did not take the command: the run cannot go on as if it had
+            status = plant.status
+            return self._stop(
+                status if status.is_stop else Status.SPEEDJ_REFUSED,
+                f"speedJ refused: {plant.protective_stop_reason or 'the robot did not take the command'}",
+            )
         if plant.advance() == Status.DIVERGED:
             self.status, self.stop_reason = Status.DIVERGED, DIVERGED_REASON
         return True

@@ -16,12 +16,22 @@ Safety (what the plant itself guarantees, whoever drives it):
 
 - ur_rtde's watchdog is armed by :meth:`RTDEPlant.begin` (``setWatchdog``):
   if the Python process stops kicking it (every ``advance``) for
-  ``1 / watchdog_frequency`` s, the robot stops by itself;
+  ``1 / watchdog_frequency`` s, the robot stops by itself. Warm every
+  compiled path up before ``begin`` (``agents.deploy.warm_up``);
+- before every ``speedJ`` the plant reads what the robot says
+  (:meth:`RTDEPlant.robot_fault`): connection, emergency and protective stop,
+  safety mode, robot mode, program running, speed slider, and a stalled
+  data stream (a reconnect); any of them stops the robot with its own
+  :class:`~jerkadm_env.status.Status` instead of sending the command;
+- a ``speedJ`` the robot refuses (returns False) stops it (SPEEDJ_REFUSED);
 - an optional ``guard(plant, qd) -> (status, reason) | None`` runs before
   every ``speedJ``; a fault stops the robot instead of sending the command;
-- a streak of ``overrun_streak`` cycles whose busy time exceeds T stops it;
+- a streak of ``overrun_streak`` cycles whose busy time exceeds T, or a total
+  lateness (the sum of every cycle's time beyond T) over ``max_lateness``,
+  stops it (DEADLINE);
 - :meth:`RTDEPlant.stop` sends ``speedStop``, ``stopScript`` and disconnects
-  both interfaces, once; after it nothing is sent (``speedJ`` returns False).
+  both interfaces, once, each step tried even when one raises (a second
+  Ctrl-C included); after it nothing is sent (``speedJ`` returns False).
 
 Time: a :class:`Clock` measures each tick's compute time (from the start of
 the cycle to ``advance``: the speedJ is sent by then) and each cycle's busy
@@ -39,7 +49,7 @@ import collections
 import math
 import time as _time
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -55,6 +65,7 @@ __all__ = [
     "import_ur_rtde",
     "RTDE_PORT",
     "DEFAULT_FREQUENCY",
+    "DEFAULT_MAX_LATENESS",
     "ROBOT_EXTRA",
 ]
 
@@ -66,6 +77,45 @@ DEFAULT_FREQUENCY = 500.0
 DEFAULT_WATCHDOG_FREQUENCY = 10.0
 #: Consecutive ticks over the period T that stop the robot.
 DEFAULT_OVERRUN_STREAK = 5
+#: Total lateness (the sum over cycles of busy time beyond T) that stops the robot, s (half the watchdog's 100 ms).
+DEFAULT_MAX_LATENESS = 0.05
+#: ur_rtde's robot mode RUNNING (getRobotMode): powered, brakes released, ready to move.
+ROBOT_MODE_RUNNING = 7
+#: ur_rtde's safety mode NORMAL (getSafetyMode).
+SAFETY_MODE_NORMAL = 1
+#: Names of the UR robot modes (getRobotMode), for people.
+ROBOT_MODES = {
+    -1: "NO_CONTROLLER",
+    0: "DISCONNECTED",
+    1: "CONFIRM_SAFETY",
+    2: "BOOTING",
+    3: "POWER_OFF",
+    4: "POWER_ON",
+    5: "IDLE",
+    6: "BACKDRIVE",
+    7: "RUNNING",
+    8: "UPDATING_FIRMWARE",
+}
+#: Names of the UR safety modes (getSafetyMode), for people.
+SAFETY_MODES = {
+    1: "NORMAL",
+    2: "REDUCED",
+    3: "PROTECTIVE_STOP",
+    4: "RECOVERY",
+    5: "SAFEGUARD_STOP",
+    6: "SYSTEM_EMERGENCY_STOP",
+    7: "ROBOT_EMERGENCY_STOP",
+    8: "VIOLATION",
+    9: "FAULT",
+    10: "VALIDATE_JOINT_ID",
+    11: "UNDEFINED_SAFETY_MODE",
+    12: "AUTOMATIC_MODE_SAFEGUARD_STOP",
+    13: "SYSTEM_THREE_POSITION_ENABLING_STOP",
+}
+#: The speed slider must read 1 (100 %) within this (getTargetSpeedFraction).
+SPEED_FRACTION_TOLERANCE = 1e-3
+#: Checks in a row with the same robot timestamp that mean its data stream stopped (ur_rtde is reconnecting).
+STALE_CHECKS = 3
 #: Deceleration of speedStop at the end of a run or after a fault, rad/s^2 (ur_rtde's default).
 DEFAULT_STOP_DECELERATION = 10.0
 #: What to install for the robot backend.
@@ -162,6 +212,9 @@ class RTDEPlant:
         stop_deceleration: speedStop's deceleration, rad/s^2.
         guard: ``(plant, qd) -> (Status, reason) | None``, run before every
             speedJ with the command qd (rad/s); a pair stops the robot instead.
+        max_lateness: total lateness (busy time beyond T, summed over cycles) that stops the robot, s.
+        rt_priority: ur_rtde's real-time priority of its receive and control threads (None: ur_rtde's
+            default; needs the rights to set it, see the README).
 
     Raises:
         MissingRobotExtra: ur-rtde is not installed (and no factories were given).
@@ -182,6 +235,8 @@ class RTDEPlant:
         overrun_streak: int = DEFAULT_OVERRUN_STREAK,
         stop_deceleration: float = DEFAULT_STOP_DECELERATION,
         guard: Callable[[RTDEPlant, np.ndarray], tuple[Status, str] | None] | None = None,
+        max_lateness: float = DEFAULT_MAX_LATENESS,
+        rt_priority: int | None = None,
     ) -> None:
         if not (math.isfinite(frequency) and frequency > 0):
             raise ValueError(f"frequency must be positive, Hz, got {frequency!r}")
@@ -189,6 +244,10 @@ class RTDEPlant:
             raise ValueError(f"watchdog_frequency must be positive, Hz, got {watchdog_frequency!r}")
         if int(overrun_streak) != overrun_streak or overrun_streak < 1:
             raise ValueError(f"overrun_streak must be a positive whole number, got {overrun_streak!r}")
+        if not (math.isfinite(max_lateness) and max_lateness > 0):
+            raise ValueError(f"max_lateness must be positive, s, got {max_lateness!r}")
+        if rt_priority is not None and (int(rt_priority) != rt_priority or rt_priority < 0):
+            raise ValueError(f"rt_priority must be a whole number >= 0, got {rt_priority!r}")
         if control_factory is None or receive_factory is None:
             rtde_control, rtde_receive = import_ur_rtde()
             control_factory = control_factory or rtde_control.RTDEControlInterface
@@ -200,6 +259,8 @@ class RTDEPlant:
         self.overrun_streak = int(overrun_streak)
         self.stop_deceleration = float(stop_deceleration)
         self.guard = guard
+        self.max_lateness = float(max_lateness)
+        self._connect_kw = {} if rt_priority is None else {"rt_priority": int(rt_priority)}
         self._stopped = False
         self._status = Status.OK
         self._reason: str | None = None
@@ -217,12 +278,17 @@ class RTDEPlant:
         self.compute_times: list[float] = []  # s per tick, from the cycle's start to advance()
         self.busy_times: list[float] = []  # s per cycle, to waitPeriod: the tick and the work queued by between()
         self.overruns = 0
+        self.lateness = 0.0  # s, the sum over cycles of busy time beyond T (never reset)
+        self.refused_speedj = 0  # speedJ calls the robot answered False
+        self.speedj_sent = 0  # speedJ calls forwarded to the robot
+        self._last_stamp: float | None = None
+        self._same_stamp = 0
         self._between: collections.deque[Callable[[], None]] = collections.deque()
         self.between_error: Exception | None = None
 
     def _connect(self, factory):
         try:
-            return factory(self.host, self.frequency)
+            return factory(self.host, self.frequency, **self._connect_kw)
         except (RuntimeError, OSError) as exc:
             raise RobotConnectionError(self.host, RTDE_PORT, exc) from exc
 
@@ -264,11 +330,19 @@ class RTDEPlant:
         if busy > self.control_period:
             self.overruns += 1
             self._streak += 1
+            self.lateness += busy - self.control_period
             if self._streak >= self.overrun_streak:
                 self.stop(
-                    Status.SAFETY_STOP,
+                    Status.DEADLINE,
                     f"deadline overrun: {self._streak} cycles in a row took longer than "
                     f"T = {self.control_period * 1e3:.3f} ms (the last {busy * 1e3:.3f} ms)",
+                )
+                return self._status
+            if self.lateness > self.max_lateness:
+                self.stop(
+                    Status.DEADLINE,
+                    f"deadline lateness: the cycles ran {self.lateness * 1e3:.1f} ms late in total "
+                    f"(bound {self.max_lateness * 1e3:.1f} ms; the last cycle took {busy * 1e3:.3f} ms)",
                 )
                 return self._status
         else:
@@ -287,27 +361,103 @@ class RTDEPlant:
         self._between.extend(pieces)
 
     def reset_timing(self) -> None:
-        """Forget the compute times and overruns so far (for example, those of a pre-flight)."""
+        """Forget the compute and busy times so far (the overruns, the streak and the lateness stay: a late
+        pre-flight still counts towards the bound)."""
         self.compute_times.clear()
         self.busy_times.clear()
-        self.overruns = 0
-        self._streak = 0
 
     # ------------------------------------------------------------ commands
     def speedJ(self, qd, acceleration: float = 0.5, time: float = 0.0) -> bool:
         """Send joint velocities qd (rad/s) with acceleration (rad/s^2); ``time``
         0 sends one control period (as ur_rtde's examples do). False, and
-        nothing sent, once stopped or when the guard stops the robot."""
+        nothing sent, once stopped, when the robot reports a stop (:meth:`robot_fault`, read before the
+        send) or when the guard stops the robot. A speedJ the robot refuses stops it (SPEEDJ_REFUSED)."""
         if self._stopped:
             return False
         self.begin()
+        fault = self.robot_fault()
+        if fault is None and self.guard is not None:
+            fault = self.guard(self, np.asarray(qd, dtype=np.float64))
+        if fault is not None:
+            self.stop(*fault)
+            return False
         qd = np.asarray(qd, dtype=np.float64)
-        if self.guard is not None:
-            fault = self.guard(self, qd)
-            if fault is not None:
-                self.stop(*fault)
-                return False
-        return bool(self._control.speedJ(qd.tolist(), float(acceleration), float(time) or self.control_period))
+        self.speedj_sent += 1
+        sent = bool(self._control.speedJ(qd.tolist(), float(acceleration), float(time) or self.control_period))
+        if not sent:
+            self.refused_speedj += 1
+            self.stop(Status.SPEEDJ_REFUSED, "speedJ returned False: the robot did not take the command")
+        return sent
+
+    # ------------------------------------------------------------ what the robot says
+    def robot_state(self) -> dict[str, Any]:
+        """What the robot reports now (ur_rtde 1.6 names): connection of both interfaces, emergency and
+        protective stop, safety mode, robot mode, program running, speed slider (fraction), timestamp (s)."""
+        r, c = self._receive, self._control
+        return {
+            "connected": bool(c.isConnected()) and bool(r.isConnected()),
+            "emergency_stopped": bool(r.isEmergencyStopped()),
+            "protective_stopped": bool(r.isProtectiveStopped()),
+            "safety_mode": int(r.getSafetyMode()),
+            "robot_mode": int(r.getRobotMode()),
+            "program_running": bool(c.isProgramRunning()),
+            "speed_fraction": float(r.getTargetSpeedFraction()),
+            "timestamp": float(r.getTimestamp()),
+        }
+
+    def robot_fault(self, state: dict[str, Any] | None = None) -> tuple[Status, str] | None:
+        """(status, reason) when the robot reports anything but normal operation; None when it may move.
+
+        ``state`` defaults to :meth:`robot_state` now; each call also watches the robot's timestamp, and
+        STALE_CHECKS calls in a row with the same one mean its data stream stopped: the link dropped and
+        ur_rtde is reconnecting by itself (re-uploading its script, without the watchdog).
+        """
+        s = self.robot_state() if state is None else state
+        if not s["connected"]:
+            return Status.CONNECTION_LOST, "the link to the robot is down (isConnected is False)"
+        if s["emergency_stopped"]:
+            return Status.EMERGENCY_STOP, "the robot reports an emergency stop"
+        if s["protective_stopped"]:
+            return Status.PROTECTIVE_STOP, "the robot reports a protective stop"
+        if s["safety_mode"] != SAFETY_MODE_NORMAL:
+            name = SAFETY_MODES.get(s["safety_mode"], "unknown")
+            return Status.SAFETY_MODE, f"the robot's safety mode is {s['safety_mode']} ({name}), not NORMAL"
+        if s["robot_mode"] != ROBOT_MODE_RUNNING:
+            name = ROBOT_MODES.get(s["robot_mode"], "unknown")
+            return Status.ROBOT_MODE, f"the robot's mode is {s['robot_mode']} ({name}), not RUNNING"
+        if not s["program_running"]:
+            return Status.PROGRAM_STOPPED, (
+                "the robot's control program is not running (its watchdog, the pendant's Stop button or stopScript)"
+            )
+        if abs(s["speed_fraction"] - 1.0) > SPEED_FRACTION_TOLERANCE:
+            return Status.SPEED_SCALING, (
+                f"the speed slider is at {s['speed_fraction'] * 100:.1f} %, not 100 %: it scales speedJ"
+            )
+        stamp = s["timestamp"]
+        self._same_stamp = self._same_stamp + 1 if stamp == self._last_stamp else 0
+        self._last_stamp = stamp
+        if self._same_stamp >= STALE_CHECKS - 1:
+            return Status.RECONNECT, (
+                f"the robot's data stopped (timestamp {stamp:.3f} s for {STALE_CHECKS} cycles): the link dropped "
+                "and ur_rtde reconnects by itself, re-uploading its script without the watchdog"
+            )
+        return None
+
+    def payload(self) -> tuple[float, np.ndarray]:
+        """The payload set on the robot: mass (kg) and centre of gravity in the flange frame (m, (3,))."""
+        return float(self._receive.getPayload()), np.asarray(self._receive.getPayloadCog(), dtype=np.float64)
+
+    def tcp_offset(self) -> np.ndarray:
+        """The active TCP offset from the flange, a pose (m, rad axis-angle), (6,)."""
+        return np.asarray(self._control.getTCPOffset(), dtype=np.float64)
+
+    def freedrive_status(self) -> int:
+        """ur_rtde's getFreedriveStatus: 0 in normal operation, otherwise freedrive is active or pending."""
+        return int(self._control.getFreedriveStatus())
+
+    def within_safety_limits(self, q) -> bool:
+        """Whether joint angles q (rad, (6,)) are inside the robot's configured safety limits."""
+        return bool(self._control.isJointsWithinSafetyLimits([float(x) for x in q]))
 
     def speedStop(self, a: float = DEFAULT_STOP_DECELERATION) -> None:
         """Decelerate to rest at ``a`` rad/s^2 (nothing is sent once stopped: stop() already did)."""
@@ -334,7 +484,7 @@ class RTDEPlant:
         for name, call in steps:
             try:
                 call()
-            except Exception as exc:  # noqa: BLE001 - keep stopping; report it
+            except BaseException as exc:  # noqa: BLE001 - keep stopping (a second Ctrl-C included); report it
                 self.stop_errors.append(f"{name}: {type(exc).__name__}: {exc}")
 
     @property

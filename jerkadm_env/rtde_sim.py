@@ -18,8 +18,16 @@ What the double adds to :class:`~jerkadm_env.robot.URPlant`:
   Exp I or III, the pole of Exp II), cycle by cycle;
 - a record of every call (:attr:`SimRobot.calls`) and injected faults
   (:meth:`SimRobot.inject`): a NaN reading, an exception mid-run;
-- ur_rtde's watchdog: no kick within ``1 / min_frequency`` s of the robot's
-  clock stops the robot by itself.
+- ur_rtde's watchdog, checked when each command arrives (as the robot's
+  is) and at each cycle: no kick within ``1 / min_frequency`` s of the
+  robot's clock stops the robot program by itself, and speedJ then returns False;
+- the robot's own reports (robot and safety mode, emergency and protective
+  stop, program running, speed slider, payload, TCP, freedrive, joint
+  safety limits, timestamp) and the stops a real robot makes by itself,
+  scheduled at a cycle with :meth:`SimRobot.schedule` (:data:`ROBOT_FAULTS`):
+  an emergency stop, a protective stop, the program stopped, a safety-mode
+  change, speedJ refused, a reconnect (ur_rtde re-uploads its script: the
+  watchdog is gone, the data stream stalls), the speed slider moved, the link lost.
 
 Units: rad, rad/s, rad/s^2, A, s, Hz.
 """
@@ -35,7 +43,32 @@ import numpy as np
 from .rtde import Clock, VirtualClock
 from .sensing import ForceEstimator
 
-__all__ = ["SimRobot"]
+__all__ = ["SimRobot", "ROBOT_FAULTS"]
+
+#: The stops a real robot makes by itself that the simulated one can be told to make (SimRobot.schedule).
+ROBOT_FAULTS = (
+    "estop",
+    "protective-stop",
+    "program-stop",
+    "safety-mode",
+    "speedj-false",
+    "reconnect",
+    "slider",
+    "disconnect",
+)
+#: Where the speed slider goes when "slider" is scheduled (a fraction of full speed).
+SIM_SLIDER_FRACTION = 0.5
+#: Cycles the robot's data stream stalls during a reconnect (ur_rtde serves the last package meanwhile).
+SIM_RECONNECT_CYCLES = 10
+#: The robot's mode and safety mode numbers the simulated robot reports (ur_rtde's getRobotMode/getSafetyMode).
+ROBOT_MODE_RUNNING = 7
+ROBOT_MODE_POWER_ON = 4
+SAFETY_MODE_NORMAL = 1
+SAFETY_MODE_REDUCED = 2
+SAFETY_MODE_PROTECTIVE_STOP = 3
+SAFETY_MODE_ROBOT_EMERGENCY_STOP = 7
+#: The UR3e's default joint limits (the safety configuration's), rad.
+UR3E_SAFETY_JOINT_LIMIT = 2.0 * np.pi
 
 
 class SimRobot:
@@ -61,6 +94,9 @@ class SimRobot:
         current_noise_std: float | np.ndarray = 0.0,
         seed: int = 0,
         window_ticks: int | None = None,
+        payload_mass: float = 0.0,
+        payload_cog=(0.0, 0.0, 0.0),
+        joint_limits=UR3E_SAFETY_JOINT_LIMIT,
     ) -> None:
         self.experiment = experiment
         self.plant = experiment.plant
@@ -85,6 +121,22 @@ class SimRobot:
         self.watchdog_period: float | None = None
         self._last_kick = 0.0
         self.watchdog_tripped = False
+        # what the robot reports (ur_rtde's receive interface and the control script)
+        self.emergency_stopped = False
+        self.protective_stopped = False
+        self.robot_mode = ROBOT_MODE_RUNNING
+        self.safety_mode = SAFETY_MODE_NORMAL
+        self.speed_fraction = 1.0
+        self.speedj_refuses = False
+        self.freedrive = 0
+        self.payload_mass = float(payload_mass)
+        self.payload_cog = np.asarray(payload_cog, dtype=np.float64)
+        self.tcp_offset = np.zeros(6)
+        self.joint_limits = np.broadcast_to(np.asarray(joint_limits, dtype=np.float64), (6,)).copy()
+        self.reconnects = 0
+        self.timestamp = 0.0  # s, the robot's time since its controller started
+        self._stale_until = -1
+        self._scheduled: list[tuple[int, str]] = []
         n = self.task.ticks
         self.contact = np.zeros(n, dtype=bool)  # simulation-only records, per cycle
         self.hand_force = np.zeros((n, 3))
@@ -94,14 +146,14 @@ class SimRobot:
         self._world(0)
 
     # ------------------------------------------------------------ the ur_rtde classes
-    def control(self, host: str, frequency: float = -1.0) -> _Control:
-        """``RTDEControlInterface(host, frequency)`` on this robot."""
+    def control(self, host: str, frequency: float = -1.0, **_: Any) -> _Control:
+        """``RTDEControlInterface(host, frequency, ...)`` on this robot (rt_priority and flags are accepted)."""
         self._connect(host, frequency)
         self.script_running = True
         return _Control(self)
 
-    def receive(self, host: str, frequency: float = -1.0) -> _Receive:
-        """``RTDEReceiveInterface(host, frequency)`` on this robot."""
+    def receive(self, host: str, frequency: float = -1.0, **_: Any) -> _Receive:
+        """``RTDEReceiveInterface(host, frequency, ...)`` on this robot (rt_priority is accepted)."""
         self._connect(host, frequency)
         return _Receive(self)
 
@@ -124,6 +176,60 @@ class SimRobot:
                     raise fault
                 value = fault(value)
         return value
+
+    def schedule(self, kind: str, at_cycle: int) -> None:
+        """At the start of cycle ``at_cycle`` the robot does ``kind`` by itself (one of :data:`ROBOT_FAULTS`).
+
+        Raises:
+            ValueError: an unknown kind (the message lists the known ones) or a negative cycle.
+        """
+        if kind not in ROBOT_FAULTS:
+            raise ValueError(f"unknown robot fault {kind!r}; known: {', '.join(ROBOT_FAULTS)}")
+        if int(at_cycle) != at_cycle or at_cycle < 0:
+            raise ValueError(f"at_cycle must be a whole number >= 0, got {at_cycle!r}")
+        self._scheduled.append((int(at_cycle), kind))
+        self._scheduled.sort()
+        self._due()
+
+    def _due(self) -> None:
+        while self._scheduled and self._scheduled[0][0] <= self.k:
+            self._fault(self._scheduled.pop(0)[1])
+
+    def _fault(self, kind: str) -> None:
+        """What the robot does by itself on ``kind``."""
+        if kind == "estop":
+            self.emergency_stopped, self.safety_mode = True, SAFETY_MODE_ROBOT_EMERGENCY_STOP
+            self.robot_mode, self.script_running = ROBOT_MODE_POWER_ON, False
+            self.plant.speedStop()
+        elif kind == "protective-stop":
+            self.protective_stopped, self.safety_mode, self.script_running = True, SAFETY_MODE_PROTECTIVE_STOP, False
+            self.plant.speedStop()
+        elif kind == "program-stop":  # the pendant's Stop button
+            self.script_running = False
+            self.plant.speedStop()
+        elif kind == "safety-mode":
+            self.safety_mode = SAFETY_MODE_REDUCED
+        elif kind == "speedj-false":
+            self.speedj_refuses = True
+        elif kind == "reconnect":  # ur_rtde reconnects and re-uploads its script: the watchdog is gone
+            self.reconnects += 1
+            self.watchdog_period = None
+            self._stale_until = self.k + SIM_RECONNECT_CYCLES
+        elif kind == "slider":
+            self.speed_fraction = SIM_SLIDER_FRACTION
+        elif kind == "disconnect":
+            self.connected = False
+
+    def _check_watchdog(self) -> None:
+        """ur_rtde's watchdog, on the robot's clock: no kick for its period stops the program."""
+        if (
+            self.watchdog_period is not None
+            and self.script_running
+            and self.clock.now() - self._last_kick > self.watchdog_period
+        ):
+            self.watchdog_tripped = True
+            self.script_running = False
+            self.plant.speedStop()
 
     def names(self) -> list[str]:
         """The recorded calls' names, in order."""
@@ -151,18 +257,14 @@ class SimRobot:
         self.contact[k] = plant.ee_contact()
 
     def run_cycle(self) -> None:
-        """One RTDE cycle of the robot: the physics for T, the watchdog, then the next cycle's world."""
-        if (
-            self.watchdog_period is not None
-            and self.script_running
-            and self.clock.now() - self._last_kick > self.watchdog_period
-        ):
-            self.watchdog_tripped = True
-            self.script_running = False
-            self.plant.speedStop()
+        """One RTDE cycle of the robot: the watchdog, the physics for T, then the next cycle's world and faults."""
+        self._check_watchdog()
         self.plant.advance()
         self.k += 1
+        if self.k > self._stale_until:
+            self.timestamp = self.k * self.period
         self._world(self.k)
+        self._due()
 
     def current(self) -> np.ndarray:
         """This cycle's motor currents with its noise sample, A."""
@@ -205,9 +307,10 @@ class _Control:
 
     def speedJ(self, qd, acceleration: float = 0.5, time: float = 0.0) -> bool:
         r = self._live("speedJ")
-        if not r.script_running:
+        r._check_watchdog()  # the robot checks its watchdog when a command arrives
+        if not r.script_running or r.speedj_refuses:
             return False
-        return r.plant.speedJ(np.asarray(qd, dtype=np.float64), acceleration, 0.0)
+        return r.plant.speedJ(np.asarray(qd, dtype=np.float64) * r.speed_fraction, acceleration, 0.0)
 
     def speedStop(self, a: float = 10.0) -> bool:
         self._live("speedStop").plant.speedStop(a)
@@ -223,6 +326,20 @@ class _Control:
 
     def isConnected(self) -> bool:
         return self.robot.connected
+
+    def isProgramRunning(self) -> bool:
+        r = self.robot
+        return bool(r._record("isProgramRunning", r.script_running and r.connected))
+
+    def getTCPOffset(self) -> list[float]:
+        return list(self.robot._record("getTCPOffset", self.robot.tcp_offset))
+
+    def getFreedriveStatus(self) -> int:
+        return int(self.robot._record("getFreedriveStatus", self.robot.freedrive))
+
+    def isJointsWithinSafetyLimits(self, q) -> bool:
+        r = self.robot
+        return bool(r._record("isJointsWithinSafetyLimits", bool(np.all(np.abs(np.asarray(q)) <= r.joint_limits))))
 
 
 class _Receive:
@@ -247,7 +364,34 @@ class _Receive:
         return self._read("getTargetQd", self.robot.plant.getTargetQd())
 
     def isProtectiveStopped(self) -> bool:
-        return bool(self.robot._record("isProtectiveStopped", self.robot.plant.isProtectiveStopped()))
+        r = self.robot
+        return bool(r._record("isProtectiveStopped", r.protective_stopped or r.plant.isProtectiveStopped()))
+
+    def isEmergencyStopped(self) -> bool:
+        return bool(self.robot._record("isEmergencyStopped", self.robot.emergency_stopped))
+
+    def getSafetyMode(self) -> int:
+        r = self.robot
+        mode = SAFETY_MODE_PROTECTIVE_STOP if r.plant.isProtectiveStopped() else r.safety_mode
+        return int(r._record("getSafetyMode", mode))
+
+    def getRobotMode(self) -> int:
+        return int(self.robot._record("getRobotMode", self.robot.robot_mode))
+
+    def getTargetSpeedFraction(self) -> float:
+        return float(self.robot._record("getTargetSpeedFraction", self.robot.speed_fraction))
+
+    def getSpeedScaling(self) -> float:
+        return float(self.robot._record("getSpeedScaling", self.robot.speed_fraction))
+
+    def getTimestamp(self) -> float:
+        return float(self.robot._record("getTimestamp", self.robot.timestamp))
+
+    def getPayload(self) -> float:
+        return float(self.robot._record("getPayload", self.robot.payload_mass))
+
+    def getPayloadCog(self) -> list[float]:
+        return list(self.robot._record("getPayloadCog", self.robot.payload_cog))
 
     def isConnected(self) -> bool:
         return self.robot.connected

@@ -29,6 +29,10 @@ CONTROL_CALLS = (
     "stopScript",
     "disconnect",
     "isConnected",
+    "isProgramRunning",
+    "getTCPOffset",
+    "getFreedriveStatus",
+    "isJointsWithinSafetyLimits",
 )
 RECEIVE_CALLS = (
     "getActualQ",
@@ -36,6 +40,13 @@ RECEIVE_CALLS = (
     "getActualCurrent",
     "getTargetQd",
     "isProtectiveStopped",
+    "isEmergencyStopped",
+    "getSafetyMode",
+    "getRobotMode",
+    "getTargetSpeedFraction",
+    "getTimestamp",
+    "getPayload",
+    "getPayloadCog",
     "isConnected",
     "disconnect",
 )
@@ -48,6 +59,23 @@ def test_real_ur_rtde_imports_and_has_the_calls_the_backend_uses():
         assert callable(getattr(rtde_control.RTDEControlInterface, name)), name
     for name in RECEIVE_CALLS:
         assert callable(getattr(rtde_receive.RTDEReceiveInterface, name)), name
+
+
+def test_the_simulated_robot_has_every_call_the_backend_uses():
+    """The double answers each call RTDEPlant makes, under the real ur_rtde name (the lists above)."""
+    from jerkadm_env.rtde_sim import _Control, _Receive
+
+    for name in CONTROL_CALLS:
+        assert callable(getattr(_Control, name, None)), name
+    for name in RECEIVE_CALLS:
+        assert callable(getattr(_Receive, name, None)), name
+
+
+def test_real_ur_rtde_takes_rt_priority():
+    pytest.importorskip("rtde_control", reason=f"ur-rtde is not installed ({ROBOT_EXTRA})")
+    rtde_control, rtde_receive = import_ur_rtde()
+    for cls in (rtde_control.RTDEControlInterface, rtde_receive.RTDEReceiveInterface):
+        assert "rt_priority" in (cls.__init__.__doc__ or ""), cls
 
 
 def test_without_ur_rtde_the_error_names_the_extra(monkeypatch):
