@@ -12,20 +12,25 @@ computed by the env's own functions (:func:`~jerkadm_env.envs.tuning_env.window_
 run's VecNormalize (inside :class:`agents.evaluate.TrainedPolicy`), and the
 policy's action becomes the limiter through the env's codec
 (:func:`~jerkadm_env.envs.tuning_env.next_u`, :func:`~jerkadm_env.envs.tuning_env.limiter_from_u`).
-The policy runs inline, in the slack of a window's last cycle: after that
-tick's speedJ has gone out and before ``waitPeriod`` (:meth:`RTDEPlant.between`),
-so that the new limiter is in force from the next window's first tick, as
-in the env, and its inference never delays a speedJ (see the README's
-timing figures).
+The tuner runs in its own process (:mod:`agents.tuner_process`): the
+500 Hz thread does only the tick, hands each finished window to the tuner
+through shared memory, and applies the decision at exactly tick
+``decision_delay`` of the next window if it has arrived (else the parameters
+hold and a miss is counted; ``max_misses`` in a row stop the robot).
 
-Before it moves, a pre-flight at rest (:func:`preflight`); while it runs, a
-safety envelope (:class:`SafetyEnvelope`, checked before every speedJ),
-ur_rtde's watchdog, a deadline-overrun streak, and any exception (the
-policy's, the connection's, Ctrl-C) end the run with speedStop, stopScript
-and disconnect. Exit codes: 0 a full run, 2 a usage error,
-:data:`EXIT_REFUSED` the pre-flight refused, :data:`EXIT_STOPPED` a fault
-stopped the run. The log (``.npz``) and a figure (``.png``, like the paper's
-Figs. 8-10) are written in every case.
+Before it arms the watchdog, every compiled path is warmed up
+(:func:`warm_up`); then a pre-flight at rest (:func:`preflight`). While it
+runs, every cycle reads what the robot says (:meth:`RTDEPlant.robot_fault`),
+a safety envelope (:class:`SafetyEnvelope`) is checked before every speedJ,
+ur_rtde's watchdog is kicked, the cycles' lateness is bounded, and any
+exception (the tuner's, the connection's, Ctrl-C, SIGTERM, SIGHUP) ends the
+run with speedStop, stopScript and disconnect. Each stop has its own
+:class:`~jerkadm_env.status.Status` and exit code (:func:`exit_code_of`):
+0 a full run, 2 a usage error, :data:`EXIT_REFUSED` the pre-flight refused,
+:data:`EXIT_STOPPED` the safety envelope, EXIT_STOP_BASE + the status
+number for every other stop. The log (``.npz``: every tick up to the last
+speedJ sent) and a figure (``.png``, like the paper's Figs. 8-10) are
+written in every case.
 
 Units: rad, rad/s, rad/s^2, rad/s^3, Nm, A, s.
 """
@@ -33,21 +38,26 @@ Units: rad, rad/s, rad/s^2, rad/s^3, Nm, A, s.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import os
+import signal
+import threading
 import time
 from typing import Any
 
 import numpy as np
 
 from jerkadm_env.controller import JerkLimitedAdmittance
+from jerkadm_env.envs import tuning_env
 from jerkadm_env.envs.measure import window_features
 from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
 from jerkadm_env.gravity import GravityModel
 from jerkadm_env.loop import LOG_FIELDS, SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
 from jerkadm_env.robot import UR3E_TORQUE_CONSTANTS, UR3E_TORQUE_LIMITS
-from jerkadm_env.rtde import DEFAULT_OVERRUN_STREAK, RTDEPlant
+from jerkadm_env.rtde import DEFAULT_MAX_LATENESS, DEFAULT_OVERRUN_STREAK, MonotonicClock, RTDEPlant
+from jerkadm_env.rtde_sim import ROBOT_FAULTS
 from jerkadm_env.sensing import ForceEstimator
 from jerkadm_env.status import Status
 from jerkadm_env.tasks import EXP1_DEADZONE
@@ -63,13 +73,34 @@ __all__ = [
     "plot_log",
     "EXIT_REFUSED",
     "EXIT_STOPPED",
+    "EXIT_STOP_BASE",
+    "exit_code_of",
+    "warm_up",
+    "StopSignals",
+    "Interrupted",
+    "INJECT_KINDS",
     "timing_summary",
 ]
 
 #: Exit status when the pre-flight refused to move the robot.
 EXIT_REFUSED = 3
-#: Exit status when a fault (safety envelope, overrun, exception, Ctrl-C) ended the run.
+#: Exit status when the safety envelope (joint window, speed, torque estimate) ended the run.
 EXIT_STOPPED = 4
+#: Every other stop exits with this plus its Status number (PROTECTIVE_STOP 11, ..., POLICY_ERROR 27).
+EXIT_STOP_BASE = 10
+#: Decisions the tuner may miss in a row before the robot stops.
+DEFAULT_MAX_MISSES = 3
+#: Ticks into the next window at which a decision comes into force when the env names none (the env's kwarg).
+DEFAULT_DECISION_DELAY = int(getattr(tuning_env, "DEFAULT_DECISION_DELAY", 10))
+#: On a virtual clock the 500 Hz thread waits this long (real s) for a decision at its deadline (tests).
+VIRTUAL_DECISION_WAIT = 2.0
+#: Controller steps of the warm-up before the watchdog is armed.
+WARM_UP_STEPS = 3
+#: The robot's payload must equal --payload-mass within this, kg, and --payload-com within this, m.
+PAYLOAD_MASS_TOLERANCE = 0.05
+PAYLOAD_COG_TOLERANCE = 0.01
+#: Relative tolerance when matching the robot's period to the policy's T.
+PERIOD_TOLERANCE = 1e-9
 #: Half width of the default joint window around the start pose, rad.
 DEFAULT_WINDOW_HALFWIDTH = 0.5
 #: A UR e-series joint turns +-2 pi (the window is cut to this), rad.
@@ -115,7 +146,19 @@ class DeployConfig:
     preflight_ticks: int = DEFAULT_PREFLIGHT_TICKS
     speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
     controller_backend: str = "compiled"  # "compiled" (numba) or "numpy" (the reference)
-    tuner_timing: str = "slack"  # "slack": as the env, in the window's last cycle; "lagged": one window later
+    decision_delay: int | None = None  # ticks into the next window a decision comes into force (None: the env's)
+    max_misses: int = DEFAULT_MAX_MISSES  # late decisions in a row that stop the robot
+    max_lateness: float = DEFAULT_MAX_LATENESS  # s, total lateness of the cycles that stops the robot
+
+    def __post_init__(self) -> None:
+        if self.decision_delay is not None and (
+            int(self.decision_delay) != self.decision_delay or self.decision_delay < 0
+        ):
+            raise ValueError(f"decision_delay must be a whole number of ticks >= 0, got {self.decision_delay!r}")
+        if int(self.max_misses) != self.max_misses or self.max_misses < 1:
+            raise ValueError(f"max_misses must be a whole number >= 1, got {self.max_misses!r}")
+        if not (math.isfinite(self.max_lateness) and self.max_lateness > 0):
+            raise ValueError(f"max_lateness must be positive, s, got {self.max_lateness!r}")
 
     def per_joint(self, value) -> np.ndarray:
         """A scalar or (6,) value as a float array (6,)."""
@@ -140,6 +183,9 @@ class Tuner:
         self.per_joint = env.per_joint
         self.variant = env.variant
         self.ticks_per_step = env.ticks_per_step
+        self.control_period = float(env.control_period)  # T, s: the robot must run at it
+        # ticks into the next window at which a decision comes into force, as in the env
+        self.decision_delay = int(getattr(env, "decision_delay", DEFAULT_DECISION_DELAY))
         self.max_param_rate = env.max_param_rate
         cfg = env._exp.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
@@ -154,6 +200,8 @@ class Tuner:
         self.applied_at: list[int] = []  # tick from which each decision's limiter was in force
         self.inference_s: list[float] = []  # s per decision: the policy's predict (normalisation included)
         self.observe_s: list[float] = []  # s per decision: the window's features and the observation
+        self.latency_s: list[float] = []  # s per decision in force: from the window's send to the tuner's answer
+        self.missed: list[int] = []  # windows whose decision was late (not applied)
 
     def observe(self, window: LoopLog | None, dt: float) -> np.ndarray:
         """The env's observation after ``window`` (None: the run's start, no features yet), float32."""
@@ -248,35 +296,77 @@ def joint_window(center, halfwidth: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> tuple[dict[str, Any], str | None]:
-    """Readings at rest over ``cfg.preflight_ticks`` cycles (nothing is sent), and the verdict.
+    """What the robot says, then readings at rest over ``cfg.preflight_ticks`` cycles (nothing is sent); the
+    verdict.
 
-    Refuses (returns a reason with the numbers) unless: connected, not
-    protectively stopped, every reading finite, every joint inside the
-    window (and the joint limits) and at rest, and the mean
-    gravity-compensated torque estimate of every controlled joint within
-    the deadzone F.
+    Refuses (returns a reason with the numbers; ``report["refusal_status"]`` names the robot's own stop when
+    there is one) unless: connected; no emergency or protective stop; safety mode NORMAL, robot mode
+    RUNNING, the control program running and the speed slider at 100 % (:meth:`RTDEPlant.robot_fault`);
+    the payload set on the robot equal to ``--payload-mass`` / ``--payload-com``; freedrive off; the whole
+    joint window of every controlled joint inside the robot's configured safety limits; every pre-flight
+    cycle on time (an overrun here means a path was not warmed up: it refuses, and the overrun stays in the
+    plant's count and lateness); every reading finite; every joint inside the window and at rest; the mean
+    gravity-compensated torque estimate of every controlled joint within the deadzone F.
     """
     report: dict[str, Any] = {}
     if not plant.isConnected():
         return report, "pre-flight: the robot is not connected"
-    if plant.isProtectiveStopped():
-        return report, "pre-flight: the robot is in a protective stop; clear it on the teach pendant"
+    robot = plant.robot_state()
+    report["robot"] = robot
+    fault = plant.robot_fault(robot)
+    if fault is not None:
+        report["refusal_status"] = fault[0]
+        return report, f"pre-flight: {fault[1]}; clear it on the teach pendant"
+    mass, cog = plant.payload()
+    report["robot_payload_kg"], report["robot_payload_cog_m"] = mass, cog.tolist()
+    report["robot_tcp_offset"] = plant.tcp_offset().tolist()
+    com = np.asarray(cfg.payload_com, dtype=np.float64)
+    if abs(mass - cfg.payload_mass) > PAYLOAD_MASS_TOLERANCE or (
+        cfg.payload_mass > 0 and np.max(np.abs(cog - com)) > PAYLOAD_COG_TOLERANCE
+    ):
+        return report, (
+            f"pre-flight: the robot's payload is {mass:.3f} kg at {np.round(cog, 4).tolist()} m, but --payload-mass "
+            f"{cfg.payload_mass:.3f} kg at --payload-com {np.round(com, 4).tolist()} m: set the same on both"
+        )
+    freedrive = plant.freedrive_status()
+    report["freedrive_status"] = freedrive
+    if freedrive != 0:
+        return report, f"pre-flight: the robot is in freedrive (getFreedriveStatus = {freedrive}); end it first"
+    q0 = plant.getActualQ()
+    for j in envelope.joints:
+        for end, value in (("lower", envelope.lo[j]), ("upper", envelope.hi[j])):
+            q = q0.copy()
+            q[j] = value
+            if not plant.within_safety_limits(q):
+                return report, (
+                    f"pre-flight: joint {int(j)}'s window {end} end {value:.4f} rad is outside the robot's "
+                    "configured safety limits: narrow --window-halfwidth or move the start pose"
+                )
     qs, qds, taus = [], [], []
     for i in range(cfg.preflight_ticks):
         q, qd, c = plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent()
         qs.append(q), qds.append(qd), taus.append(envelope.torque_estimate(q, c))
         if i + 1 < cfg.preflight_ticks:
-            plant.advance()
+            if plant.advance() != Status.OK:
+                report["refusal_status"] = plant.status
+                return report, f"pre-flight: {plant.protective_stop_reason}"
+            if plant.overruns:
+                return report, (
+                    f"pre-flight: {plant.overruns} of its cycles took longer than T = "
+                    f"{plant.control_period * MS:.1f} ms at rest (the longest {max(plant.busy_times) * MS:.2f} ms)"
+                )
     q, qd, tau = np.mean(qs, axis=0), np.max(np.abs(qds), axis=0), np.mean(taus, axis=0)
     F = cfg.per_joint(cfg.deadzone)
-    report = {
-        "q": q.tolist(),
-        "max_abs_qd": qd.tolist(),
-        "torque_estimate": tau.tolist(),
-        "window_lo": envelope.lo.tolist(),
-        "window_hi": envelope.hi.tolist(),
-        "deadzone": F.tolist(),
-    }
+    report.update(
+        {
+            "q": q.tolist(),
+            "max_abs_qd": qd.tolist(),
+            "torque_estimate": tau.tolist(),
+            "window_lo": envelope.lo.tolist(),
+            "window_hi": envelope.hi.tolist(),
+            "deadzone": F.tolist(),
+        }
+    )
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
         return report, "pre-flight: non-finite readings from the robot"
     out = np.flatnonzero((q < envelope.lo) | (q > envelope.hi))
@@ -301,8 +391,41 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
     return report, None
 
 
-class _PolicyFailure(Exception):
-    """The tuner raised in a cycle's slack (the exception is args[0])."""
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP (or SIGINT) asked the deployment to stop; args[0] names the signal."""
+
+
+#: The signals that stop the robot as Ctrl-C does.
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+class StopSignals:
+    """While entered, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` once; any later one is only
+    counted, so that the stop (speedStop, stopScript, disconnect) and the log always finish."""
+
+    def __init__(self) -> None:
+        self.first: str | None = None
+        self.later = 0
+        self._old: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        name = signal.Signals(signum).name
+        if self.first is None:
+            self.first = name
+            raise Interrupted(name)
+        self.later += 1
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for name in STOP_SIGNALS:
+                num = getattr(signal, name, None)
+                if num is not None:
+                    self._old[num] = signal.signal(num, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for num, old in self._old.items():
+            signal.signal(num, old)
 
 
 @dataclasses.dataclass
@@ -321,22 +444,78 @@ class DeployResult:
     preflight: dict[str, Any]
     tuner: Tuner
     stop_errors: list[str]
+    decision_delay: int = 0
+    misses: int = 0
+    lateness_s: float = 0.0
 
     @property
     def exit_code(self) -> int:
-        """0 for a full run, EXIT_REFUSED, or EXIT_STOPPED."""
+        """0 for a full run, EXIT_REFUSED, or the stop's own code (:func:`exit_code_of`)."""
         if self.refused:
             return EXIT_REFUSED
-        return EXIT_STOPPED if self.status.is_stop else 0
+        return exit_code_of(self.status)
 
 
-def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResult:
-    """Pre-flight, then the loop for ``cfg.duration`` with the tuner every ``tuner.ticks_per_step`` ticks; stop.
+def exit_code_of(status: Status) -> int:
+    """The exit code of a run that ended with ``status``: 0 for OK, EXIT_STOPPED for the safety envelope,
+    EXIT_STOP_BASE + the status's number for every other stop (each stop its own code)."""
+    if status is Status.OK:
+        return 0
+    if status is Status.SAFETY_STOP:
+        return EXIT_STOPPED
+    return EXIT_STOP_BASE + int(status)
 
-    Always ends with :meth:`RTDEPlant.stop` (speedStop, stopScript,
-    disconnect); the result says why it ended.
+
+def warm_up(estimator: ForceEstimator, cfg: DeployConfig, tuner: Tuner, T: float) -> None:
+    """Call every compiled path of the 500 Hz thread once (the gravity model, the force estimate, the controller
+    step and its bounds) so that none of them compiles or loads its cache inside a cycle; then collect and
+    ``gc.freeze()`` what is alive, so that the collector has less to walk during the run. The tuner's
+    process warms up its own paths (window features, the policy's predict) before its first decision."""
+    joints = np.asarray(cfg.joints, dtype=np.intp)
+    q = np.zeros(6)
+    estimator.estimate(np.zeros(6), q)
+    estimator.gravity(q)
+    ctrl = JerkLimitedAdmittance(
+        tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
+    )
+    ctrl.reset(q[joints])
+    for _ in range(WARM_UP_STEPS):
+        ctrl.step(np.zeros(len(joints)), q[joints], 0.0)
+    gc.collect()
+    gc.freeze()
+
+
+def run_deploy(
+    plant: RTDEPlant,
+    cfg: DeployConfig,
+    tuner: Tuner,
+    *,
+    tuner_stalls: tuple[tuple[int, float], ...] = (),
+    decision_wait: float | None = None,
+) -> DeployResult:
+    """Warm up, pre-flight, then the loop for ``cfg.duration`` with the tuner in its own process; stop.
+
+    The decision made from window w comes into force at tick ``decision_delay`` of window w + 1 when it has
+    arrived by then; otherwise the parameters hold and a miss is counted (``cfg.max_misses`` in a row stop the
+    robot, TUNER_MISSED). ``tuner_stalls``: (tick, seconds) at which the tuner's process stops answering for
+    that long (a fault to rehearse). ``decision_wait``: how long the 500 Hz thread waits for a decision at
+    its deadline, s (default 0 on the real clock; VIRTUAL_DECISION_WAIT on another, see TunerProcess).
+
+    Always ends with :meth:`RTDEPlant.stop` (speedStop, stopScript, disconnect); the result says why it ended,
+    and its log holds every tick up to the last speedJ sent.
     """
+    from .tuner_process import TunerDied, TunerProcess, classify_segments, shared_log
+
     T = plant.control_period
+    if abs(T - tuner.control_period) > PERIOD_TOLERANCE * T:
+        raise ValueError(
+            f"the robot's period {T * MS:g} ms differs from the policy's T = {tuner.control_period * MS:g} ms"
+        )
+    delay = tuner.decision_delay if cfg.decision_delay is None else int(cfg.decision_delay)
+    if not 0 <= delay < tuner.ticks_per_step:
+        raise ValueError(f"decision_delay must be in 0..{tuner.ticks_per_step - 1} ticks, got {delay!r}")
+    if decision_wait is None:
+        decision_wait = 0.0 if isinstance(plant.clock, MonotonicClock) else VIRTUAL_DECISION_WAIT
     joints = np.asarray(cfg.joints, dtype=np.intp)
     estimator = ForceEstimator(
         cfg.per_joint(cfg.torque_constants),
@@ -345,128 +524,161 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
         gravity_scale=cfg.gravity_scale,
     )
     ticks = int(round(cfg.duration / T))
-    full = {name: np.zeros((0, len(joints) if axis == "c" else 6)) for name, axis in LOG_FIELDS.items()}
-    status, reason, done, report = Status.OK, None, 0, {}
+    n_c = len(joints)
+    full = shared_log(
+        {
+            name: ((ticks, n_c if axis == "c" else 6), np.int8 if name == "bound" else np.float64)
+            for name, axis in LOG_FIELDS.items()
+        }
+    )
+    state: dict[str, Any] = {"status": Status.OK, "reason": None, "done": 0, "report": {}, "misses": 0}
+    first_cycle = 0
+    proc: TunerProcess | None = None
+    changes: list[tuple[int, Any]] = []  # (tick, limiter) of each decision that came into force
+    v0 = a0 = np.zeros(n_c)
 
     def result(refused: bool = False) -> DeployResult:
-        plant.stop(status, reason)
+        plant.stop(state["status"], state["reason"])
+        if proc is not None:
+            proc.close()
+        done = max(state["done"], plant.speedj_sent)  # every tick whose speedJ went out (its row is written)
+        if done and changes:
+            classify_segments(
+                JerkLimitedAdmittance(
+                    tuner.admittance, tuner.limiter0, T, n_dof=n_c, variant=tuner.variant, backend="numpy"
+                ),
+                full,
+                changes,
+                done,
+                v0,
+                a0,
+            )
         return DeployResult(
-            status,
-            reason,
+            state["status"],
+            state["reason"],
             refused,
             done,
             T,
-            {name: full[name][:done] for name in full},
-            np.asarray(plant.compute_times),
-            np.asarray(plant.busy_times),
+            {name: np.array(full[name][:done]) for name in full},
+            np.asarray(plant.compute_times[first_cycle:]),
+            np.asarray(plant.busy_times[first_cycle:]),
             plant.overruns,
-            report,
+            state["report"],
             tuner,
             list(plant.stop_errors),
+            delay,
+            state["misses"],
+            plant.lateness,
         )
 
-    try:  # the first decision needs no reading (there is no window yet): made before anything moves
-        first = tuner.decide(None, T)
-    except Exception as exc:  # noqa: BLE001
-        status, reason = Status.SAFETY_STOP, f"policy error: {type(exc).__name__}: {exc}"
-        return result()
+    def fail(status: Status, reason: str, refused: bool = False) -> DeployResult:
+        state["status"], state["reason"] = status, reason
+        return result(refused)
+
+    def record(d, tick: int) -> None:  # a decision that came into force at ``tick``
+        tuner.actions.append(np.asarray(d.action, dtype=np.float32).reshape(-1))
+        tuner.observations.append(d.observation)
+        tuner.limiters.append(d.summary)
+        tuner.observe_s.append(d.observe_s)
+        tuner.inference_s.append(d.inference_s)
+        tuner.latency_s.append(d.latency_s)
+        tuner.applied_at.append(tick)
+        tuner.u = d.u
+        changes.append((tick, d.limiter))
+
+    ctrl = JerkLimitedAdmittance(
+        tuner.admittance, tuner.limiter0, T, n_dof=n_c, variant=tuner.variant, backend=cfg.controller_backend
+    )
+    loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
     try:
-        plant.begin()
+        warm_up(estimator, cfg, tuner, T)  # before the watchdog is armed and before the pre-flight's first cycle
+        proc = TunerProcess(tuner, full, T, v0, a0, wait_s=decision_wait)  # warms its own paths up first
+        first = proc.first_decision()
         start = plant.getActualQ()
         lo, hi = joint_window(start if cfg.window_center is None else cfg.window_center, cfg.window_halfwidth)
         envelope = SafetyEnvelope(joints, lo, hi, cfg.speed_limit, cfg.per_joint(cfg.torque_limits), estimator)
-        report, refusal = preflight(plant, cfg, envelope)
-    except KeyboardInterrupt:
-        status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C) during the pre-flight"
-        return result(refused=True)
+        state["report"], refusal = preflight(plant, cfg, envelope)
+    except KeyboardInterrupt as exc:
+        return fail(Status.INTERRUPTED, f"interrupted ({_signal_name(exc)}) during the pre-flight", refused=True)
+    except TunerDied as exc:
+        return fail(Status.POLICY_ERROR, f"pre-flight: the tuner did not start: {exc}", refused=True)
     except Exception as exc:  # noqa: BLE001 - the link to the robot failed
-        status, reason = Status.SAFETY_STOP, f"pre-flight: robot connection error: {type(exc).__name__}: {exc}"
-        return result(refused=True)
+        reason = f"pre-flight: robot connection error: {type(exc).__name__}: {exc}"
+        return fail(Status.CONNECTION_LOST, reason, refused=True)
     if refusal is not None:
-        status, reason = Status.SAFETY_STOP, refusal
-        return result(refused=True)
-    plant.reset_timing()
+        return fail(state["report"].get("refusal_status", Status.SAFETY_STOP), refusal, refused=True)
+    first_cycle = len(plant.compute_times)  # the pre-flight's cycles stay in the plant's overruns and lateness
     plant.guard = envelope.check
-    ctrl = JerkLimitedAdmittance(
-        tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
-    )
-    loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
-    pd = np.asarray(report["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
+    pd = np.asarray(state["report"]["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
     loop.reset(pd0=pd)
-    full = loop.new_log(ticks)
-    pending: dict[str, Any] = {"limiter": first}
-    lagged = cfg.tuner_timing == "lagged"
-
-    def classify(log: dict, v0: np.ndarray, a0: np.ndarray, n: int):
-        def piece() -> None:  # the window's bound codes, with the limiter that was in force
-            loop.classify_bounds(log, v0, a0, n)
-
-        return piece
-
-    def observe(log: dict, n: int):
-        def piece() -> None:  # the window's features and the observation
-            pending["obs"] = tuner.observe(LoopLog(log, n), T)
-
-        return piece
-
-    def act() -> None:  # the policy's inference and the limiter
-        pending["limiter"] = tuner.act(pending.pop("obs"))
-
-    def slack(*pieces):
-        def piece() -> None:
-            for p in pieces:
-                p()
-
-        return piece
-
-    previous = None  # (log, n) of the last whole window
+    v0, a0 = ctrl.velocity.copy(), ctrl.acceleration.copy()
+    record(first, 0)
+    if first.limiter is not None:
+        ctrl.set_limiter(first.limiter)
+    stalls = sorted(tuner_stalls)
+    window, change = 0, 0  # change: the tick of this window at which the last decision came into force, or -1
     try:
-        while done < ticks:
-            if "limiter" in pending:
-                lim = pending.pop("limiter")
-                tuner.applied_at.append(done)
-                if lim is not None:
-                    ctrl.set_limiter(lim)
+        while state["done"] < ticks:
+            done = state["done"]
             n = min(tuner.ticks_per_step, ticks - done)
             last = done + n >= ticks
-            log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the full log
-            v0, a0 = ctrl.velocity, ctrl.acceleration
-            if lagged and previous is not None and not last:
-                plant.between(observe(*previous), act)  # cycles 0 and 1 of this window; in force from the next
-            ran = 0
-            while ran < n:
-                if ran == n - 1 and not last:  # this window's last cycle, after its speedJ
-                    plant.between(
-                        slack(classify(log, v0, a0, n))
-                        if lagged
-                        else slack(classify(log, v0, a0, n), observe(log, n), act)
-                    )  # in force from the next
-                ok = loop.tick(pd, 0.0, log, ran)
-                if not ok:
+            log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the shared log
+            if window > 0:
+                change = -1
+            stopped = False
+            for ran in range(n):
+                k = done + ran
+                while stalls and stalls[0][0] <= k:
+                    proc.stall(stalls.pop(0)[1])
+                if window > 0 and ran == delay:  # the previous window's decision: now, or never
+                    d = proc.take(window - 1)
+                    if d is not None:
+                        record(d, k)
+                        change = ran
+                        state["misses"] = 0
+                        if d.limiter is not None:
+                            ctrl.set_limiter(d.limiter)
+                    else:
+                        tuner.missed.append(window - 1)
+                        state["misses"] += 1
+                        if state["misses"] >= cfg.max_misses:
+                            plant.stop(
+                                Status.TUNER_MISSED,
+                                f"the tuner missed {state['misses']} decisions in a row (each due "
+                                f"{delay} ticks into its next window)",
+                            )
+                            stopped = True
+                            break
+                if not loop.tick(pd, 0.0, log, ran):
+                    stopped = True
                     break
-                ran += 1
-                if loop.status.is_stop or plant.stopped or plant.between_error is not None:
+                state["done"] = k + 1
+                if loop.status.is_stop or plant.stopped:
+                    stopped = True
                     break
-            done += ran
-            previous = (log, n)
-            if plant.between_error is not None:
-                raise _PolicyFailure(plant.between_error)
-            if ran < n or last or loop.status.is_stop or plant.stopped:
-                loop.classify_bounds(log, v0, a0, ran)
+            if stopped or last:
                 break
-    except KeyboardInterrupt:
-        status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C)"
-    except _PolicyFailure as exc:
-        cause = exc.args[0]
-        status, reason = Status.SAFETY_STOP, f"policy error: {type(cause).__name__}: {cause}"
+            proc.send(window, done, n, change)
+            window += 1
+    except KeyboardInterrupt as exc:
+        state["status"], state["reason"] = Status.INTERRUPTED, f"interrupted ({_signal_name(exc)})"
+    except TunerDied as exc:
+        state["status"], state["reason"] = Status.POLICY_ERROR, f"the tuner failed: {exc}"
     except Exception as exc:  # noqa: BLE001 - a fault ends the run safely, with its reason
-        status, reason = Status.SAFETY_STOP, f"robot connection error: {type(exc).__name__}: {exc}"
-    if reason is None:
+        state["status"], state["reason"] = (
+            Status.CONNECTION_LOST,
+            f"robot connection error: {type(exc).__name__}: {exc}",
+        )
+    if state["reason"] is None:
         if plant.stopped:
-            status, reason = plant.status, plant.protective_stop_reason
+            state["status"], state["reason"] = plant.status, plant.protective_stop_reason
         elif loop.status.is_stop:
-            status, reason = loop.status, loop.stop_reason
+            state["status"], state["reason"] = loop.status, loop.stop_reason
     return result()
+
+
+def _signal_name(exc: BaseException) -> str:
+    return exc.args[0] if isinstance(exc, Interrupted) and exc.args else "Ctrl-C"
 
 
 def timing_summary(result: DeployResult) -> dict[str, float]:
@@ -482,6 +694,7 @@ def timing_summary(result: DeployResult) -> dict[str, float]:
         ("busy", result.busy_s),
         ("inference", np.asarray(result.tuner.inference_s)),
         ("observe", np.asarray(result.tuner.observe_s)),
+        ("latency", np.asarray(result.tuner.latency_s[1:])),  # the first decision is made before the run
     ):
         if len(xs):
             for p in TIMING_PERCENTILES:
@@ -503,8 +716,8 @@ def format_timing(summary: dict[str, float]) -> str:
 
     return (
         f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: tick {part('compute')}; cycle "
-        f"{part('busy')} ({int(summary['overruns'])} overruns); policy {part('inference')}, "
-        f"observation {part('observe')}"
+        f"{part('busy')} ({int(summary['overruns'])} overruns); tuner process: policy {part('inference')}, "
+        f"observation {part('observe')}, decision {part('latency')}"
     )
 
 
@@ -524,6 +737,9 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         "preflight": result.preflight,
         "timing": timing_summary(result),
         "stop_errors": result.stop_errors,
+        "decision_delay": result.decision_delay,
+        "missed_windows": list(tuner.missed),
+        "lateness_s": result.lateness_s,
         **(extra or {}),
     }
     np.savez(
@@ -539,7 +755,9 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         observations=np.array(tuner.observations),
         inference_s=np.array(tuner.inference_s),
         observe_s=np.array(tuner.observe_s),
+        latency_s=np.array(tuner.latency_s),
         status=np.int64(result.status),
+        exit_code=np.int64(result.exit_code),
         reason=np.str_(result.reason or ""),
         meta=np.str_(json.dumps(meta, default=float)),
     )
@@ -598,6 +816,29 @@ SIM_EXPERIMENT = "exp1"
 TORCH_THREADS = 1
 #: Log written when --log is not given.
 DEFAULT_LOG = "out/deploy.npz"
+#: What --inject can rehearse on --sim: the robot's own stops, and the tuner's process that stops answering.
+INJECT_KINDS = (*ROBOT_FAULTS, "tuner-stall")
+
+
+def parse_injections(texts: list[str], sim: bool) -> list[tuple[str, float]]:
+    """``--inject KIND@SECONDS`` values as (kind, s); UsageError for a bad one or without --sim."""
+    from .errors import UsageError
+
+    out = []
+    for text in texts:
+        kind, sep, when = text.partition("@")
+        if not sep or kind not in INJECT_KINDS:
+            raise UsageError(f"--inject takes KIND@SECONDS with KIND one of {', '.join(INJECT_KINDS)}, got {text!r}")
+        try:
+            seconds = float(when)
+        except ValueError:
+            raise UsageError(f"--inject {text!r}: SECONDS must be a number") from None
+        if not (math.isfinite(seconds) and seconds >= 0):
+            raise UsageError(f"--inject {text!r}: SECONDS must be finite and >= 0")
+        out.append((kind, seconds))
+    if out and not sim:
+        raise UsageError("--inject rehearses faults on the simulated robot: give --sim, not --host")
+    return out
 
 
 def _floats(text: str, flag: str, sizes: tuple[int, ...]) -> tuple[float, ...]:
@@ -669,12 +910,23 @@ def add_parser(sub) -> None:
         "--controller", choices=("compiled", "numpy"), default="compiled", help="controller backend (default compiled)"
     )
     p.add_argument(
-        "--tuner-timing",
-        choices=("slack", "lagged"),
-        default="slack",
-        help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
-        "and its limiter is in force from the next window, as in the env; lagged: observation and "
-        "inference in the first two cycles of the next window, in force one window later (a slow PC)",
+        "--max-misses",
+        type=int,
+        default=DEFAULT_MAX_MISSES,
+        help="late tuner decisions in a row that stop the robot (default %(default)s)",
+    )
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        help="ur_rtde's real-time priority for its threads (needs the rights: see the README; default ur_rtde's)",
+    )
+    p.add_argument(
+        "--inject",
+        action="append",
+        default=[],
+        metavar="KIND@SECONDS",
+        help=f"--sim only, repeatable: a fault at SECONDS after the pre-flight; KIND one of {', '.join(INJECT_KINDS)}",
     )
     p.add_argument(
         "--plant-config",
@@ -701,8 +953,10 @@ def config_from_args(args) -> DeployConfig:
     ):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{flag} must be positive, got {value!r}")
-    if args.overrun_streak < 1 or args.preflight_ticks < 1:
-        raise UsageError("--overrun-streak and --preflight-ticks must be >= 1")
+    if args.overrun_streak < 1 or args.preflight_ticks < 1 or args.max_misses < 1:
+        raise UsageError("--overrun-streak, --preflight-ticks and --max-misses must be >= 1")
+    if args.rt_priority is not None and args.rt_priority < 0:
+        raise UsageError(f"--rt-priority must be >= 0, got {args.rt_priority!r}")
     if not (math.isfinite(args.payload_mass) and args.payload_mass >= 0):
         raise UsageError(f"--payload-mass must be >= 0 kg, got {args.payload_mass!r}")
     deadzone = _floats(args.deadzone, "--deadzone", (1, 6))
@@ -726,7 +980,7 @@ def config_from_args(args) -> DeployConfig:
         gravity_scale=args.gravity_scale,
         preflight_ticks=args.preflight_ticks,
         controller_backend=args.controller,
-        tuner_timing=args.tuner_timing,
+        max_misses=args.max_misses,
     )
 
 
@@ -755,19 +1009,28 @@ def sim_robot(cfg: DeployConfig, variant: str, *, clock, seed: int = 0, plant_co
     overrides = {**plant.get("overrides", {}), **({"deadtime": plant["deadtime"]} if "deadtime" in plant else {})}
     exp_cfg = experiment_config(SIM_EXPERIMENT, duration=cfg.duration, **overrides)
     exp = Experiment(exp_cfg, variant, seed=seed, compiled=False)
-    return SimRobot(exp, clock=clock, current_noise_std=exp_cfg.current_noise_std, seed=seed)
+    return SimRobot(
+        exp,
+        clock=clock,
+        current_noise_std=exp_cfg.current_noise_std,
+        seed=seed,
+        payload_mass=cfg.payload_mass,  # the simulated robot is set up as the command line says
+        payload_cog=cfg.payload_com,
+    )
 
 
-def command(args, clock=None) -> int:
-    """``jerkadm deploy``: returns the exit code (0, EXIT_REFUSED or EXIT_STOPPED).
+def command(args, clock=None, decision_wait: float | None = None) -> int:
+    """``jerkadm deploy``: returns the exit code (0, EXIT_REFUSED, or the stop's own code).
 
-    ``clock`` replaces the real clock (tests pace --sim on a virtual one).
+    ``clock`` replaces the real clock (tests pace --sim on a virtual one); ``decision_wait``: see run_deploy.
+    SIGINT, SIGTERM and SIGHUP stop the robot; a second one during the stop is ignored.
     """
-    from jerkadm_env.rtde import MissingRobotExtra, MonotonicClock, RobotConnectionError
+    from jerkadm_env.rtde import MissingRobotExtra, RobotConnectionError
 
     from .errors import UsageError
 
     cfg = config_from_args(args)
+    injections = parse_injections(args.inject, bool(args.sim))
     plant_config = None
     if args.plant_config:
         from .identify import read_plant_config
@@ -776,30 +1039,59 @@ def command(args, clock=None) -> int:
         scale = plant_config.get("overrides", {}).get("gravity_scale")
         if scale is not None and args.gravity_scale == 1.0:  # the flag, when given, wins
             cfg = dataclasses.replace(cfg, gravity_scale=float(scale))
-    if args.sim and args.frequency != SIM_FREQUENCY:
-        raise UsageError(f"--sim runs the simulated UR3e at {SIM_FREQUENCY:g} Hz, not --frequency {args.frequency:g}")
     tuner = make_tuner(args.policy, args.params, cfg.joints)  # before connecting: the watchdog starts with pacing
+    if abs(1.0 / args.frequency - tuner.control_period) > PERIOD_TOLERANCE * tuner.control_period:
+        raise UsageError(
+            f"--frequency {args.frequency:g} Hz: the policy runs at T = {tuner.control_period * MS:g} ms "
+            f"({1.0 / tuner.control_period:g} Hz), the RTDE rate of an e-series; give that or leave it out"
+        )
     clock = clock or MonotonicClock()
     factories = {}
+    stalls: list[tuple[int, float]] = []
     if args.sim:
         robot = sim_robot(cfg, tuner.variant, clock=clock, seed=args.seed, plant_config=plant_config)
         factories = {"control_factory": robot.control, "receive_factory": robot.receive}
+        lead = cfg.preflight_ticks - 1  # the robot's cycles before the run's first tick
+        for kind, seconds in injections:
+            tick = int(round(seconds / tuner.control_period))
+            if kind == "tuner-stall":
+                stalls.append((tick, math.inf))
+            else:
+                robot.schedule(kind, lead + tick)
     host = SIM_HOST if args.sim else args.host
     try:
-        plant = RTDEPlant(host, args.frequency, clock=clock, overrun_streak=cfg.overrun_streak, **factories)
+        plant = RTDEPlant(
+            host,
+            args.frequency,
+            clock=clock,
+            overrun_streak=cfg.overrun_streak,
+            max_lateness=cfg.max_lateness,
+            rt_priority=args.rt_priority,
+            **factories,
+        )
     except (MissingRobotExtra, RobotConnectionError) as exc:
         raise UsageError(str(exc)) from exc
     where = "the simulated UR3e (real-time pacing)" if args.sim else f"the robot at {host}"
     print(f"deploy: {where}, joints {list(cfg.joints)}, {cfg.duration:g} s; Ctrl-C stops it")
-    result = run_deploy(plant, cfg, tuner)
-    path = write_log(
-        args.log, result, cfg, {"host": host, "sim": bool(args.sim), "policy": args.policy, "params": args.params}
-    )
-    png = plot_log(os.path.splitext(path)[0] + ".png", result)
+    with StopSignals() as signals:
+        result = run_deploy(plant, cfg, tuner, tuner_stalls=tuple(stalls), decision_wait=decision_wait)
+        extra = {
+            "host": host,
+            "sim": bool(args.sim),
+            "policy": args.policy,
+            "params": args.params,
+            "inject": [f"{k}@{t:g}" for k, t in injections],
+            "signal": signals.first,
+        }
+        path = write_log(args.log, result, cfg, extra)
+        png = plot_log(os.path.splitext(path)[0] + ".png", result)
     if result.refused:
         print(f"deploy: refused to move: {result.reason}")
     elif result.reason:
-        print(f"deploy: stopped after {result.ticks * result.dt:.3f} s ({result.status.name}): {result.reason}")
+        print(
+            f"deploy: stopped after {result.ticks * result.dt:.3f} s ({result.status.name}, exit "
+            f"{result.exit_code}): {result.reason}"
+        )
     else:
         print(f"deploy: completed {result.ticks * result.dt:.3f} s")
     for err in result.stop_errors:

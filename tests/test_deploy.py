@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from agents.baselines import Table1
-from agents.deploy import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, run_deploy
+from agents.deploy import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, exit_code_of, run_deploy
 from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
 from jerkadm_env.loop import LOG_FIELDS
 from jerkadm_env.robot import UR3E_TORQUE_LIMITS
@@ -85,7 +85,8 @@ def test_call_sequence_per_tick_and_speedstop_at_the_end():
     assert res.status == Status.OK and res.exit_code == 0 and res.reason is None
     ticks = int(round(SHORT_SECONDS / 0.002))
     assert res.ticks == ticks and names.count("speedJ") == ticks
-    assert names[:2] == ["setWatchdog", "initPeriod"]  # armed before anything moves
+    sent = [n for n in names if n in ("setWatchdog", "initPeriod", "speedJ", "kickWatchdog", "speedStop")]
+    assert sent[:2] == ["setWatchdog", "initPeriod"]  # armed (after the warm-up) before anything moves
     commands = [n for n in names if n in ("initPeriod", "speedJ", "kickWatchdog", "waitPeriod")]
     assert commands == ["initPeriod"] + ["speedJ", "kickWatchdog", "waitPeriod", "initPeriod"] * ticks
     assert names[-4:] == ["speedStop", "stopScript", "disconnect", "disconnect receive"]
@@ -111,6 +112,8 @@ def test_deploy_equals_the_env_on_the_reference_path_with_the_policy_inline():
     tuner = Tuner(policy, env, cfg.joints)
     # the envelope at the robot's own torque limits: this random policy pushes harder than its default allows
     wide = dict(joints=cfg.joints, duration=cfg.duration, preflight_ticks=1, torque_limits=tuple(UR3E_TORQUE_LIMITS))
+    # the env's decision delay (0 before the env had the kwarg: in force from the next window's first tick)
+    wide["decision_delay"] = int(getattr(env, "decision_delay", 0))
     res = run_deploy(_plant(_robot(cfg, seed, clock)), DeployConfig(**wide, controller_backend="numpy"), tuner)
     assert res.status == Status.OK and res.ticks == len(ref.t)
     for name in LOG_FIELDS:
@@ -157,13 +160,13 @@ FAULTS = {
     ),
     "nan q": (("getActualQ", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite robot readings"),
     "nan qd": (("getActualQd", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite qd"),
-    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.SAFETY_STOP, "deadline overrun: 5 cycles in a row"),
+    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.DEADLINE, "deadline overrun: 5 cycles in a row"),
     "connection lost": (
         ("getActualCurrent", FAULT_CYCLE, _returns(RuntimeError("RTDE receive: connection lost"))),
-        Status.SAFETY_STOP,
+        Status.CONNECTION_LOST,
         "robot connection error: RuntimeError: RTDE receive: connection lost",
     ),
-    "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.SAFETY_STOP, "interrupted (Ctrl-C)"),
+    "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.INTERRUPTED, "interrupted (Ctrl-C)"),
     "protective stop": (
         ("isProtectiveStopped", FAULT_CYCLE, _returns(lambda v: True)),
         Status.PROTECTIVE_STOP,
@@ -178,8 +181,9 @@ def test_each_fault_ends_in_speedstop_with_its_reason_and_nothing_after(fault):
     res, robot = _short(faults=[injected])
     names = robot.names()
     assert res.status == status and reason in res.reason
-    assert res.exit_code == EXIT_STOPPED
+    assert res.exit_code == exit_code_of(status) and (res.exit_code == EXIT_STOPPED) == (status == Status.SAFETY_STOP)
     assert FAULT_CYCLE - 10 <= res.ticks <= FAULT_CYCLE + 5
+    assert res.ticks == names.count("speedJ")  # the log holds every tick whose speedJ went out
     assert names.count("speedStop") == 1 and "stopScript" in names and "disconnect" in names
     assert _sent_after_stop(names) == []
 
@@ -187,8 +191,9 @@ def test_each_fault_ends_in_speedstop_with_its_reason_and_nothing_after(fault):
 def test_a_policy_exception_ends_the_run_safely():
     env = _env(SHORT_SECONDS)
     res, robot = _short(policy=LinearTanhPolicy(env.observation_space.shape[0], 5, fail_at=3))
-    assert res.status == Status.SAFETY_STOP and res.reason == "policy error: RuntimeError: the policy broke"
-    assert res.ticks == 100 and res.exit_code == EXIT_STOPPED  # two windows ran; the third decision failed
+    assert res.status == Status.POLICY_ERROR and "policy error: RuntimeError: the policy broke" in res.reason
+    # two windows ran; the third decision failed, seen at its deadline
+    assert res.ticks == 100 + res.decision_delay and res.exit_code == exit_code_of(Status.POLICY_ERROR)
     assert _sent_after_stop(robot.names()) == []
 
 
@@ -204,39 +209,23 @@ class SlowPolicy(LinearTanhPolicy):
         return super().predict(obs)
 
 
-def test_the_tuner_runs_in_the_slack_after_speedj_and_never_delays_a_tick():
-    """Inference of 1.5 ms (of the 2 ms cycle) lands in the busy time of each window's last cycle, after its
-    speedJ, and in no tick's compute time; there is no overrun."""
+def test_the_tuner_runs_in_its_own_process_and_never_enters_a_cycle():
+    """Inference of 1.5 ms (on the tuner's own copy of the clock) lands in no cycle of the 500 Hz thread: every
+    cycle's busy time equals its tick's; each decision comes into force at tick decision_delay of the next
+    window."""
     env = _env(SHORT_SECONDS)
     cfg = experiment_config("exp1", duration=SHORT_SECONDS)
     clock = VirtualClock()
     robot = _robot(cfg, 1, clock)
     res = run_deploy(
         _plant(robot),
-        DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1),
+        DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1, decision_delay=7),
         Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,)),
     )
     assert res.status == Status.OK and res.overruns == 0
-    assert np.all(res.compute_s == 0.0)
-    slack = np.flatnonzero(res.busy_s > 0)
-    np.testing.assert_array_equal(slack, np.arange(49, 149, 50))  # the last cycle of every window but the last
-    np.testing.assert_allclose(res.busy_s[slack], 0.0015)
-    assert res.tuner.applied_at == [0, 50, 100]  # each decision in force from the next window, as in the env
-
-
-def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_window_later():
-    seconds = 0.4  # four windows: decisions after windows 0 and 1 come into force
-    env = _env(seconds)
-    cfg = experiment_config("exp1", duration=seconds)
-    clock = VirtualClock()
-    tuner = Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,))
-    res = run_deploy(
-        _plant(_robot(cfg, 1, clock)), DeployConfig(duration=seconds, preflight_ticks=1, tuner_timing="lagged"), tuner
-    )
-    assert res.status == Status.OK and res.overruns == 0
-    np.testing.assert_array_equal(np.flatnonzero(res.busy_s > 0), [51, 101])  # inference: cycle 1 of windows 1, 2
-    assert tuner.applied_at == [0, 100, 150]  # window 0's decision from window 2, window 1's from window 3
-    assert len(tuner.actions) == 3
+    assert np.all(res.compute_s == 0.0) and np.all(res.busy_s == 0.0)
+    assert res.tuner.applied_at == [0, 57, 107] and res.decision_delay == 7 and res.misses == 0
+    assert len(res.tuner.actions) == 3
 
 
 def test_preflight_refuses_a_robot_outside_its_window_and_sends_nothing():
