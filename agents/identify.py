@@ -28,6 +28,7 @@ Units: rad, rad/s, rad/s^2, A, Nm, s.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -42,7 +43,7 @@ from jerkadm_env.sensing import ForceEstimator
 from jerkadm_env.status import Status
 from jerkadm_env.tasks import DEADTIME_STEP
 
-from .deploy import DEFAULT_TORQUE_LIMITS, SafetyEnvelope, joint_window
+from .deploy import DEFAULT_TORQUE_LIMITS, REST_SPEED, SafetyEnvelope, joint_window
 
 __all__ = ["identify", "write_plant_config", "read_plant_config", "add_parser", "command"]
 
@@ -194,11 +195,20 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
     robot stopped or did not reach a pose.
     """
     try:
-        plant.begin()
         if not plant.isConnected() or plant.isProtectiveStopped():
             raise IdentifyError("the robot is not connected or is in a protective stop")
+        fault = plant.robot_fault()
+        if fault is not None:
+            raise IdentifyError(f"the robot cannot move: {fault[1]}")
         start = plant.getActualQ()
         session = _Session(plant, start, POSE_OFFSET + WINDOW_MARGIN, gravity or GravityModel())
+        session.envelope.torque_estimate(start, plant.getActualCurrent())  # warm the gravity model up
+        gc.collect()
+        gc.freeze()
+        moving = np.max(np.abs(plant.getActualQd()))
+        if moving > REST_SPEED:
+            raise IdentifyError(f"the robot moves at {moving:.4f} rad/s (at rest: below {REST_SPEED} rad/s)")
+        plant.begin()  # the watchdog is armed after the warm-up
         _, rest_current = session.hold(REST_SECONDS)
         noise = _noise(rest_current)
         deadtimes = _deadtime(session, joint)

@@ -368,3 +368,35 @@ def test_max_misses_in_a_row_stop_the_robot():
     res, robot, _ = _run(seconds=0.5, tuner_stalls=((60, float("inf")),), decision_wait=SHORT_WAIT)
     assert res.status == Status.TUNER_MISSED and res.exit_code == exit_code_of(Status.TUNER_MISSED)
     assert _after_stop(robot) == [] and res.misses == 3
+
+
+# ------------------------------------------------------------------ identify
+def test_identify_refuses_a_moving_robot_before_arming_the_watchdog():
+    from agents.identify import IdentifyError, identify, sim_plant
+
+    plant = sim_plant(0.008, 0.0, seed=0)
+    robot = plant._control.robot
+    robot.inject("getActualQd", 0, lambda v: np.full(6, 0.05))
+    with pytest.raises(IdentifyError, match="moves at 0.0500 rad/s"):
+        identify(plant)
+    assert "setWatchdog" not in robot.names() and "speedJ" not in robot.names()
+
+
+def test_identify_warms_the_gravity_model_up_before_the_watchdog(monkeypatch):
+    from agents import identify as ident
+
+    plant = ident.sim_plant(0.008, 0.0, seed=0)
+    robot = plant._control.robot
+    seen = []
+
+    class Seen(Exception):
+        pass
+
+    def first_estimate(self, q, c):
+        seen.append(list(robot.names()))
+        raise Seen  # the order up to the first gravity-model call is what this test reads
+
+    monkeypatch.setattr(ident.SafetyEnvelope, "torque_estimate", first_estimate)
+    with pytest.raises(Seen):
+        ident.identify(plant)
+    assert len(seen) == 1 and "setWatchdog" not in seen[0] and "speedJ" not in seen[0]
