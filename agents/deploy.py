@@ -69,6 +69,7 @@ __all__ = [
     "DeployResult",
     "preflight",
     "run_deploy",
+    "start_tuner",
     "write_log",
     "plot_log",
     "EXIT_REFUSED",
@@ -485,6 +486,39 @@ def warm_up(estimator: ForceEstimator, cfg: DeployConfig, tuner: Tuner, T: float
     gc.freeze()
 
 
+@dataclasses.dataclass
+class StartedTuner:
+    """The tuner's process and the shared log it reads (:func:`start_tuner`)."""
+
+    process: Any  # agents.tuner_process.TunerProcess
+    log: dict[str, np.ndarray]
+
+
+def _new_log(ticks: int, n_c: int) -> dict[str, np.ndarray]:
+    from .tuner_process import shared_log
+
+    return shared_log(
+        {
+            name: ((ticks, n_c if axis == "c" else 6), np.int8 if name == "bound" else np.float64)
+            for name, axis in LOG_FIELDS.items()
+        }
+    )
+
+
+def start_tuner(cfg: DeployConfig, tuner: Tuner, decision_wait: float) -> StartedTuner:
+    """The run's shared log and the tuner's process over it, with its first decision made (warm-up done).
+
+    Raises:
+        agents.tuner_process.TunerDied: the process did not start or its policy raised.
+    """
+    from .tuner_process import TunerProcess
+
+    T = tuner.control_period
+    log = _new_log(int(round(cfg.duration / T)), len(cfg.joints))
+    zeros = np.zeros(len(cfg.joints))  # the controller starts at rest (v, a of loop.reset)
+    return StartedTuner(TunerProcess(tuner, log, T, zeros, zeros, wait_s=decision_wait), log)
+
+
 def run_deploy(
     plant: RTDEPlant,
     cfg: DeployConfig,
@@ -492,6 +526,7 @@ def run_deploy(
     *,
     tuner_stalls: tuple[tuple[int, float], ...] = (),
     decision_wait: float | None = None,
+    started: StartedTuner | None = None,
 ) -> DeployResult:
     """Warm up, pre-flight, then the loop for ``cfg.duration`` with the tuner in its own process; stop.
 
@@ -500,11 +535,13 @@ def run_deploy(
     robot, TUNER_MISSED). ``tuner_stalls``: (tick, seconds) at which the tuner's process stops answering for
     that long (a fault to rehearse). ``decision_wait``: how long the 500 Hz thread waits for a decision at
     its deadline, s (default 0 on the real clock; VIRTUAL_DECISION_WAIT on another, see TunerProcess).
+    ``started``: the tuner's process from :func:`start_tuner` (``jerkadm deploy`` forks it before it connects
+    to the robot, whose ur_rtde threads a fork should not copy); None starts it here.
 
     Always ends with :meth:`RTDEPlant.stop` (speedStop, stopScript, disconnect); the result says why it ended,
     and its log holds every tick up to the last speedJ sent.
     """
-    from .tuner_process import TunerDied, TunerProcess, classify_segments, shared_log
+    from .tuner_process import TunerDied, classify_segments
 
     T = plant.control_period
     if abs(T - tuner.control_period) > PERIOD_TOLERANCE * T:
@@ -525,20 +562,16 @@ def run_deploy(
     )
     ticks = int(round(cfg.duration / T))
     n_c = len(joints)
-    full = shared_log(
-        {
-            name: ((ticks, n_c if axis == "c" else 6), np.int8 if name == "bound" else np.float64)
-            for name, axis in LOG_FIELDS.items()
-        }
-    )
     state: dict[str, Any] = {"status": Status.OK, "reason": None, "done": 0, "report": {}, "misses": 0}
     first_cycle = 0
-    proc: TunerProcess | None = None
+    proc = started.process if started is not None else None
+    full = started.log if started is not None else _new_log(ticks, n_c)
     changes: list[tuple[int, Any]] = []  # (tick, limiter) of each decision that came into force
     v0 = a0 = np.zeros(n_c)
 
     def result(refused: bool = False) -> DeployResult:
         plant.stop(state["status"], state["reason"])
+        gc.unfreeze()  # frozen by the warm-up for the run
         if proc is not None:
             proc.close()
         done = max(state["done"], plant.speedj_sent)  # every tick whose speedJ went out (its row is written)
@@ -592,7 +625,9 @@ def run_deploy(
     loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
     try:
         warm_up(estimator, cfg, tuner, T)  # before the watchdog is armed and before the pre-flight's first cycle
-        proc = TunerProcess(tuner, full, T, v0, a0, wait_s=decision_wait)  # warms its own paths up first
+        if proc is None:
+            started = start_tuner(cfg, tuner, decision_wait)  # warms its own paths up first
+            proc, full = started.process, started.log  # the child reads this log
         first = proc.first_decision()
         start = plant.getActualQ()
         lo, hi = joint_window(start if cfg.window_center is None else cfg.window_center, cfg.window_halfwidth)
@@ -1046,6 +1081,15 @@ def command(args, clock=None, decision_wait: float | None = None) -> int:
             f"({1.0 / tuner.control_period:g} Hz), the RTDE rate of an e-series; give that or leave it out"
         )
     clock = clock or MonotonicClock()
+    if decision_wait is None:
+        decision_wait = 0.0 if isinstance(clock, MonotonicClock) else VIRTUAL_DECISION_WAIT
+    from .tuner_process import TunerDied
+
+    try:  # forked before ur_rtde starts its threads (a fork copies none of them, and none of their locks)
+        started = start_tuner(cfg, tuner, decision_wait)
+    except TunerDied as exc:
+        print(f"deploy: refused to move: the tuner did not start: {exc}")
+        return EXIT_REFUSED
     factories = {}
     stalls: list[tuple[int, float]] = []
     if args.sim:
@@ -1070,11 +1114,12 @@ def command(args, clock=None, decision_wait: float | None = None) -> int:
             **factories,
         )
     except (MissingRobotExtra, RobotConnectionError) as exc:
+        started.process.close()
         raise UsageError(str(exc)) from exc
     where = "the simulated UR3e (real-time pacing)" if args.sim else f"the robot at {host}"
     print(f"deploy: {where}, joints {list(cfg.joints)}, {cfg.duration:g} s; Ctrl-C stops it")
     with StopSignals() as signals:
-        result = run_deploy(plant, cfg, tuner, tuner_stalls=tuple(stalls), decision_wait=decision_wait)
+        result = run_deploy(plant, cfg, tuner, tuner_stalls=tuple(stalls), decision_wait=decision_wait, started=started)
         extra = {
             "host": host,
             "sim": bool(args.sim),

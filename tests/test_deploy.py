@@ -115,7 +115,9 @@ def test_deploy_equals_the_env_on_the_reference_path_with_the_policy_inline():
     # the env's decision delay (0 before the env had the kwarg: in force from the next window's first tick)
     wide["decision_delay"] = int(getattr(env, "decision_delay", 0))
     res = run_deploy(_plant(_robot(cfg, seed, clock)), DeployConfig(**wide, controller_backend="numpy"), tuner)
-    assert res.status == Status.OK and res.ticks == len(ref.t)
+    assert res.status == Status.OK and res.ticks == len(ref.t) and res.misses == 0 and res.tuner.missed == [], (
+        res.tuner.missed
+    )
     for name in LOG_FIELDS:
         np.testing.assert_array_equal(res.arrays[name], getattr(ref, name), err_msg=name)
     np.testing.assert_array_equal(np.array(tuner.actions), np.array(actions))

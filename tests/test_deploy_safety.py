@@ -361,7 +361,9 @@ def test_a_late_decision_is_not_applied_and_the_parameters_hold():
     assert ref.tuner.applied_at == [0, 50 + d, 100 + d, 150 + d, 200 + d]
     assert 1 in res.tuner.missed and (100 + d) not in res.tuner.applied_at and res.misses < cfg.max_misses
     assert res.tuner.limiters[:2] == ref.tuner.limiters[:2]  # window 0's decision came in time
-    assert ref.tuner.limiters[2] not in res.tuner.limiters  # window 1's never came into force
+    # window 1's never came into force: window 0's held from 50 + d to the next decision in force
+    assert min(t for t in res.tuner.applied_at if t > 50 + d) >= 150 + d
+    assert len(res.tuner.applied_at) < len(ref.tuner.applied_at)
 
 
 def test_max_misses_in_a_row_stop_the_robot():
@@ -400,3 +402,19 @@ def test_identify_warms_the_gravity_model_up_before_the_watchdog(monkeypatch):
     with pytest.raises(Seen):
         ident.identify(plant)
     assert len(seen) == 1 and "setWatchdog" not in seen[0] and "speedJ" not in seen[0]
+
+
+def test_cli_forks_the_tuner_before_it_connects_to_the_robot(tmp_path, monkeypatch):
+    """ur_rtde starts threads when it connects; the tuner's process is forked before any of them exist."""
+    from agents import deploy
+    from agents.cli import build_parser
+
+    order = []
+    make_robot, start = deploy.sim_robot, deploy.start_tuner
+    monkeypatch.setattr(deploy, "sim_robot", lambda *a, **k: (order.append("robot"), make_robot(*a, **k))[1])
+    monkeypatch.setattr(deploy, "start_tuner", lambda *a, **k: (order.append("tuner"), start(*a, **k))[1])
+    args = build_parser().parse_args(
+        ["deploy", "--sim", "--params", "table1", "--duration", "0.1", "--log", str(tmp_path / "r.npz")]
+    )
+    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert order == ["tuner", "robot"]
