@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 
 from jerkadm_env.controller import JerkLimitedAdmittance
-from jerkadm_env.envs import tuning_env
 from jerkadm_env.envs.measure import window_features
 from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
 from jerkadm_env.gravity import GravityModel
@@ -91,8 +90,6 @@ EXIT_STOPPED = 4
 EXIT_STOP_BASE = 10
 #: Decisions the tuner may miss in a row before the robot stops.
 DEFAULT_MAX_MISSES = 3
-#: Ticks into the next window at which a decision comes into force when the env names none (the env's kwarg).
-DEFAULT_DECISION_DELAY = int(getattr(tuning_env, "DEFAULT_DECISION_DELAY", 10))
 #: On a virtual clock the 500 Hz thread waits this long (real s) for a decision at its deadline (tests).
 VIRTUAL_DECISION_WAIT = 2.0
 #: Controller steps of the warm-up before the watchdog is armed.
@@ -185,8 +182,8 @@ class Tuner:
         self.variant = env.variant
         self.ticks_per_step = env.ticks_per_step
         self.control_period = float(env.control_period)  # T, s: the robot must run at it
-        # ticks into the next window at which a decision comes into force, as in the env
-        self.decision_delay = int(getattr(env, "decision_delay", DEFAULT_DECISION_DELAY))
+        #: the tick of each window at which a decision comes into force (the env's decision contract)
+        self.decision_delay = int(env.decision_delay)
         self.max_param_rate = env.max_param_rate
         cfg = env._exp.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
@@ -566,7 +563,7 @@ def run_deploy(
     first_cycle = 0
     proc = started.process if started is not None else None
     full = started.log if started is not None else _new_log(ticks, n_c)
-    changes: list[tuple[int, Any]] = []  # (tick, limiter) of each decision that came into force
+    changes: list[tuple[int, Any]] = [(0, None)]  # (tick, limiter) in force from that tick; None: the config's
     v0 = a0 = np.zeros(n_c)
 
     def result(refused: bool = False) -> DeployResult:
@@ -647,26 +644,22 @@ def run_deploy(
     pd = np.asarray(state["report"]["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
     loop.reset(pd0=pd)
     v0, a0 = ctrl.velocity.copy(), ctrl.acceleration.copy()
-    record(first, 0)
-    if first.limiter is not None:
-        ctrl.set_limiter(first.limiter)
     stalls = sorted(tuner_stalls)
-    window, change = 0, 0  # change: the tick of this window at which the last decision came into force, or -1
+    window = 0
     try:
         while state["done"] < ticks:
             done = state["done"]
             n = min(tuner.ticks_per_step, ticks - done)
             last = done + n >= ticks
             log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the shared log
-            if window > 0:
-                change = -1
+            change = -1  # the tick of this window at which the last decision came into force, or -1
             stopped = False
             for ran in range(n):
                 k = done + ran
                 while stalls and stalls[0][0] <= k:
                     proc.stall(stalls.pop(0)[1])
-                if window > 0 and ran == delay:  # the previous window's decision: now, or never
-                    d = proc.take(window - 1)
+                if ran == delay:  # the previous window's decision (the first: made before the run): now, or never
+                    d = proc.take(window - 1) if window > 0 else first
                     if d is not None:
                         record(d, k)
                         change = ran

@@ -152,8 +152,8 @@ def _serve(conn, tuner, log: dict[str, np.ndarray], dt: float, v0: np.ndarray, a
             zeros, zeros, zeros, zeros, zeros, np.zeros((1, n, c), dtype=np.int8), zeros, V=tuner.V, A=tuner.A, dt=dt
         )
         lim, u_before, msg = _decide(tuner, None, dt, time.perf_counter())
-        in_force, pending, pending_u = (lim if lim is not None else tuner.limiter0), lim, u_before
-        conn.send((0, -1, *msg))
+        in_force, pending, pending_u = tuner.limiter0, lim, u_before  # the first comes into force in window 0
+        conn.send((-1, *msg))
         while True:
             try:
                 kind, *args = conn.recv()
@@ -178,7 +178,7 @@ def _serve(conn, tuner, log: dict[str, np.ndarray], dt: float, v0: np.ndarray, a
             wa0 = a0 if start == 0 else log["a_cmd"][start - 1]
             classify_segments(ctrl, window, changes, length, wv0, wa0)
             pending, pending_u, msg = _decide(tuner, LoopLog(window, length), dt, sent_at)
-            conn.send((w, -1, *msg))
+            conn.send((w, *msg))
     except Exception as exc:  # noqa: BLE001 - reported to the 500 Hz thread, which stops the robot
         with contextlib.suppress(OSError, ValueError):
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -220,7 +220,7 @@ class TunerProcess:
             self.close()
             raise TunerDied(f"the tuner's first decision did not come within {FIRST_DECISION_TIMEOUT:g} s")
         self.first = self._read()
-        if self.first is None or self.first.window != 0:
+        if self.first is None or self.first.window != -1:
             self.close()
             raise TunerDied("the tuner's process did not start")
 
@@ -231,7 +231,7 @@ class TunerProcess:
             raise TunerDied(f"the tuner's process ended ({type(exc).__name__})") from exc
         if msg[0] == "error":
             raise TunerDied(f"policy error: {msg[1]}")
-        w, _, _, action, obs, summary, u, observe_s, inference_s, sent_at, replied_at = msg
+        w, _, action, obs, summary, u, observe_s, inference_s, sent_at, replied_at = msg
         return Decision(w, None, action, obs, summary, u, observe_s, inference_s, sent_at, replied_at)
 
     def _read_limiter(self, d: Decision) -> Decision:
@@ -274,7 +274,8 @@ class TunerProcess:
         return None
 
     def first_decision(self) -> Decision:
-        """The decision made before the run (no window yet), in force from tick 0."""
+        """The decision made before the run (no window yet; its window is -1), in force from tick
+        ``decision_delay`` of window 0."""
         return self._read_limiter(self.first)
 
     def close(self) -> None:

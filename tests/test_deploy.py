@@ -112,8 +112,8 @@ def test_deploy_equals_the_env_on_the_reference_path_with_the_policy_inline():
     tuner = Tuner(policy, env, cfg.joints)
     # the envelope at the robot's own torque limits: this random policy pushes harder than its default allows
     wide = dict(joints=cfg.joints, duration=cfg.duration, preflight_ticks=1, torque_limits=tuple(UR3E_TORQUE_LIMITS))
-    # the env's decision delay (0 before the env had the kwarg: in force from the next window's first tick)
-    wide["decision_delay"] = int(getattr(env, "decision_delay", 0))
+    # the env's decision delay: each decision in force from that tick of its window
+    wide["decision_delay"] = env.decision_delay
     res = run_deploy(_plant(_robot(cfg, seed, clock)), DeployConfig(**wide, controller_backend="numpy"), tuner)
     assert res.status == Status.OK and res.ticks == len(ref.t) and res.misses == 0 and res.tuner.missed == [], (
         res.tuner.missed
@@ -226,7 +226,7 @@ def test_the_tuner_runs_in_its_own_process_and_never_enters_a_cycle():
     )
     assert res.status == Status.OK and res.overruns == 0
     assert np.all(res.compute_s == 0.0) and np.all(res.busy_s == 0.0)
-    assert res.tuner.applied_at == [0, 57, 107] and res.decision_delay == 7 and res.misses == 0
+    assert res.tuner.applied_at == [7, 57, 107] and res.decision_delay == 7 and res.misses == 0
     assert len(res.tuner.actions) == 3
 
 

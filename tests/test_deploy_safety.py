@@ -358,7 +358,7 @@ def test_a_late_decision_is_not_applied_and_the_parameters_hold():
     )
     d = res.decision_delay
     assert ref.status == res.status == Status.OK and ref.misses == 0
-    assert ref.tuner.applied_at == [0, 50 + d, 100 + d, 150 + d, 200 + d]
+    assert ref.tuner.applied_at == [d, 50 + d, 100 + d, 150 + d, 200 + d]
     assert 1 in res.tuner.missed and (100 + d) not in res.tuner.applied_at and res.misses < cfg.max_misses
     assert res.tuner.limiters[:2] == ref.tuner.limiters[:2]  # window 0's decision came in time
     # window 1's never came into force: window 0's held from 50 + d to the next decision in force
