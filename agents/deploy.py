@@ -944,6 +944,12 @@ def add_parser(sub) -> None:
         help="late tuner decisions in a row that stop the robot (default %(default)s)",
     )
     p.add_argument(
+        "--max-lateness",
+        type=float,
+        default=DEFAULT_MAX_LATENESS,
+        help="total lateness of the cycles (time beyond T, summed) that stops the run, s (default %(default)s)",
+    )
+    p.add_argument(
         "--rt-priority",
         type=int,
         default=None,
@@ -978,6 +984,7 @@ def config_from_args(args) -> DeployConfig:
         ("--window-halfwidth", args.window_halfwidth),
         ("--speed-limit", args.speed_limit),
         ("--frequency", args.frequency),
+        ("--max-lateness", args.max_lateness),
     ):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{flag} must be positive, got {value!r}")
@@ -1009,6 +1016,7 @@ def config_from_args(args) -> DeployConfig:
         preflight_ticks=args.preflight_ticks,
         controller_backend=args.controller,
         max_misses=args.max_misses,
+        max_lateness=args.max_lateness,
     )
 
 
