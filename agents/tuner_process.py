@@ -37,7 +37,7 @@ from jerkadm_env.loop import LoopLog
 __all__ = ["Decision", "TunerProcess", "TunerDied", "shared_log", "classify_segments"]
 
 #: How long the first decision (with the tuner's warm-up: features and predict compiled) may take, s.
-FIRST_DECISION_TIMEOUT = 120.0
+FIRST_DECISION_TIMEOUT = 300.0
 #: How long close() waits for the tuner's process to end before it is killed, s.
 CLOSE_TIMEOUT = 2.0
 #: Byte alignment of each array in the shared log.
@@ -143,7 +143,8 @@ def _decide(tuner, window: LoopLog | None, dt: float, sent_at: float) -> tuple:
 
 def _serve(conn, tuner, log: dict[str, np.ndarray], dt: float, v0: np.ndarray, a0: np.ndarray) -> None:
     """The tuner's process: warm up, send the first decision, then one decision per window message."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the deployment stops it; a terminal's Ctrl-C is for the parent
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):  # the deployment stops it; a signal to the group is for the parent
+        signal.signal(getattr(signal, name), signal.SIG_IGN)
     try:
         ctrl = _scratch_controller(tuner, dt)
         n, c = tuner.ticks_per_step, len(tuner.joints)

@@ -418,3 +418,22 @@ def test_cli_forks_the_tuner_before_it_connects_to_the_robot(tmp_path, monkeypat
     )
     assert deploy.command(args, clock=VirtualClock()) == 0
     assert order == ["tuner", "robot"]
+
+
+def test_the_loop_stops_when_speedj_returns_false():
+    """loop.tick used to ignore speedJ's return value: a plant that refuses a command (without stopping
+    itself) now ends the run."""
+    from jerkadm_env.controller import JerkLimitedAdmittance
+    from jerkadm_env.loop import AdmittanceLoop
+
+    clock = VirtualClock()
+    robot = _robot(experiment_config("exp1", duration=SHORT_SECONDS), 0, clock)
+    plant = _plant(robot)
+    plant.speedJ = lambda *a, **k: False  # refuses, and does not stop itself
+    env = _env(SHORT_SECONDS)
+    cfg = env._exp.cfg
+    ctrl = JerkLimitedAdmittance(cfg.admittance(), cfg.limiter(), plant.control_period, n_dof=1)
+    est = ForceEstimator(UR3E_TORQUE_CONSTANTS, 28.0, GravityModel())
+    loop = AdmittanceLoop(plant, ctrl, est, (0,))
+    loop.reset()
+    assert loop.tick(0.0) is False and loop.status == Status.SPEEDJ_REFUSED
