@@ -1061,12 +1061,17 @@ def command(args, clock=None, decision_wait: float | None = None) -> int:
     ``clock`` replaces the real clock (tests pace --sim on a virtual one); ``decision_wait``: see run_deploy.
     SIGINT, SIGTERM and SIGHUP stop the robot; a second one during the stop is ignored.
     """
-    from jerkadm_env.rtde import MissingRobotExtra, RobotConnectionError
+    from jerkadm_env.rtde import MissingRobotExtra, RobotConnectionError, probe
 
     from .errors import UsageError
 
     cfg = config_from_args(args)
     injections = parse_injections(args.inject, bool(args.sim))
+    if not args.sim:
+        try:  # before the policy loads and the tuner warms up: a wrong address fails at once
+            probe(args.host)
+        except RobotConnectionError as exc:
+            raise UsageError(str(exc)) from exc
     plant_config = None
     if args.plant_config:
         from .identify import read_plant_config

@@ -63,6 +63,7 @@ __all__ = [
     "MonotonicClock",
     "VirtualClock",
     "import_ur_rtde",
+    "probe",
     "RTDE_PORT",
     "DEFAULT_FREQUENCY",
     "DEFAULT_MAX_LATENESS",
@@ -122,6 +123,8 @@ DEFAULT_STOP_DECELERATION = 10.0
 ROBOT_EXTRA = 'pip install "jerkadm[robot]"'
 #: Joints of a UR arm.
 N_JOINTS = 6
+#: How long probe() waits for the robot's RTDE port to accept a connection, s.
+PROBE_TIMEOUT = 2.0
 #: MonotonicClock sleeps with time.sleep until this long before a deadline, then spins, s.
 SPIN_MARGIN = 2e-4
 
@@ -139,6 +142,21 @@ class RobotConnectionError(ConnectionError):
             "Check the IP, that the robot is on and in remote control, and the network"
         )
         self.host, self.port = host, port
+
+
+def probe(host: str, port: int = RTDE_PORT, timeout: float = PROBE_TIMEOUT) -> None:
+    """Check that ``host:port`` accepts a TCP connection (closed at once), without ur_rtde and its threads.
+
+    Raises:
+        RobotConnectionError: nothing answered (names host and port).
+    """
+    import socket
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise RobotConnectionError(host, port, exc) from exc
 
 
 def import_ur_rtde():
