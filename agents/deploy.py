@@ -710,8 +710,9 @@ def _signal_name(exc: BaseException) -> str:
 
 
 def timing_summary(result: DeployResult) -> dict[str, float]:
-    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (with the tuner's work in
-    the slack), the policy's inference time (each ms: p50, p99, max), and the overruns (busy > T)."""
+    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (to waitPeriod), and in the
+    tuner's process the policy's inference, the observation and each decision's latency (each ms: p50, p99,
+    max), and the overruns (busy > T)."""
     out: dict[str, float] = {
         "ticks": float(len(result.compute_s)),
         "overruns": float(result.overruns),

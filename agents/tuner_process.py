@@ -221,11 +221,11 @@ class TunerProcess:
             self.close()
             raise TunerDied(f"the tuner's first decision did not come within {FIRST_DECISION_TIMEOUT:g} s")
         self.first = self._read()
-        if self.first is None or self.first.window != -1:
+        if self.first.window != -1:
             self.close()
             raise TunerDied("the tuner's process did not start")
 
-    def _read(self) -> Decision | None:
+    def _read(self) -> Decision:
         try:
             msg = self._conn.recv()
         except (EOFError, OSError) as exc:
@@ -262,8 +262,6 @@ class TunerProcess:
         wait = self.wait_s
         while self._conn.poll(wait):
             d = self._read()
-            if d is None:
-                continue
             if d.window == window:
                 return self._read_limiter(d)
             if d.window < window:
