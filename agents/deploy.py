@@ -1034,7 +1034,17 @@ def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
     policy = _load_policy(policy_dir, params)
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))
+    print(f"deploy: the policy was trained on {trained_on(env.unwrapped)}", flush=True)
     return Tuner(policy, env.unwrapped, joints)
+
+
+def trained_on(env) -> str:
+    """The task or tasks of a tuning env, in words (e.g. ``"Mixed-v0: hand_guide, pole_contact, circle6d"``)."""
+    from jerkadm_env.envs.tuning_env import SCENARIOS
+
+    tasks = list(SCENARIOS) if env.scenario == "mixed" else [env.scenario]
+    name = env.spec.id if getattr(env, "spec", None) is not None else env.scenario
+    return f"{name}: {', '.join(tasks)} ({', '.join(SCENARIOS.get(t, t) for t in tasks)})"
 
 
 def sim_robot(cfg: DeployConfig, variant: str, *, clock, seed: int = 0, plant_config: dict | None = None):

@@ -100,6 +100,10 @@ def _load_policy(policy: str | None, params: str | None):
 
     if policy is not None:
         check_run_dir(policy)
+        from .integrity import MANIFEST_NAME, load_shipped
+
+        if os.path.isfile(os.path.join(policy, MANIFEST_NAME)):  # a shipped model: its hashes are checked first
+            return load_shipped(policy)
         return load_run(policy)
     by_name = {name.lower(): make for name, make in BASELINES.items()}
     if params.lower() in by_name:

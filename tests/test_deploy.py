@@ -265,14 +265,16 @@ def test_the_watchdog_stops_the_simulated_robot_when_nobody_kicks_it():
     assert robot.watchdog_tripped and control.speedJ([0.1, 0, 0, 0, 0, 0], 1.0, 0.002) is False
 
 
-def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path):
-    """``jerkadm deploy --sim --policy RUN`` on a virtual clock: log, figure, exit 0."""
+def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path, capsys):
+    """``jerkadm deploy --sim --policy RUN`` on a virtual clock: it names the task the policy was
+    trained on; log, figure, exit 0."""
     from agents import deploy
     from agents.cli import build_parser
 
     log = tmp_path / "run.npz"
     args = build_parser().parse_args(["deploy", "--sim", "--policy", tiny_run, "--duration", "0.5", "--log", str(log)])
     assert deploy.command(args, clock=VirtualClock()) == 0
+    assert "trained on jerkadm/PoleContact-v0: pole_contact (exp2)" in capsys.readouterr().out
     data = np.load(log)
     meta = json.loads(str(data["meta"]))
     assert meta["status"] == "OK" and meta["exit_code"] == 0 and meta["sim"]
