@@ -9,8 +9,8 @@ seed, with 95 % bootstrap intervals (``agents.evaluate``):
 
 - PoleContact, per training seed: the tuner against BestFixed (searched with the same 400,000 env
   steps), Table 1, cN and plain admittance; the same on the paper's nominal setting
-  (``randomize=False``); for the shipped seed also the OOD suite and the per-episode hindsight
-  oracle (``jerkadm headroom``).
+  (``randomize=False``); for the shipped seed also the OOD suite. The per-episode hindsight oracle
+  is ``jerkadm headroom --run models/pole ... --out results/shipped_headroom_pole`` beside it.
 - Mixed-v0 (the general tuner), per training seed: on HandGuide, PoleContact and Circle6D against
   each task's own BestFixed (each searched with 400,000 env steps) and Table 1.
 
@@ -76,7 +76,6 @@ def _compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
 def evaluate_task(task: str, study: str, episodes: int) -> dict:
     from agents.baselines import BASELINES, BestFixed
     from agents.evaluate import evaluate_suite, load_run, paired_differences, suite_table, summarize
-    from agents.headroom import headroom
     from jerkadm_env.envs import EVAL_SEEDS
 
     spec = TASKS[task]
@@ -120,7 +119,6 @@ def evaluate_task(task: str, study: str, episodes: int) -> dict:
                     "table": suite_table(eps, TUNER),
                     "episodes": _rows(eps),
                 }
-                row["headroom"] = headroom(env_id, seeds, tuner=tuner, best_fixed=fixed[env_id], verbose=False)
         row["seconds"] = round(time.time() - t0, 1)
         doc["seeds"].append(row)
         for env_id, part in row["eval"].items():
