@@ -13,8 +13,8 @@ import re
 import numpy as np
 import pytest
 
-from agents.deploy.run import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, run_deploy
-from agents.evaluation.policies import Table1
+from agents.deploy.run import EXIT_REFUSED, EXIT_STOPPED, DeployConfig, Tuner, exit_code_of, run_deploy
+from agents.search.best_fixed import Table1
 from jerkadm_env.control.status import Status
 from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
 from jerkadm_env.loop.admittance_loop import LOG_FIELDS
@@ -85,7 +85,8 @@ def test_call_sequence_per_tick_and_speedstop_at_the_end():
     assert res.status == Status.OK and res.exit_code == 0 and res.reason is None
     ticks = int(round(SHORT_SECONDS / 0.002))
     assert res.ticks == ticks and names.count("speedJ") == ticks
-    assert names[:2] == ["setWatchdog", "initPeriod"]  # armed before anything moves
+    sent = [n for n in names if n in ("setWatchdog", "initPeriod", "speedJ", "kickWatchdog", "speedStop")]
+    assert sent[:2] == ["setWatchdog", "initPeriod"]  # armed (after the warm-up) before anything moves
     commands = [n for n in names if n in ("initPeriod", "speedJ", "kickWatchdog", "waitPeriod")]
     assert commands == ["initPeriod"] + ["speedJ", "kickWatchdog", "waitPeriod", "initPeriod"] * ticks
     assert names[-4:] == ["speedStop", "stopScript", "disconnect", "disconnect receive"]
@@ -111,8 +112,12 @@ def test_deploy_equals_the_env_on_the_reference_path_with_the_policy_inline():
     tuner = Tuner(policy, env, cfg.joints)
     # the envelope at the robot's own torque limits: this random policy pushes harder than its default allows
     wide = dict(joints=cfg.joints, duration=cfg.duration, preflight_ticks=1, torque_limits=tuple(UR3E_TORQUE_LIMITS))
+    # the env's decision delay: each decision in force from that tick of its window
+    wide["decision_delay"] = env.decision_delay
     res = run_deploy(_plant(_robot(cfg, seed, clock)), DeployConfig(**wide, controller_backend="numpy"), tuner)
-    assert res.status == Status.OK and res.ticks == len(ref.t)
+    assert res.status == Status.OK and res.ticks == len(ref.t) and res.misses == 0 and res.tuner.missed == [], (
+        res.tuner.missed
+    )
     for name in LOG_FIELDS:
         np.testing.assert_array_equal(res.arrays[name], getattr(ref, name), err_msg=name)
     np.testing.assert_array_equal(np.array(tuner.actions), np.array(actions))
@@ -157,13 +162,13 @@ FAULTS = {
     ),
     "nan q": (("getActualQ", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite robot readings"),
     "nan qd": (("getActualQd", FAULT_CYCLE, _nan), Status.NONFINITE_READING, "non-finite qd"),
-    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.SAFETY_STOP, "deadline overrun: 5 cycles in a row"),
+    "overrun": (("speedJ", FAULT_CYCLE, _slow), Status.DEADLINE, "deadline overrun: 5 cycles in a row"),
     "connection lost": (
         ("getActualCurrent", FAULT_CYCLE, _returns(RuntimeError("RTDE receive: connection lost"))),
-        Status.SAFETY_STOP,
+        Status.CONNECTION_LOST,
         "robot connection error: RuntimeError: RTDE receive: connection lost",
     ),
-    "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.SAFETY_STOP, "interrupted (Ctrl-C)"),
+    "ctrl-c": (("getActualQ", FAULT_CYCLE, _returns(KeyboardInterrupt())), Status.INTERRUPTED, "interrupted (Ctrl-C)"),
     "protective stop": (
         ("isProtectiveStopped", FAULT_CYCLE, _returns(lambda v: True)),
         Status.PROTECTIVE_STOP,
@@ -178,8 +183,9 @@ def test_each_fault_ends_in_speedstop_with_its_reason_and_nothing_after(fault):
     res, robot = _short(faults=[injected])
     names = robot.names()
     assert res.status == status and reason in res.reason
-    assert res.exit_code == EXIT_STOPPED
+    assert res.exit_code == exit_code_of(status) and (res.exit_code == EXIT_STOPPED) == (status == Status.SAFETY_STOP)
     assert FAULT_CYCLE - 10 <= res.ticks <= FAULT_CYCLE + 5
+    assert res.ticks == names.count("speedJ")  # the log holds every tick whose speedJ went out
     assert names.count("speedStop") == 1 and "stopScript" in names and "disconnect" in names
     assert _sent_after_stop(names) == []
 
@@ -187,8 +193,9 @@ def test_each_fault_ends_in_speedstop_with_its_reason_and_nothing_after(fault):
 def test_a_policy_exception_ends_the_run_safely():
     env = _env(SHORT_SECONDS)
     res, robot = _short(policy=LinearTanhPolicy(env.observation_space.shape[0], 5, fail_at=3))
-    assert res.status == Status.SAFETY_STOP and res.reason == "policy error: RuntimeError: the policy broke"
-    assert res.ticks == 100 and res.exit_code == EXIT_STOPPED  # two windows ran; the third decision failed
+    assert res.status == Status.POLICY_ERROR and "policy error: RuntimeError: the policy broke" in res.reason
+    # two windows ran; the third decision failed, seen at its deadline
+    assert res.ticks == 100 + res.decision_delay and res.exit_code == exit_code_of(Status.POLICY_ERROR)
     assert _sent_after_stop(robot.names()) == []
 
 
@@ -204,41 +211,23 @@ class SlowPolicy(LinearTanhPolicy):
         return super().predict(obs)
 
 
-def test_the_tuner_runs_in_the_slack_after_speedj_and_never_delays_a_tick():
-    """Inference of 1.5 ms (of the 2 ms cycle) lands in the busy time of each window's last cycle, after its
-    speedJ, and in no tick's compute time; there is no overrun."""
+def test_the_tuner_runs_in_its_own_process_and_never_enters_a_cycle():
+    """Inference of 1.5 ms (on the tuner's own copy of the clock) lands in no cycle of the 500 Hz thread: every
+    cycle's busy time equals its tick's; each decision comes into force at tick decision_delay of the next
+    window."""
     env = _env(SHORT_SECONDS)
     cfg = experiment_config("exp1", duration=SHORT_SECONDS)
     clock = VirtualClock()
     robot = _robot(cfg, 1, clock)
     res = run_deploy(
         _plant(robot),
-        DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1),
+        DeployConfig(duration=SHORT_SECONDS, preflight_ticks=1, decision_delay=7),
         Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,)),
     )
     assert res.status == Status.OK and res.overruns == 0
-    assert np.all(res.compute_s == 0.0)
-    slack = np.flatnonzero(res.busy_s > 0)
-    np.testing.assert_array_equal(slack, np.arange(49, 149, 50))  # the last cycle of every window but the last
-    np.testing.assert_allclose(res.busy_s[slack], 0.0015)
-    d = env.decision_delay  # each decision in force from its tick of the next window, as in the env
-    assert d > 0 and res.tuner.applied_at == [d, 50 + d, 100 + d]
-
-
-def test_lagged_tuner_timing_splits_the_work_over_two_cycles_and_applies_it_a_window_later():
-    seconds = 0.4  # four windows: decisions after windows 0 and 1 come into force
-    env = _env(seconds)
-    cfg = experiment_config("exp1", duration=seconds)
-    clock = VirtualClock()
-    tuner = Tuner(SlowPolicy(clock, 0.0015, env.observation_space.shape[0], 5), env, (0,))
-    res = run_deploy(
-        _plant(_robot(cfg, 1, clock)), DeployConfig(duration=seconds, preflight_ticks=1, tuner_timing="lagged"), tuner
-    )
-    assert res.status == Status.OK and res.overruns == 0
-    np.testing.assert_array_equal(np.flatnonzero(res.busy_s > 0), [51, 101])  # inference: cycle 1 of windows 1, 2
-    d = env.decision_delay  # window 0's decision from window 2, window 1's from window 3, each at its tick
-    assert tuner.applied_at == [d, 100 + d, 150 + d]
-    assert len(tuner.actions) == 3
+    assert np.all(res.compute_s == 0.0) and np.all(res.busy_s == 0.0)
+    assert res.tuner.applied_at == [7, 57, 107] and res.decision_delay == 7 and res.misses == 0
+    assert len(res.tuner.actions) == 3
 
 
 def test_preflight_refuses_a_robot_outside_its_window_and_sends_nothing():
@@ -276,14 +265,16 @@ def test_the_watchdog_stops_the_simulated_robot_when_nobody_kicks_it():
     assert robot.watchdog_tripped and control.speedJ([0.1, 0, 0, 0, 0, 0], 1.0, 0.002) is False
 
 
-def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path):
-    """``jerkadm deploy --sim --policy RUN`` on a virtual clock: log, figure, exit 0."""
+def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path, capsys):
+    """``jerkadm deploy --sim --policy RUN`` on a virtual clock: it names the task the policy was
+    trained on; log, figure, exit 0."""
     from agents.cli import build_parser
     from agents.deploy import run as deploy
 
     log = tmp_path / "run.npz"
     args = build_parser().parse_args(["deploy", "--sim", "--policy", tiny_run, "--duration", "0.5", "--log", str(log)])
     assert deploy.command(args, clock=VirtualClock()) == 0
+    assert "trained on jerkadm/PoleContact-v0: pole_contact (exp2)" in capsys.readouterr().out
     data = np.load(log)
     meta = json.loads(str(data["meta"]))
     assert meta["status"] == "OK" and meta["exit_code"] == 0 and meta["sim"]

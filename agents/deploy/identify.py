@@ -35,6 +35,7 @@ Units: rad, rad/s, rad/s^2, A, Nm, Nm s/rad, s, Hz.
 
 from __future__ import annotations
 
+import gc
 import math
 from typing import Any
 
@@ -59,7 +60,7 @@ from ..training.plant_config import (  # noqa: F401  (re-exported: identify's pl
     read_plant_config,
     write_plant_config,
 )
-from .run import DEFAULT_TORQUE_LIMITS, SafetyEnvelope, joint_window
+from .run import DEFAULT_TORQUE_LIMITS, REST_SPEED, SafetyEnvelope, joint_window
 
 __all__ = [
     "identify",
@@ -270,11 +271,20 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
     robot stopped or did not reach a pose.
     """
     try:
-        plant.begin()
         if not plant.isConnected() or plant.isProtectiveStopped():
             raise IdentifyError("the robot is not connected or is in a protective stop")
+        fault = plant.robot_fault()
+        if fault is not None:
+            raise IdentifyError(f"the robot cannot move: {fault[1]}")
         start = plant.getActualQ()
         session = _Session(plant, start, POSE_OFFSET + WINDOW_MARGIN, gravity or GravityModel())
+        session.envelope.torque_estimate(start, plant.getActualCurrent())  # warm the gravity model up
+        gc.collect()
+        gc.freeze()
+        moving = np.max(np.abs(plant.getActualQd()))
+        if moving > REST_SPEED:
+            raise IdentifyError(f"the robot moves at {moving:.4f} rad/s (at rest: below {REST_SPEED} rad/s)")
+        plant.begin()  # the watchdog is armed after the warm-up
         _, rest_current = session.hold(REST_SECONDS)
         noise = _noise(rest_current)
         deadtimes = _deadtime(session, joint)

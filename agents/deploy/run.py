@@ -12,20 +12,25 @@ computed by the env's own functions (:func:`~jerkadm_env.envs.tuning_env.window_
 run's VecNormalize (inside :class:`agents.evaluation.evaluate.TrainedPolicy`), and the
 policy's action becomes the limiter through the env's codec
 (:func:`~jerkadm_env.envs.tuning_env.next_u`, :func:`~jerkadm_env.envs.tuning_env.limiter_from_u`).
-The policy runs inline, in the slack of a window's last cycle: after that
-tick's speedJ has gone out and before ``waitPeriod`` (:meth:`RTDEPlant.between`),
-so that the new limiter is in force from the next window's first tick, as
-in the env, and its inference never delays a speedJ (see the README's
-timing figures).
+The tuner runs in its own process (:mod:`agents.deploy.tuner_process`): the
+500 Hz thread does only the tick, hands each finished window to the tuner
+through shared memory, and applies the decision at exactly tick
+``decision_delay`` of the next window if it has arrived (else the parameters
+hold and a miss is counted; ``max_misses`` in a row stop the robot).
 
-Before it moves, a pre-flight at rest (:func:`preflight`); while it runs, a
-safety envelope (:class:`SafetyEnvelope`, checked before every speedJ),
-ur_rtde's watchdog, a deadline-overrun streak, and any exception (the
-policy's, the connection's, Ctrl-C) end the run with speedStop, stopScript
-and disconnect. Exit codes: 0 a full run, 2 a usage error,
-:data:`EXIT_REFUSED` the pre-flight refused, :data:`EXIT_STOPPED` a fault
-stopped the run. The log (``.npz``) and a figure (``.png``, like the paper's
-Figs. 8-10) are written in every case.
+Before it arms the watchdog, every compiled path is warmed up
+(:func:`warm_up`); then a pre-flight at rest (:func:`preflight`). While it
+runs, every cycle reads what the robot says (:meth:`RTDEPlant.robot_fault`),
+a safety envelope (:class:`SafetyEnvelope`) is checked before every speedJ,
+ur_rtde's watchdog is kicked, the cycles' lateness is bounded, and any
+exception (the tuner's, the connection's, Ctrl-C, SIGTERM, SIGHUP) ends the
+run with speedStop, stopScript and disconnect. Each stop has its own
+:class:`~jerkadm_env.control.status.Status` and exit code (:func:`exit_code_of`):
+0 a full run, 2 a usage error, :data:`EXIT_REFUSED` the pre-flight refused,
+:data:`EXIT_STOPPED` the safety envelope, EXIT_STOP_BASE + the status
+number for every other stop. The log (``.npz``: every tick up to the last
+speedJ sent) and a figure (``.png``, like the paper's Figs. 8-10) are
+written in every case.
 
 Units: rad, rad/s, rad/s^2, rad/s^3, Nm, A, s.
 """
@@ -33,9 +38,12 @@ Units: rad, rad/s, rad/s^2, rad/s^3, Nm, A, s.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import os
+import signal
+import threading
 import time
 from typing import Any
 
@@ -48,7 +56,8 @@ from jerkadm_env.envs.measure import window_features
 from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
 from jerkadm_env.loop.admittance_loop import LOG_FIELDS, SPEEDJ_ACCELERATION, AdmittanceLoop, LoopLog
 from jerkadm_env.robots.gravity import GravityModel
-from jerkadm_env.robots.rtde.plant import DEFAULT_OVERRUN_STREAK, RTDEPlant
+from jerkadm_env.robots.rtde.double import ROBOT_FAULTS
+from jerkadm_env.robots.rtde.plant import DEFAULT_MAX_LATENESS, DEFAULT_OVERRUN_STREAK, MonotonicClock, RTDEPlant
 from jerkadm_env.robots.sensing import ForceEstimator
 from jerkadm_env.robots.sim.plant import UR3E_TORQUE_CONSTANTS, UR3E_TORQUE_LIMITS
 from jerkadm_env.tasks.task import EXP1_DEADZONE
@@ -63,17 +72,37 @@ __all__ = [
     "DeployResult",
     "preflight",
     "run_deploy",
+    "start_tuner",
     "write_log",
     "plot_log",
     "EXIT_REFUSED",
     "EXIT_STOPPED",
+    "EXIT_STOP_BASE",
+    "exit_code_of",
+    "warm_up",
+    "StopSignals",
+    "Interrupted",
+    "INJECT_KINDS",
     "timing_summary",
 ]
 
 #: Exit status when the pre-flight refused to move the robot.
 EXIT_REFUSED = 3
-#: Exit status when a fault (safety envelope, overrun, exception, Ctrl-C) ended the run.
+#: Exit status when the safety envelope (joint window, speed, torque estimate) ended the run.
 EXIT_STOPPED = 4
+#: Every other stop exits with this plus its Status number (PROTECTIVE_STOP 11, ..., POLICY_ERROR 27).
+EXIT_STOP_BASE = 10
+#: Decisions the tuner may miss in a row before the robot stops.
+DEFAULT_MAX_MISSES = 3
+#: On a virtual clock the 500 Hz thread waits this long (real s) for a decision at its deadline (tests).
+VIRTUAL_DECISION_WAIT = 2.0
+#: Controller steps of the warm-up before the watchdog is armed.
+WARM_UP_STEPS = 3
+#: The robot's payload must equal --payload-mass within this, kg, and --payload-com within this, m.
+PAYLOAD_MASS_TOLERANCE = 0.05
+PAYLOAD_COG_TOLERANCE = 0.01
+#: Relative tolerance when matching the robot's period to the policy's T.
+PERIOD_TOLERANCE = 1e-9
 #: Half width of the default joint window around the start pose, rad.
 DEFAULT_WINDOW_HALFWIDTH = 0.5
 #: A UR e-series joint turns +-2 pi (the window is cut to this), rad.
@@ -119,7 +148,19 @@ class DeployConfig:
     preflight_ticks: int = DEFAULT_PREFLIGHT_TICKS
     speedj_acceleration: float = SPEEDJ_ACCELERATION  # A*, rad/s^2
     controller_backend: str = "compiled"  # "compiled" (numba) or "numpy" (the reference)
-    tuner_timing: str = "slack"  # "slack": as the env, in the window's last cycle; "lagged": one window later
+    decision_delay: int | None = None  # ticks into the next window a decision comes into force (None: the env's)
+    max_misses: int = DEFAULT_MAX_MISSES  # late decisions in a row that stop the robot
+    max_lateness: float = DEFAULT_MAX_LATENESS  # s, total lateness of the cycles that stops the robot
+
+    def __post_init__(self) -> None:
+        if self.decision_delay is not None and (
+            int(self.decision_delay) != self.decision_delay or self.decision_delay < 0
+        ):
+            raise ValueError(f"decision_delay must be a whole number of ticks >= 0, got {self.decision_delay!r}")
+        if int(self.max_misses) != self.max_misses or self.max_misses < 1:
+            raise ValueError(f"max_misses must be a whole number >= 1, got {self.max_misses!r}")
+        if not (math.isfinite(self.max_lateness) and self.max_lateness > 0):
+            raise ValueError(f"max_lateness must be positive, s, got {self.max_lateness!r}")
 
     def per_joint(self, value) -> np.ndarray:
         """A scalar or (6,) value as a float array (6,)."""
@@ -144,8 +185,9 @@ class Tuner:
         self.per_joint = env.per_joint
         self.variant = env.variant
         self.ticks_per_step = env.ticks_per_step
-        #: the tick of each window at which a decision takes effect (the env's decision contract)
-        self.decision_delay = env.decision_delay
+        self.control_period = float(env.control_period)  # T, s: the robot must run at it
+        #: the tick of each window at which a decision comes into force (the env's decision contract)
+        self.decision_delay = int(env.decision_delay)
         self.max_param_rate = env.max_param_rate
         cfg = env.experiment.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
@@ -160,6 +202,8 @@ class Tuner:
         self.applied_at: list[int] = []  # tick from which each decision's limiter was in force
         self.inference_s: list[float] = []  # s per decision: the policy's predict (normalisation included)
         self.observe_s: list[float] = []  # s per decision: the window's features and the observation
+        self.latency_s: list[float] = []  # s per decision in force: from the window's send to the tuner's answer
+        self.missed: list[int] = []  # windows whose decision was late (not applied)
 
     def observe(self, window: LoopLog | None, dt: float) -> np.ndarray:
         """The env's observation after ``window`` (None: the run's start, no features yet), float32."""
@@ -254,35 +298,77 @@ def joint_window(center, halfwidth: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> tuple[dict[str, Any], str | None]:
-    """Readings at rest over ``cfg.preflight_ticks`` cycles (nothing is sent), and the verdict.
+    """What the robot says, then readings at rest over ``cfg.preflight_ticks`` cycles (nothing is sent); the
+    verdict.
 
-    Refuses (returns a reason with the numbers) unless: connected, not
-    protectively stopped, every reading finite, every joint inside the
-    window (and the joint limits) and at rest, and the mean
-    gravity-compensated torque estimate of every controlled joint within
-    the deadzone F.
+    Refuses (returns a reason with the numbers; ``report["refusal_status"]`` names the robot's own stop when
+    there is one) unless: connected; no emergency or protective stop; safety mode NORMAL, robot mode
+    RUNNING, the control program running and the speed slider at 100 % (:meth:`RTDEPlant.robot_fault`);
+    the payload set on the robot equal to ``--payload-mass`` / ``--payload-com``; freedrive off; the whole
+    joint window of every controlled joint inside the robot's configured safety limits; every pre-flight
+    cycle on time (an overrun here means a path was not warmed up: it refuses, and the overrun stays in the
+    plant's count and lateness); every reading finite; every joint inside the window and at rest; the mean
+    gravity-compensated torque estimate of every controlled joint within the deadzone F.
     """
     report: dict[str, Any] = {}
     if not plant.isConnected():
         return report, "pre-flight: the robot is not connected"
-    if plant.isProtectiveStopped():
-        return report, "pre-flight: the robot is in a protective stop; clear it on the teach pendant"
+    robot = plant.robot_state()
+    report["robot"] = robot
+    fault = plant.robot_fault(robot)
+    if fault is not None:
+        report["refusal_status"] = fault[0]
+        return report, f"pre-flight: {fault[1]}; clear it on the teach pendant"
+    mass, cog = plant.payload()
+    report["robot_payload_kg"], report["robot_payload_cog_m"] = mass, cog.tolist()
+    report["robot_tcp_offset"] = plant.tcp_offset().tolist()
+    com = np.asarray(cfg.payload_com, dtype=np.float64)
+    if abs(mass - cfg.payload_mass) > PAYLOAD_MASS_TOLERANCE or (
+        cfg.payload_mass > 0 and np.max(np.abs(cog - com)) > PAYLOAD_COG_TOLERANCE
+    ):
+        return report, (
+            f"pre-flight: the robot's payload is {mass:.3f} kg at {np.round(cog, 4).tolist()} m, but --payload-mass "
+            f"{cfg.payload_mass:.3f} kg at --payload-com {np.round(com, 4).tolist()} m: set the same on both"
+        )
+    freedrive = plant.freedrive_status()
+    report["freedrive_status"] = freedrive
+    if freedrive != 0:
+        return report, f"pre-flight: the robot is in freedrive (getFreedriveStatus = {freedrive}); end it first"
+    q0 = plant.getActualQ()
+    for j in envelope.joints:
+        for end, value in (("lower", envelope.lo[j]), ("upper", envelope.hi[j])):
+            q = q0.copy()
+            q[j] = value
+            if not plant.within_safety_limits(q):
+                return report, (
+                    f"pre-flight: joint {int(j)}'s window {end} end {value:.4f} rad is outside the robot's "
+                    "configured safety limits: narrow --window-halfwidth or move the start pose"
+                )
     qs, qds, taus = [], [], []
     for i in range(cfg.preflight_ticks):
         q, qd, c = plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent()
         qs.append(q), qds.append(qd), taus.append(envelope.torque_estimate(q, c))
         if i + 1 < cfg.preflight_ticks:
-            plant.advance()
+            if plant.advance() != Status.OK:
+                report["refusal_status"] = plant.status
+                return report, f"pre-flight: {plant.protective_stop_reason}"
+            if plant.overruns:
+                return report, (
+                    f"pre-flight: {plant.overruns} of its cycles took longer than T = "
+                    f"{plant.control_period * MS:.1f} ms at rest (the longest {max(plant.busy_times) * MS:.2f} ms)"
+                )
     q, qd, tau = np.mean(qs, axis=0), np.max(np.abs(qds), axis=0), np.mean(taus, axis=0)
     F = cfg.per_joint(cfg.deadzone)
-    report = {
-        "q": q.tolist(),
-        "max_abs_qd": qd.tolist(),
-        "torque_estimate": tau.tolist(),
-        "window_lo": envelope.lo.tolist(),
-        "window_hi": envelope.hi.tolist(),
-        "deadzone": F.tolist(),
-    }
+    report.update(
+        {
+            "q": q.tolist(),
+            "max_abs_qd": qd.tolist(),
+            "torque_estimate": tau.tolist(),
+            "window_lo": envelope.lo.tolist(),
+            "window_hi": envelope.hi.tolist(),
+            "deadzone": F.tolist(),
+        }
+    )
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
         return report, "pre-flight: non-finite readings from the robot"
     out = np.flatnonzero((q < envelope.lo) | (q > envelope.hi))
@@ -307,8 +393,41 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
     return report, None
 
 
-class _PolicyFailure(Exception):
-    """The tuner raised in a cycle's slack (the exception is args[0])."""
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP (or SIGINT) asked the deployment to stop; args[0] names the signal."""
+
+
+#: The signals that stop the robot as Ctrl-C does.
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+class StopSignals:
+    """While entered, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` once; any later one is only
+    counted, so that the stop (speedStop, stopScript, disconnect) and the log always finish."""
+
+    def __init__(self) -> None:
+        self.first: str | None = None
+        self.later = 0
+        self._old: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:
+        name = signal.Signals(signum).name
+        if self.first is None:
+            self.first = name
+            raise Interrupted(name)
+        self.later += 1
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for name in STOP_SIGNALS:
+                num = getattr(signal, name, None)
+                if num is not None:
+                    self._old[num] = signal.signal(num, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for num, old in self._old.items():
+            signal.signal(num, old)
 
 
 @dataclasses.dataclass
@@ -327,22 +446,114 @@ class DeployResult:
     preflight: dict[str, Any]
     tuner: Tuner
     stop_errors: list[str]
+    decision_delay: int = 0
+    misses: int = 0
+    lateness_s: float = 0.0
 
     @property
     def exit_code(self) -> int:
-        """0 for a full run, EXIT_REFUSED, or EXIT_STOPPED."""
+        """0 for a full run, EXIT_REFUSED, or the stop's own code (:func:`exit_code_of`)."""
         if self.refused:
             return EXIT_REFUSED
-        return EXIT_STOPPED if self.status.is_stop else 0
+        return exit_code_of(self.status)
 
 
-def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResult:
-    """Pre-flight, then the loop for ``cfg.duration`` with the tuner every ``tuner.ticks_per_step`` ticks; stop.
+def exit_code_of(status: Status) -> int:
+    """The exit code of a run that ended with ``status``: 0 for OK, EXIT_STOPPED for the safety envelope,
+    EXIT_STOP_BASE + the status's number for every other stop (each stop its own code)."""
+    if status is Status.OK:
+        return 0
+    if status is Status.SAFETY_STOP:
+        return EXIT_STOPPED
+    return EXIT_STOP_BASE + int(status)
 
-    Always ends with :meth:`RTDEPlant.stop` (speedStop, stopScript,
-    disconnect); the result says why it ended.
+
+def warm_up(estimator: ForceEstimator, cfg: DeployConfig, tuner: Tuner, T: float) -> None:
+    """Call every compiled path of the 500 Hz thread once (the gravity model, the force estimate, the controller
+    step and its bounds) so that none of them compiles or loads its cache inside a cycle; then collect and
+    ``gc.freeze()`` what is alive, so that the collector has less to walk during the run. The tuner's
+    process warms up its own paths (window features, the policy's predict) before its first decision."""
+    joints = np.asarray(cfg.joints, dtype=np.intp)
+    q = np.zeros(6)
+    estimator.estimate(np.zeros(6), q)
+    estimator.gravity(q)
+    ctrl = JerkLimitedAdmittance(
+        tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
+    )
+    ctrl.reset(q[joints])
+    for _ in range(WARM_UP_STEPS):
+        ctrl.step(np.zeros(len(joints)), q[joints], 0.0)
+    gc.collect()
+    gc.freeze()
+
+
+@dataclasses.dataclass
+class StartedTuner:
+    """The tuner's process and the shared log it reads (:func:`start_tuner`)."""
+
+    process: Any  # agents.deploy.tuner_process.TunerProcess
+    log: dict[str, np.ndarray]
+
+
+def _new_log(ticks: int, n_c: int) -> dict[str, np.ndarray]:
+    from .tuner_process import shared_log
+
+    return shared_log(
+        {
+            name: ((ticks, n_c if axis == "c" else 6), np.int8 if name == "bound" else np.float64)
+            for name, axis in LOG_FIELDS.items()
+        }
+    )
+
+
+def start_tuner(cfg: DeployConfig, tuner: Tuner, decision_wait: float) -> StartedTuner:
+    """The run's shared log and the tuner's process over it, with its first decision made (warm-up done).
+
+    Raises:
+        agents.deploy.tuner_process.TunerDied: the process did not start or its policy raised.
     """
+    from .tuner_process import TunerProcess
+
+    T = tuner.control_period
+    log = _new_log(int(round(cfg.duration / T)), len(cfg.joints))
+    zeros = np.zeros(len(cfg.joints))  # the controller starts at rest (v, a of loop.reset)
+    return StartedTuner(TunerProcess(tuner, log, T, zeros, zeros, wait_s=decision_wait), log)
+
+
+def run_deploy(
+    plant: RTDEPlant,
+    cfg: DeployConfig,
+    tuner: Tuner,
+    *,
+    tuner_stalls: tuple[tuple[int, float], ...] = (),
+    decision_wait: float | None = None,
+    started: StartedTuner | None = None,
+) -> DeployResult:
+    """Warm up, pre-flight, then the loop for ``cfg.duration`` with the tuner in its own process; stop.
+
+    The decision made from window w comes into force at tick ``decision_delay`` of window w + 1 when it has
+    arrived by then; otherwise the parameters hold and a miss is counted (``cfg.max_misses`` in a row stop the
+    robot, TUNER_MISSED). ``tuner_stalls``: (tick, seconds) at which the tuner's process stops answering for
+    that long (a fault to rehearse). ``decision_wait``: how long the 500 Hz thread waits for a decision at
+    its deadline, s (default 0 on the real clock; VIRTUAL_DECISION_WAIT on another, see TunerProcess).
+    ``started``: the tuner's process from :func:`start_tuner` (``jerkadm deploy`` forks it before it connects
+    to the robot, whose ur_rtde threads a fork should not copy); None starts it here.
+
+    Always ends with :meth:`RTDEPlant.stop` (speedStop, stopScript, disconnect); the result says why it ended,
+    and its log holds every tick up to the last speedJ sent.
+    """
+    from .tuner_process import TunerDied, classify_segments
+
     T = plant.control_period
+    if abs(T - tuner.control_period) > PERIOD_TOLERANCE * T:
+        raise ValueError(
+            f"the robot's period {T * MS:g} ms differs from the policy's T = {tuner.control_period * MS:g} ms"
+        )
+    delay = tuner.decision_delay if cfg.decision_delay is None else int(cfg.decision_delay)
+    if not 0 <= delay < tuner.ticks_per_step:
+        raise ValueError(f"decision_delay must be in 0..{tuner.ticks_per_step - 1} ticks, got {delay!r}")
+    if decision_wait is None:
+        decision_wait = 0.0 if isinstance(plant.clock, MonotonicClock) else VIRTUAL_DECISION_WAIT
     joints = np.asarray(cfg.joints, dtype=np.intp)
     estimator = ForceEstimator(
         cfg.per_joint(cfg.torque_constants),
@@ -351,137 +562,161 @@ def run_deploy(plant: RTDEPlant, cfg: DeployConfig, tuner: Tuner) -> DeployResul
         gravity_scale=cfg.gravity_scale,
     )
     ticks = int(round(cfg.duration / T))
-    full = {name: np.zeros((0, len(joints) if axis == "c" else 6)) for name, axis in LOG_FIELDS.items()}
-    status, reason, done, report = Status.OK, None, 0, {}
+    n_c = len(joints)
+    state: dict[str, Any] = {"status": Status.OK, "reason": None, "done": 0, "report": {}, "misses": 0}
+    first_cycle = 0
+    proc = started.process if started is not None else None
+    full = started.log if started is not None else _new_log(ticks, n_c)
+    changes: list[tuple[int, Any]] = [(0, None)]  # (tick, limiter) in force from that tick; None: the config's
+    v0 = a0 = np.zeros(n_c)
 
     def result(refused: bool = False) -> DeployResult:
-        plant.stop(status, reason)
+        plant.stop(state["status"], state["reason"])
+        gc.unfreeze()  # frozen by the warm-up for the run
+        if proc is not None:
+            proc.close()
+        done = max(state["done"], plant.speedj_sent)  # every tick whose speedJ went out (its row is written)
+        if done and changes:
+            classify_segments(
+                JerkLimitedAdmittance(
+                    tuner.admittance, tuner.limiter0, T, n_dof=n_c, variant=tuner.variant, backend="numpy"
+                ),
+                full,
+                changes,
+                done,
+                v0,
+                a0,
+            )
         return DeployResult(
-            status,
-            reason,
+            state["status"],
+            state["reason"],
             refused,
             done,
             T,
-            {name: full[name][:done] for name in full},
-            np.asarray(plant.compute_times),
-            np.asarray(plant.busy_times),
+            {name: np.array(full[name][:done]) for name in full},
+            np.asarray(plant.compute_times[first_cycle:]),
+            np.asarray(plant.busy_times[first_cycle:]),
             plant.overruns,
-            report,
+            state["report"],
             tuner,
             list(plant.stop_errors),
+            delay,
+            state["misses"],
+            plant.lateness,
         )
 
-    try:  # the first decision needs no reading (there is no window yet): made before anything moves
-        first = tuner.decide(None, T)
-    except Exception as exc:  # noqa: BLE001
-        status, reason = Status.SAFETY_STOP, f"policy error: {type(exc).__name__}: {exc}"
-        return result()
+    def fail(status: Status, reason: str, refused: bool = False) -> DeployResult:
+        state["status"], state["reason"] = status, reason
+        return result(refused)
+
+    def record(d, tick: int) -> None:  # a decision that came into force at ``tick``
+        tuner.actions.append(np.asarray(d.action, dtype=np.float32).reshape(-1))
+        tuner.observations.append(d.observation)
+        tuner.limiters.append(d.summary)
+        tuner.observe_s.append(d.observe_s)
+        tuner.inference_s.append(d.inference_s)
+        tuner.latency_s.append(d.latency_s)
+        tuner.applied_at.append(tick)
+        tuner.u = d.u
+        changes.append((tick, d.limiter))
+
+    ctrl = JerkLimitedAdmittance(
+        tuner.admittance, tuner.limiter0, T, n_dof=n_c, variant=tuner.variant, backend=cfg.controller_backend
+    )
+    loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
     try:
-        plant.begin()
+        warm_up(estimator, cfg, tuner, T)  # before the watchdog is armed and before the pre-flight's first cycle
+        if proc is None:
+            started = start_tuner(cfg, tuner, decision_wait)  # warms its own paths up first
+            proc, full = started.process, started.log  # the child reads this log
+        first = proc.first_decision()
         start = plant.getActualQ()
         lo, hi = joint_window(start if cfg.window_center is None else cfg.window_center, cfg.window_halfwidth)
         envelope = SafetyEnvelope(joints, lo, hi, cfg.speed_limit, cfg.per_joint(cfg.torque_limits), estimator)
-        report, refusal = preflight(plant, cfg, envelope)
-    except KeyboardInterrupt:
-        status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C) during the pre-flight"
-        return result(refused=True)
+        state["report"], refusal = preflight(plant, cfg, envelope)
+    except KeyboardInterrupt as exc:
+        return fail(Status.INTERRUPTED, f"interrupted ({_signal_name(exc)}) during the pre-flight", refused=True)
+    except TunerDied as exc:
+        return fail(Status.POLICY_ERROR, f"pre-flight: the tuner did not start: {exc}", refused=True)
     except Exception as exc:  # noqa: BLE001 - the link to the robot failed
-        status, reason = Status.SAFETY_STOP, f"pre-flight: robot connection error: {type(exc).__name__}: {exc}"
-        return result(refused=True)
+        reason = f"pre-flight: robot connection error: {type(exc).__name__}: {exc}"
+        return fail(Status.CONNECTION_LOST, reason, refused=True)
     if refusal is not None:
-        status, reason = Status.SAFETY_STOP, refusal
-        return result(refused=True)
-    plant.reset_timing()
+        return fail(state["report"].get("refusal_status", Status.SAFETY_STOP), refusal, refused=True)
+    first_cycle = len(plant.compute_times)  # the pre-flight's cycles stay in the plant's overruns and lateness
     plant.guard = envelope.check
-    ctrl = JerkLimitedAdmittance(
-        tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
-    )
-    loop = AdmittanceLoop(plant, ctrl, estimator, joints, speedj_acceleration=cfg.speedj_acceleration)
-    pd = np.asarray(report["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
+    pd = np.asarray(state["report"]["q"])[joints] if cfg.pd is None else np.asarray(cfg.pd, dtype=np.float64)
     loop.reset(pd0=pd)
-    full = loop.new_log(ticks)
-    pending: dict[str, Any] = {"limiter": first}
-    lagged = cfg.tuner_timing == "lagged"
-
-    def classify(log: dict, since: dict, n: int):
-        def piece() -> None:  # the window's bound codes since the decision, with the limiter in force
-            loop.classify_bounds(log, since["v0"], since["a0"], n, since["row"])
-
-        return piece
-
-    def observe(log: dict, n: int):
-        def piece() -> None:  # the window's features and the observation
-            pending["obs"] = tuner.observe(LoopLog(log, n), T)
-
-        return piece
-
-    def act() -> None:  # the policy's inference and the limiter
-        pending["limiter"] = tuner.act(pending.pop("obs"))
-
-    def slack(*pieces):
-        def piece() -> None:
-            for p in pieces:
-                p()
-
-        return piece
-
-    previous = None  # (log, n) of the last whole window
+    v0, a0 = ctrl.velocity.copy(), ctrl.acceleration.copy()
+    stalls = sorted(tuner_stalls)
+    window = 0
     try:
-        while done < ticks:
-            decided = "limiter" in pending
-            lim = pending.pop("limiter", None)
+        while state["done"] < ticks:
+            done = state["done"]
             n = min(tuner.ticks_per_step, ticks - done)
             last = done + n >= ticks
-            log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the full log
-            since = {"v0": ctrl.velocity, "a0": ctrl.acceleration, "row": 0}  # the limiter in force from this row
-            if lagged and previous is not None and not last:
-                plant.between(observe(*previous), act)  # cycles 0 and 1 of this window; in force from the next
-            ran = 0
-            while ran < n:
-                if decided and ran == tuner.decision_delay:  # the decision takes effect at its tick, as in the env
-                    loop.classify_bounds(log, since["v0"], since["a0"], ran, 0)
-                    since = {"v0": ctrl.velocity, "a0": ctrl.acceleration, "row": ran}
-                    tuner.applied_at.append(done + ran)
-                    if lim is not None:
-                        ctrl.set_limiter(lim)
-                    decided = False
-                if ran == n - 1 and not last:  # this window's last cycle, after its speedJ
-                    plant.between(
-                        slack(classify(log, since, n))
-                        if lagged
-                        else slack(classify(log, since, n), observe(log, n), act)
-                    )  # in force from the next
-                ok = loop.tick(pd, 0.0, log, ran)
-                if not ok:
+            log = {name: full[name][done : done + n] for name in full}  # views: the ticks write the shared log
+            change = -1  # the tick of this window at which the last decision came into force, or -1
+            stopped = False
+            for ran in range(n):
+                k = done + ran
+                while stalls and stalls[0][0] <= k:
+                    proc.stall(stalls.pop(0)[1])
+                if ran == delay:  # the previous window's decision (the first: made before the run): now, or never
+                    d = proc.take(window - 1) if window > 0 else first
+                    if d is not None:
+                        record(d, k)
+                        change = ran
+                        state["misses"] = 0
+                        if d.limiter is not None:
+                            ctrl.set_limiter(d.limiter)
+                    else:
+                        tuner.missed.append(window - 1)
+                        state["misses"] += 1
+                        if state["misses"] >= cfg.max_misses:
+                            plant.stop(
+                                Status.TUNER_MISSED,
+                                f"the tuner missed {state['misses']} decisions in a row (each due "
+                                f"{delay} ticks into its next window)",
+                            )
+                            stopped = True
+                            break
+                if not loop.tick(pd, 0.0, log, ran):
+                    stopped = True
                     break
-                ran += 1
-                if loop.status.is_stop or plant.stopped or plant.between_error is not None:
+                state["done"] = k + 1
+                if loop.status.is_stop or plant.stopped:
+                    stopped = True
                     break
-            done += ran
-            previous = (log, n)
-            if plant.between_error is not None:
-                raise _PolicyFailure(plant.between_error)
-            if ran < n or last or loop.status.is_stop or plant.stopped:
-                loop.classify_bounds(log, since["v0"], since["a0"], ran, since["row"])
+            if stopped or last:
                 break
-    except KeyboardInterrupt:
-        status, reason = Status.SAFETY_STOP, "interrupted (Ctrl-C)"
-    except _PolicyFailure as exc:
-        cause = exc.args[0]
-        status, reason = Status.SAFETY_STOP, f"policy error: {type(cause).__name__}: {cause}"
+            proc.send(window, done, n, change)
+            window += 1
+    except KeyboardInterrupt as exc:
+        state["status"], state["reason"] = Status.INTERRUPTED, f"interrupted ({_signal_name(exc)})"
+    except TunerDied as exc:
+        state["status"], state["reason"] = Status.POLICY_ERROR, f"the tuner failed: {exc}"
     except Exception as exc:  # noqa: BLE001 - a fault ends the run safely, with its reason
-        status, reason = Status.SAFETY_STOP, f"robot connection error: {type(exc).__name__}: {exc}"
-    if reason is None:
+        state["status"], state["reason"] = (
+            Status.CONNECTION_LOST,
+            f"robot connection error: {type(exc).__name__}: {exc}",
+        )
+    if state["reason"] is None:
         if plant.stopped:
-            status, reason = plant.status, plant.protective_stop_reason
+            state["status"], state["reason"] = plant.status, plant.protective_stop_reason
         elif loop.status.is_stop:
-            status, reason = loop.status, loop.stop_reason
+            state["status"], state["reason"] = loop.status, loop.stop_reason
     return result()
 
 
+def _signal_name(exc: BaseException) -> str:
+    return exc.args[0] if isinstance(exc, Interrupted) and exc.args else "Ctrl-C"
+
+
 def timing_summary(result: DeployResult) -> dict[str, float]:
-    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (with the tuner's work in
-    the slack), the policy's inference time (each ms: p50, p99, max), and the overruns (busy > T)."""
+    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (to waitPeriod), and in the
+    tuner's process the policy's inference, the observation and each decision's latency (each ms: p50, p99,
+    max), and the overruns (busy > T)."""
     out: dict[str, float] = {
         "ticks": float(len(result.compute_s)),
         "overruns": float(result.overruns),
@@ -492,6 +727,7 @@ def timing_summary(result: DeployResult) -> dict[str, float]:
         ("busy", result.busy_s),
         ("inference", np.asarray(result.tuner.inference_s)),
         ("observe", np.asarray(result.tuner.observe_s)),
+        ("latency", np.asarray(result.tuner.latency_s[1:])),  # the first decision is made before the run
     ):
         if len(xs):
             for p in TIMING_PERCENTILES:
@@ -513,8 +749,8 @@ def format_timing(summary: dict[str, float]) -> str:
 
     return (
         f"{int(summary['ticks'])} ticks of {summary['period_ms']:.1f} ms: tick {part('compute')}; cycle "
-        f"{part('busy')} ({int(summary['overruns'])} overruns); policy {part('inference')}, "
-        f"observation {part('observe')}"
+        f"{part('busy')} ({int(summary['overruns'])} overruns); tuner process: policy {part('inference')}, "
+        f"observation {part('observe')}, decision {part('latency')}"
     )
 
 
@@ -534,6 +770,9 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         "preflight": result.preflight,
         "timing": timing_summary(result),
         "stop_errors": result.stop_errors,
+        "decision_delay": result.decision_delay,
+        "missed_windows": list(tuner.missed),
+        "lateness_s": result.lateness_s,
         **(extra or {}),
     }
     np.savez(
@@ -549,7 +788,9 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
         observations=np.array(tuner.observations),
         inference_s=np.array(tuner.inference_s),
         observe_s=np.array(tuner.observe_s),
+        latency_s=np.array(tuner.latency_s),
         status=np.int64(result.status),
+        exit_code=np.int64(result.exit_code),
         reason=np.str_(result.reason or ""),
         meta=np.str_(json.dumps(meta, default=float)),
     )
@@ -606,6 +847,29 @@ SIM_FREQUENCY = CONTROL_FREQUENCY
 SIM_EXPERIMENT = "exp1"
 #: Log written when --log is not given.
 DEFAULT_LOG = "out/deploy.npz"
+#: What --inject can rehearse on --sim: the robot's own stops, and the tuner's process that stops answering.
+INJECT_KINDS = (*ROBOT_FAULTS, "tuner-stall")
+
+
+def parse_injections(texts: list[str], sim: bool) -> list[tuple[str, float]]:
+    """``--inject KIND@SECONDS`` values as (kind, s); UsageError for a bad one or without --sim."""
+    from ..common.errors import UsageError
+
+    out = []
+    for text in texts:
+        kind, sep, when = text.partition("@")
+        if not sep or kind not in INJECT_KINDS:
+            raise UsageError(f"--inject takes KIND@SECONDS with KIND one of {', '.join(INJECT_KINDS)}, got {text!r}")
+        try:
+            seconds = float(when)
+        except ValueError:
+            raise UsageError(f"--inject {text!r}: SECONDS must be a number") from None
+        if not (math.isfinite(seconds) and seconds >= 0):
+            raise UsageError(f"--inject {text!r}: SECONDS must be finite and >= 0")
+        out.append((kind, seconds))
+    if out and not sim:
+        raise UsageError("--inject rehearses faults on the simulated robot: give --sim, not --host")
+    return out
 
 
 def add_parser(sub) -> None:
@@ -665,12 +929,29 @@ def add_parser(sub) -> None:
         "--controller", choices=("compiled", "numpy"), default="compiled", help="controller backend (default compiled)"
     )
     p.add_argument(
-        "--tuner-timing",
-        choices=("slack", "lagged"),
-        default="slack",
-        help="slack (default): the policy runs in the slack of each window's last cycle, after its speedJ, "
-        "and its limiter is in force from the next window, as in the env; lagged: observation and "
-        "inference in the first two cycles of the next window, in force one window later (a slow PC)",
+        "--max-misses",
+        type=int,
+        default=DEFAULT_MAX_MISSES,
+        help="late tuner decisions in a row that stop the robot (default %(default)s)",
+    )
+    p.add_argument(
+        "--max-lateness",
+        type=float,
+        default=DEFAULT_MAX_LATENESS,
+        help="total lateness of the cycles (time beyond T, summed) that stops the run, s (default %(default)s)",
+    )
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        help="ur_rtde's real-time priority for its threads (needs the rights: see the README; default ur_rtde's)",
+    )
+    p.add_argument(
+        "--inject",
+        action="append",
+        default=[],
+        metavar="KIND@SECONDS",
+        help=f"--sim only, repeatable: a fault at SECONDS after the pre-flight; KIND one of {', '.join(INJECT_KINDS)}",
     )
     p.add_argument(
         "--plant-config",
@@ -694,11 +975,14 @@ def config_from_args(args) -> DeployConfig:
         ("--window-halfwidth", args.window_halfwidth),
         ("--speed-limit", args.speed_limit),
         ("--frequency", args.frequency),
+        ("--max-lateness", args.max_lateness),
     ):
         if not (math.isfinite(value) and value > 0):
             raise UsageError(f"{flag} must be positive, got {value!r}")
-    if args.overrun_streak < 1 or args.preflight_ticks < 1:
-        raise UsageError("--overrun-streak and --preflight-ticks must be >= 1")
+    if args.overrun_streak < 1 or args.preflight_ticks < 1 or args.max_misses < 1:
+        raise UsageError("--overrun-streak, --preflight-ticks and --max-misses must be >= 1")
+    if args.rt_priority is not None and args.rt_priority < 0:
+        raise UsageError(f"--rt-priority must be >= 0, got {args.rt_priority!r}")
     if not (math.isfinite(args.payload_mass) and args.payload_mass >= 0):
         raise UsageError(f"--payload-mass must be >= 0 kg, got {args.payload_mass!r}")
     deadzone = floats(args.deadzone, "--deadzone", (1, 6))
@@ -722,7 +1006,8 @@ def config_from_args(args) -> DeployConfig:
         gravity_scale=args.gravity_scale,
         preflight_ticks=args.preflight_ticks,
         controller_backend=args.controller,
-        tuner_timing=args.tuner_timing,
+        max_misses=args.max_misses,
+        max_lateness=args.max_lateness,
     )
 
 
@@ -739,7 +1024,17 @@ def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
     policy = _load_policy(policy_dir, params)
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))
+    print(f"deploy: the policy was trained on {trained_on(env.unwrapped)}", flush=True)
     return Tuner(policy, env.unwrapped, joints)
+
+
+def trained_on(env) -> str:
+    """The task or tasks of a tuning env, in words (e.g. ``"Mixed-v0: hand_guide, pole_contact, circle6d"``)."""
+    from jerkadm_env.envs.tuning_env import SCENARIOS
+
+    tasks = list(SCENARIOS) if env.scenario == "mixed" else [env.scenario]
+    name = env.spec.id if getattr(env, "spec", None) is not None else env.scenario
+    return f"{name}: {', '.join(tasks)} ({', '.join(SCENARIOS.get(t, t) for t in tasks)})"
 
 
 def sim_robot(cfg: DeployConfig, variant: str, *, clock, seed: int = 0, plant_config: dict | None = None):
@@ -751,19 +1046,33 @@ def sim_robot(cfg: DeployConfig, variant: str, *, clock, seed: int = 0, plant_co
     overrides = {**plant.get("overrides", {}), **({"deadtime": plant["deadtime"]} if "deadtime" in plant else {})}
     exp_cfg = experiment_config(SIM_EXPERIMENT, duration=cfg.duration, **overrides)
     exp = Experiment(exp_cfg, variant, seed=seed, compiled=False)
-    return SimRobot(exp, clock=clock, current_noise_std=exp_cfg.current_noise_std, seed=seed)
+    return SimRobot(
+        exp,
+        clock=clock,
+        current_noise_std=exp_cfg.current_noise_std,
+        seed=seed,
+        payload_mass=cfg.payload_mass,  # the simulated robot is set up as the command line says
+        payload_cog=cfg.payload_com,
+    )
 
 
-def command(args, clock=None) -> int:
-    """``jerkadm deploy``: returns the exit code (0, EXIT_REFUSED or EXIT_STOPPED).
+def command(args, clock=None, decision_wait: float | None = None) -> int:
+    """``jerkadm deploy``: returns the exit code (0, EXIT_REFUSED, or the stop's own code).
 
-    ``clock`` replaces the real clock (tests pace --sim on a virtual one).
+    ``clock`` replaces the real clock (tests pace --sim on a virtual one); ``decision_wait``: see run_deploy.
+    SIGINT, SIGTERM and SIGHUP stop the robot; a second one during the stop is ignored.
     """
-    from jerkadm_env.robots.rtde.plant import MissingRobotExtra, MonotonicClock, RobotConnectionError
+    from jerkadm_env.robots.rtde.plant import MissingRobotExtra, RobotConnectionError, probe
 
     from ..common.errors import UsageError
 
     cfg = config_from_args(args)
+    injections = parse_injections(args.inject, bool(args.sim))
+    if not args.sim:
+        try:  # before the policy loads and the tuner warms up: a wrong address fails at once
+            probe(args.host)
+        except RobotConnectionError as exc:
+            raise UsageError(str(exc)) from exc
     plant_config = None
     if args.plant_config:
         from ..training.plant_config import read_plant_config
@@ -772,30 +1081,69 @@ def command(args, clock=None) -> int:
         scale = plant_config.get("overrides", {}).get("gravity_scale")
         if scale is not None and args.gravity_scale == 1.0:  # the flag, when given, wins
             cfg = dataclasses.replace(cfg, gravity_scale=float(scale))
-    if args.sim and args.frequency != SIM_FREQUENCY:
-        raise UsageError(f"--sim runs the simulated UR3e at {SIM_FREQUENCY:g} Hz, not --frequency {args.frequency:g}")
     tuner = make_tuner(args.policy, args.params, cfg.joints)  # before connecting: the watchdog starts with pacing
+    if abs(1.0 / args.frequency - tuner.control_period) > PERIOD_TOLERANCE * tuner.control_period:
+        raise UsageError(
+            f"--frequency {args.frequency:g} Hz: the policy runs at T = {tuner.control_period * MS:g} ms "
+            f"({1.0 / tuner.control_period:g} Hz), the RTDE rate of an e-series; give that or leave it out"
+        )
     clock = clock or MonotonicClock()
+    if decision_wait is None:
+        decision_wait = 0.0 if isinstance(clock, MonotonicClock) else VIRTUAL_DECISION_WAIT
+    from .tuner_process import TunerDied
+
+    try:  # forked before ur_rtde starts its threads (a fork copies none of them, and none of their locks)
+        started = start_tuner(cfg, tuner, decision_wait)
+    except TunerDied as exc:
+        print(f"deploy: refused to move: the tuner did not start: {exc}")
+        return EXIT_REFUSED
     factories = {}
+    stalls: list[tuple[int, float]] = []
     if args.sim:
         robot = sim_robot(cfg, tuner.variant, clock=clock, seed=args.seed, plant_config=plant_config)
         factories = {"control_factory": robot.control, "receive_factory": robot.receive}
+        lead = cfg.preflight_ticks - 1  # the robot's cycles before the run's first tick
+        for kind, seconds in injections:
+            tick = int(round(seconds / tuner.control_period))
+            if kind == "tuner-stall":
+                stalls.append((tick, math.inf))
+            else:
+                robot.schedule(kind, lead + tick)
     host = SIM_HOST if args.sim else args.host
     try:
-        plant = RTDEPlant(host, args.frequency, clock=clock, overrun_streak=cfg.overrun_streak, **factories)
+        plant = RTDEPlant(
+            host,
+            args.frequency,
+            clock=clock,
+            overrun_streak=cfg.overrun_streak,
+            max_lateness=cfg.max_lateness,
+            rt_priority=args.rt_priority,
+            **factories,
+        )
     except (MissingRobotExtra, RobotConnectionError) as exc:
+        started.process.close()
         raise UsageError(str(exc)) from exc
     where = "the simulated UR3e (real-time pacing)" if args.sim else f"the robot at {host}"
     print(f"deploy: {where}, joints {list(cfg.joints)}, {cfg.duration:g} s; Ctrl-C stops it")
-    result = run_deploy(plant, cfg, tuner)
-    path = write_log(
-        args.log, result, cfg, {"host": host, "sim": bool(args.sim), "policy": args.policy, "params": args.params}
-    )
-    png = plot_log(os.path.splitext(path)[0] + ".png", result)
+    with StopSignals() as signals:
+        result = run_deploy(plant, cfg, tuner, tuner_stalls=tuple(stalls), decision_wait=decision_wait, started=started)
+        extra = {
+            "host": host,
+            "sim": bool(args.sim),
+            "policy": args.policy,
+            "params": args.params,
+            "inject": [f"{k}@{t:g}" for k, t in injections],
+            "signal": signals.first,
+        }
+        path = write_log(args.log, result, cfg, extra)
+        png = plot_log(os.path.splitext(path)[0] + ".png", result)
     if result.refused:
         print(f"deploy: refused to move: {result.reason}")
     elif result.reason:
-        print(f"deploy: stopped after {result.ticks * result.dt:.3f} s ({result.status.name}): {result.reason}")
+        print(
+            f"deploy: stopped after {result.ticks * result.dt:.3f} s ({result.status.name}, exit "
+            f"{result.exit_code}): {result.reason}"
+        )
     else:
         print(f"deploy: completed {result.ticks * result.dt:.3f} s")
     for err in result.stop_errors:
