@@ -213,3 +213,9 @@ def test_a_decision_takes_effect_at_exactly_its_tick(delay):
 def test_a_decision_delay_outside_the_window_is_refused(bad):
     with pytest.raises((ValueError, TypeError), match="decision_delay"):
         gym.make("jerkadm/PoleContact-v0", decision_delay=bad)
+
+
+def test_the_default_decision_delay_fits_a_short_window():
+    """The default is 10 ticks; a window of 2 ticks applies its decision at its last tick instead of refusing."""
+    assert gym.make("jerkadm/PoleContact-v0").unwrapped.decision_delay == 10
+    assert gym.make("jerkadm/PoleContact-v0", ticks_per_step=2).unwrapped.decision_delay == 1

@@ -89,11 +89,13 @@ OBS_LAYOUT_KEY = "obs_layout"
 
 def run_obs_layout(env_kwargs: dict | None) -> dict:
     """The observation layout (:func:`jerkadm_env.envs.tuning_env.observation_layout`) of an env made with ``env_kwargs``."""
-    from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY, observation_layout
+    from jerkadm_env.envs.tuning_env import DEFAULT_TICKS_PER_STEP, default_decision_delay, observation_layout
 
     kw = env_kwargs or {}
     return observation_layout(
-        bool(kw.get("per_joint", False)), kw.get("preference"), kw.get("decision_delay", DEFAULT_DECISION_DELAY)
+        bool(kw.get("per_joint", False)),
+        kw.get("preference"),
+        kw.get("decision_delay", default_decision_delay(kw.get("ticks_per_step", DEFAULT_TICKS_PER_STEP))),
     )
 
 

@@ -39,6 +39,7 @@ __all__ = [
     "check_preference",
     "observation_layout",
     "DEFAULT_DECISION_DELAY",
+    "default_decision_delay",
 ]
 
 #: Env scenario -> paper experiment.
@@ -71,6 +72,13 @@ DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
 #: Observation and inference take about 0.5 ms on a 2-core machine; the slowest cycles seen there
 #: under load took 10-17 ms. 20 ms covers them and leaves 80 % of each window to the new setting.
 DEFAULT_DECISION_DELAY = 10
+
+
+def default_decision_delay(ticks_per_step: int = DEFAULT_TICKS_PER_STEP) -> int:
+    """``DEFAULT_DECISION_DELAY`` ticks, or the window's last tick for a window that short."""
+    return min(DEFAULT_DECISION_DELAY, int(ticks_per_step) - 1)
+
+
 #: Reward lost per env step that a protective stop or divergence cuts off
 #: (larger than any step's vibration + responsiveness cost in the paper's
 #: settings), so that ending an episode early never pays.
@@ -316,7 +324,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         randomization: field -> (low, high) replacing the range of that drawn field
             (:func:`jerkadm_env.tasks.task.check_ranges`; low == high pins it).
         decision_delay: ticks into each window at which the step's parameters take
-            effect, 0 <= decision_delay < ticks_per_step.
+            effect, 0 <= decision_delay < ticks_per_step (default: ``DEFAULT_DECISION_DELAY``,
+            or the window's last tick for a shorter window).
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
         compiled: run the control windows compiled (default) or, False, through the
             reference tick over the plant protocol (the path a robot deployment takes).
@@ -345,7 +354,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,
         randomization: dict[str, Any] | None = None,
-        decision_delay: int = DEFAULT_DECISION_DELAY,
+        decision_delay: int | None = None,
         record_trace: bool = False,
         compiled: bool = True,
         render_mode: str | None = None,
@@ -360,6 +369,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         if max_param_rate is not None and not (math.isfinite(max_param_rate) and max_param_rate > 0):
             raise ValueError(f"max_param_rate must be positive, got {max_param_rate!r}")
+        if decision_delay is None:
+            decision_delay = default_decision_delay(ticks_per_step)
         if (
             isinstance(decision_delay, bool)
             or int(decision_delay) != decision_delay

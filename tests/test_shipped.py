@@ -1,0 +1,41 @@
+"""The tuners shipped under models/: loaded only through their hashes, and better than hand tuning.
+
+The behaviour test plays VALIDATION_SEEDS, never the EVAL_SEEDS the README's tables report."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import yaml
+
+from agents.baselines import Table1
+from agents.evaluate import run_episode
+from agents.integrity import MANIFEST_NAME, load_shipped, read_manifest
+from jerkadm_env.envs import VALIDATION_SEEDS
+from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
+
+MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+SHIPPED = ("pole", "mixed")
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_each_shipped_model_has_its_record_and_the_current_contract(name):
+    path = os.path.join(MODELS, name)
+    manifest = read_manifest(os.path.join(path, MANIFEST_NAME))
+    assert {"config.yaml", "model.zip", "vecnormalize.pkl"} <= set(manifest)
+    assert any(f.startswith("best_fixed_") for f in manifest)
+    with open(os.path.join(path, "config.yaml")) as fh:
+        cfg = yaml.safe_load(fh)
+    assert cfg["obs_layout"]["decision_delay"] == DEFAULT_DECISION_DELAY
+    assert os.path.getsize(os.path.join(path, "model.zip")) < 5 * 2**20  # a few MB at most
+
+
+def test_the_shipped_pole_tuner_beats_table1_on_validation_seeds():
+    """On two held-out validation seeds the shipped PoleContact tuner ends above Table 1."""
+    tuner = load_shipped(os.path.join(MODELS, "pole"), name="shipped")
+    for seed in VALIDATION_SEEDS[:2]:
+        mine = run_episode(tuner, tuner.env_id, seed).values["return"]
+        hand = run_episode(Table1(), tuner.env_id, seed).values["return"]
+        assert np.isfinite(mine) and mine > hand, (seed, mine, hand)
