@@ -10,14 +10,15 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.baselines import Table1
-from agents.evaluate import run_episode
-from agents.integrity import MANIFEST_NAME, load_shipped, read_manifest
+from agents.evaluation.evaluate import run_episode
+from agents.evaluation.policies import Table1
+from agents.training.integrity import MANIFEST_NAME, read_manifest
+from agents.training.runs import load_shipped
 from jerkadm_env.envs import VALIDATION_SEEDS
 from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
 
 MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
-SHIPPED = ("pole", "mixed")
+SHIPPED = ("pole",)  # the general (Mixed-v0) tuner is still to be trained: scripts/ship_study.sh
 
 
 @pytest.mark.parametrize("name", SHIPPED)
