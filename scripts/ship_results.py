@@ -73,7 +73,7 @@ def _compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
     }
 
 
-def evaluate_task(task: str, study: str, episodes: int) -> dict:
+def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dict:
     from agents.evaluation.evaluate import evaluate_suite, load_run, paired_differences, suite_table, summarize
     from agents.evaluation.policies import BASELINES, BestFixed
     from jerkadm_env.envs import EVAL_SEEDS
@@ -111,7 +111,7 @@ def evaluate_task(task: str, study: str, episodes: int) -> dict:
         if task == "pole":
             env_id = spec["env"]
             row["nominal"] = _compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
-            if seed == SHIPPED_SEED:
+            if seed == SHIPPED_SEED and ood:
                 eps = evaluate_suite([tuner, fixed[env_id], *baselines], "ood", seeds, verbose=False)
                 row["ood"] = {
                     "summary": summarize(eps),
@@ -147,10 +147,13 @@ def _read_json(path: str) -> dict:
 
 def ship(study: str) -> None:
     """models/<task>/: the shipped seed's run files, its BestFixed result(s), SHA256SUMS."""
-    from agents.training.integrity import write_manifest
+    from agents.training.integrity import MANIFEST_NAME, write_manifest
 
     for task, spec in TASKS.items():
         src = os.path.join(study, f"{task}_s{SHIPPED_SEED}")
+        if not os.path.exists(os.path.join(src, "model.zip")):
+            print(f"not shipped: {src} has no model.zip yet")
+            continue
         dst = os.path.join(MODELS_DIR, task)
         os.makedirs(dst, exist_ok=True)
         for name in SHIPPED_RUN_FILES:
@@ -161,7 +164,7 @@ def ship(study: str) -> None:
             )
         with open(os.path.join(dst, "git_commit.txt"), "w") as fh:
             fh.write(_read(os.path.join(src, "git_commit.txt")) + "\n")
-        write_manifest(dst)
+        write_manifest(dst, [n for n in os.listdir(dst) if n != MANIFEST_NAME])  # every file, the BestFixed results too
         print(f"shipped {src} -> {dst}")
 
 
@@ -192,6 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument("study", nargs="?", default="runs/ship")
     e.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     e.add_argument("--episodes", type=int, default=20)
+    e.add_argument(
+        "--no-ood", action="store_true", help="leave out the OOD suite (run it as jerkadm evaluate --suite ood)"
+    )
     s = sub.add_parser("ship")
     s.add_argument("study", nargs="?", default="runs/ship")
     t = sub.add_parser("table")
@@ -199,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.cmd == "evaluate":
         for task in args.tasks:
-            doc = evaluate_task(task, args.study, args.episodes)
+            doc = evaluate_task(task, args.study, args.episodes, ood=not args.no_ood)
             out = os.path.join(RESULTS_DIR, f"shipped_{task}.json")
             with open(out, "w") as fh:
                 json.dump(doc, fh, indent=1)
