@@ -262,7 +262,8 @@ def draw_config(
     :func:`check_ranges`), then ``overrides`` applied (they win)."""
     draws: dict[str, Any] = {}
     if randomize:
-        fields = {**drawn_fields(name), **{k: v for k, v in (ranges or {}).items() if k in drawn_fields(name)}}
+        fields = drawn_fields(name)  # a new dict: the ranges of this experiment's fields replace its own
+        fields.update((k, v) for k, v in (ranges or {}).items() if k in fields)
         for key, (lo, hi) in fields.items():
             if key == "deadtime":
                 steps = rng.integers(round(lo / DEADTIME_STEP), round(hi / DEADTIME_STEP) + 1)
