@@ -149,3 +149,80 @@ def test_window_features_are_the_metrics_of_each_window():
     for b in range(B):
         np.testing.assert_allclose(vib_tau[b], band_rms(hist_tau[b], T, 2.0, detrend="linear"), rtol=1e-12)
         np.testing.assert_allclose(vib_a[b], band_rms(hist_a[b], T, 2.0, detrend="linear"), rtol=1e-12)
+
+
+@pytest.mark.parametrize("n, cutoff", [(50, 2.0), (37, 20.0)])
+def test_measure_window_is_the_metrics_of_each_window(n, cutoff):
+    """The env's one-call measurement (features, the trailing vibration band, the ideal admittance's
+    error) equals the metrics module's definitions and IdealAdmittance's response to 1e-12,
+    window after window, as its history fills and slides (a cutoff of 20 Hz leaves bins below it)."""
+    from jerkadm_env.control.admittance import IdealAdmittance
+    from jerkadm_env.control.params import AdmittanceParams
+    from jerkadm_env.envs.measure import METRIC_ROWS, N_FEATURES, measure_window
+    from jerkadm_env.metrics import band_rms, spectral_centroid
+
+    rng = np.random.default_rng(1)
+    T, V, A, keep = 0.002, 1.5, 5.0, 120
+    joints = np.array([1, 4])
+    c = len(joints)
+    adm = AdmittanceParams(M=np.array([0.0625, 0.2]), B=np.array([0.5, 1.0]), K=np.array([1.0, 0.0]))
+    ideal = IdealAdmittance(adm, T, n_dof=c)
+    hist = (np.zeros((keep, c)), np.zeros((keep, c)), np.zeros(1, dtype=np.int64))
+    past_tau, past_a = np.zeros((0, c)), np.zeros((0, c))
+    rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
+    for _ in range(5):
+        tau6, qd6, q6 = (rng.normal(size=(n, 6)) for _ in range(3))
+        t = np.arange(n)[:, None] * T
+        tau6 += 3.0 + 40.0 * t  # a trend and an offset, which the band must not count
+        v, a, j, f, pd = (rng.normal(size=(n, c)) for _ in range(5))
+        bound = rng.integers(-3, 4, (n, c)).astype(np.int8)
+        before = rng.normal(size=(4, c))
+        feats, metrics = np.zeros((c, N_FEATURES)), np.zeros(len(METRIC_ROWS))
+        measure_window(
+            n, tau6, v, a, j, qd6, bound, f, q6, pd, joints, V, A, T, *hist, cutoff, ideal.coefficients, before,
+            feats, metrics,
+        )  # fmt: skip
+        tau = tau6[:, joints]
+        code = np.abs(bound.astype(int))
+        ref = np.stack(
+            [
+                tau.mean(0) / 10, tau.std(0) / 10, band_rms(tau, T, detrend="linear"),
+                spectral_centroid(tau, T) * 2 * T, rms(v) / V, rms(a) / A, band_rms(a, T, detrend="linear") / A,
+                rms(j) / 3000.0, rms(qd6[:, joints]) / V, (code == 1).mean(0), (code == 2).mean(0),
+                (code == 3).mean(0), f.mean(0) / 10,
+            ],
+            axis=1,
+        )  # fmt: skip
+        np.testing.assert_allclose(feats, ref, rtol=1e-12, atol=1e-12)
+        past_tau, past_a = np.concatenate([past_tau, tau])[-keep:], np.concatenate([past_a, a])[-keep:]
+        assert hist[2][0] == len(past_tau)
+        vib_tau = band_rms(past_tau, T, cutoff, detrend="linear")
+        vib_a = band_rms(past_a, T, cutoff, detrend="linear")
+        q_ideal = ideal.response(f, pd, before[0], before[1], before[2], before[3])
+        err = np.sqrt(np.mean((q6[:, joints] - q_ideal) ** 2, axis=0))
+        expected = {
+            "vibration": -np.mean(vib_tau + vib_a) / 2.0,
+            "responsiveness": -np.mean(err) / 0.01,
+            "vib_tau_Nm": np.mean(vib_tau),
+            "vib_acc_rad_s2": np.mean(vib_a),
+            "resp_err_rad": np.mean(err),
+        }
+        np.testing.assert_allclose(metrics, [expected[k] for k in METRIC_ROWS], rtol=1e-12, atol=1e-12)
+
+
+def test_compiled_observation_is_observation_vector():
+    """The env's compiled observation equals observation_vector bit for bit, NaN and inf included."""
+    from jerkadm_env.envs.measure import N_FEATURES, observation_into
+    from jerkadm_env.envs.tuning_env import OBS_CLIP, observation_vector
+
+    rng = np.random.default_rng(2)
+    for joints, w in ((np.array([0]), None), (np.arange(6), 0.3), (np.array([2, 5]), None)):
+        feats = rng.normal(scale=20.0, size=(len(joints), N_FEATURES))
+        feats[0, 3], feats[-1, 5], feats[0, 7] = np.nan, np.inf, -np.inf
+        for u in (rng.uniform(0, 1, 5), rng.uniform(0, 1, 30)):
+            for measured in (True, False):
+                size = 6 * N_FEATURES + 6 + len(u) + (w is not None)
+                out = np.empty(size, dtype=np.float32)
+                observation_into(feats, measured, joints, u, np.nan if w is None else w, OBS_CLIP, out)
+                ref = observation_vector(feats if measured else None, joints, u, w)
+                np.testing.assert_array_equal(out, ref)

@@ -359,12 +359,32 @@ class JerkLimitedAdmittance:
                 ``enforce_condition_28`` is False), or do not broadcast
                 against the state shape. The old parameters stay in force.
         """
+        self.coeffs[C_VV:] = self.limiter_rows(limiter)
+        self.limiter = limiter
+
+    def limiter_rows(self, limiter: LimiterParams) -> np.ndarray:
+        """The coefficient rows C_VV..C_JY that :meth:`set_limiter` would write for ``limiter``,
+        checked as it checks them, without applying them (for a switch inside a compiled window).
+
+        Raises:
+            ValueError: as :meth:`set_limiter`.
+        """
+        shape = self.shape
+        fields = limiter.as_dict()
+        if self.backend == "compiled" and len(shape) == 1 and all(v.size in (1, shape[0]) for v in fields.values()):
+            # the compiled twin (the same rows); the checked path below raises with the numbers
+            rows = np.empty((N_COEFFS - C_VV,) + shape)
+            flags = self._kernels.limiter_rows(*(v.reshape(-1) for v in fields.values()), self.dt, rows)
+            if self.variant == "proposed":
+                failed = flags
+            else:
+                failed = flags & self._kernels.LIMIT_P
+            if not (failed and self.enforce_condition_28 and self.variant != "linear"):
+                return rows
         if self.variant != "linear" and self.enforce_condition_28:
             check_condition_28(limiter, self.dt, check_h=self.variant == "proposed")
-        shape = self.shape
-        _check_broadcast("limiter", limiter.as_dict(), shape)
-        self.coeffs[C_VV:] = limiter_coefficients(limiter, self.dt, shape)
-        self.limiter = limiter
+        _check_broadcast("limiter", fields, shape)
+        return limiter_coefficients(limiter, self.dt, shape)
 
     def reset(
         self,
@@ -549,6 +569,12 @@ class IdealAdmittance:
         den = M + B * T + K * T * T
         self._c = ((2.0 * M + B * T) / den, M / den, T * T / den)
         self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(3, n_dof): c1, c2 (1) and c3 (rad/Nm) of the recursion e_k = c1 e_{k-1} - c2 e_{k-2} +
+        c3 (f_k + fd_k), e = q - pd."""
+        return np.array(self._c, dtype=np.float64)
 
     def _matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if n not in self._cache:

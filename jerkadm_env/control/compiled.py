@@ -46,10 +46,14 @@ from .layout import (
     STEP_NONFINITE,
 )
 
-__all__ = ["controller_step", "flat_input"]
+__all__ = ["controller_step", "flat_input", "bound_code", "limiter_rows", "LIMIT_P", "LIMIT_H"]
 
 _LINEAR = 2
 _PROPOSED = 0
+# Bound codes (jerkadm_env.control.admittance.Bound): the level of each bound; negative for a lower one.
+_LEVEL_V = 1
+_LEVEL_A = 2
+_LEVEL_J = 3
 
 
 @numba.njit(nogil=True, cache=True)
@@ -95,7 +99,7 @@ def controller_step(state, coeffs, variant, f, pd, fd):
     c = coeffs
     n_empty = 0
     for i in range(n):
-        js, dpd, neg_a1_t = _jstar(state, c, i, f[i % mf], pd[i % mp], fd[i % md])
+        js, dpd, _ = _jstar(state, c, i, f[i % mf], pd[i % mp], fd[i % md])
         v1 = state[S_V, i]
         a1 = state[S_A, i]
         if variant == _LINEAR:
@@ -103,19 +107,7 @@ def controller_step(state, coeffs, variant, f, pd, fd):
             lo = -np.inf
             hi = np.inf
         else:
-            base_v = c[C_VV, i] * v1
-            base_v += c[C_VA, i] * a1
-            vb = base_v - c[C_VOFF, i]
-            vt = base_v + c[C_VOFF, i]
-            ab = neg_a1_t - c[C_AOFF, i]
-            at = neg_a1_t + c[C_AOFF, i]
-            if variant == _PROPOSED:
-                base_j = c[C_JA, i] * a1
-                jb = min(max(base_j - c[C_JOFF, i], -c[C_J, i]), -c[C_JY, i])
-                jt = min(max(base_j + c[C_JOFF, i], c[C_JY, i]), c[C_J, i])
-            else:
-                jb = -c[C_J, i]
-                jt = c[C_J, i]
+            vb, vt, ab, at, jb, jt = _bounds(c, i, variant, v1, a1)
             lo = max(max(vb, ab), jb)
             hi = min(min(vt, at), jt)
             if lo > hi:
@@ -141,6 +133,102 @@ def controller_step(state, coeffs, variant, f, pd, fd):
         state[S_LO, i] = lo
         state[S_HI, i] = hi
     return n_empty
+
+
+#: :func:`limiter_rows`' flags: P < A/J - T, H < 1/P (condition (28)).
+LIMIT_P, LIMIT_H = 1, 2
+
+
+@numba.njit(nogil=True, cache=True)
+def limiter_rows(V, A, J, P, H, Js, Jy, dt, out):
+    """Rows C_VV..C_JY of the coefficients into ``out`` (8, n): the compiled twin of
+    :func:`jerkadm_env.control.admittance.limiter_coefficients`, in its operations, with the test
+    of condition (28).
+
+    Args:
+        V, A, J, P, H, Js, Jy: (m,) the limiter's fields (rad/s, rad/s^2, rad/s^3, s, 1/s,
+            rad/s^3, rad/s^3); element i of a row uses index i % m.
+        dt: control period T, s.
+
+    Returns:
+        0, or the LIMIT_* flags of the parts of (28) that fail somewhere (the rows are written
+        either way).
+    """
+    T = dt
+    flags = 0
+    for i in range(out.shape[1]):
+        v, a, j, p, h, js, jy = (
+            V[i % V.shape[0]],
+            A[i % A.shape[0]],
+            J[i % J.shape[0]],
+            P[i % P.shape[0]],
+            H[i % H.shape[0]],
+            Js[i % Js.shape[0]],
+            Jy[i % Jy.shape[0]],
+        )
+        inv_v = 1.0 / (T * T + p * T)
+        inv_h = 1.0 / (1.0 + h * T)
+        out[0, i] = -inv_v
+        out[1, i] = -(T + p) * inv_v
+        out[2, i] = v * inv_v
+        out[3, i] = a / T
+        out[4, i] = -h * inv_h
+        out[5, i] = js * inv_h
+        out[6, i] = j
+        out[7, i] = jy
+        if a / j - T > p:
+            flags |= LIMIT_P
+        if 1.0 / p > h:
+            flags |= LIMIT_H
+    return flags
+
+
+@numba.njit(nogil=True, cache=True)
+def _bounds(c, i, variant, v1, a1):
+    """(24e)-(24j) for element i: (Vb, Vt, Ab, At, Jb, Jt), rad/s^3, in the operations of
+    :func:`jerkadm_env.control.admittance.interval_bounds` (not for the linear variant)."""
+    neg_a1_t = a1 * c[C_NEG_INV_T, i]
+    base_v = c[C_VV, i] * v1
+    base_v += c[C_VA, i] * a1
+    vb = base_v - c[C_VOFF, i]
+    vt = base_v + c[C_VOFF, i]
+    ab = neg_a1_t - c[C_AOFF, i]
+    at = neg_a1_t + c[C_AOFF, i]
+    if variant == _PROPOSED:
+        base_j = c[C_JA, i] * a1
+        jb = min(max(base_j - c[C_JOFF, i], -c[C_J, i]), -c[C_JY, i])
+        jt = min(max(base_j + c[C_JOFF, i], c[C_JY, i]), c[C_J, i])
+    else:
+        jb = -c[C_J, i]
+        jt = c[C_J, i]
+    return vb, vt, ab, at, jb, jt
+
+
+@numba.njit(nogil=True, cache=True)
+def bound_code(c, i, variant, v1, a1, jstar, jerk):
+    """The Bound code (int) of one recorded step of element i: the compiled twin of
+    :meth:`JerkLimitedAdmittance.classify_bounds` (v1 rad/s and a1 rad/s^2 before the step,
+    j* and the applied j in rad/s^3, the coefficients ``c`` in force). The binding bound is the
+    one equal to the applied jerk; where several are, acceleration wins over velocity over jerk."""
+    if variant == _LINEAR:
+        return 0
+    vb, vt, ab, at, jb, jt = _bounds(c, i, variant, v1, a1)
+    code = 0
+    up = jstar < jerk  # a lower bound was active
+    down = jstar > jerk  # an upper bound was active
+    if up and jerk == jb:
+        code = -_LEVEL_J
+    if down and jerk == jt:
+        code = _LEVEL_J
+    if up and jerk == vb:
+        code = -_LEVEL_V
+    if down and jerk == vt:
+        code = _LEVEL_V
+    if up and jerk == ab:
+        code = -_LEVEL_A
+    if down and jerk == at:
+        code = _LEVEL_A
+    return code
 
 
 @numba.njit(nogil=True, cache=True)

@@ -148,6 +148,18 @@ class LimiterParams:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    @classmethod
+    def trusted(cls, **fields: ArrayLike) -> LimiterParams:
+        """Parameters that their maker has checked already (finite, positive, J_y <= J), as the
+        constructor would store them but without its checks: for code that derives them by
+        construction on every env step (:meth:`jerkadm_env.envs.codec.ActionCodec.decode_u`)."""
+        obj = object.__new__(cls)
+        for field in dataclasses.fields(cls):
+            arr = np.array(fields[field.name], dtype=np.float64)
+            arr.setflags(write=False)
+            object.__setattr__(obj, field.name, arr)
+        return obj
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """The fields by name."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

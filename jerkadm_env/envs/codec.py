@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.admittance import limiter_coefficients
 from ..control.params import CONTROL_PERIOD, TABLE1_A, TABLE1_V, LimiterParams
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "H_MAX",
     "P_MARGIN",
     "N_PARAMS",
+    "decode_batch",
 ]
 
 J_MIN, J_MAX = 30.0, 3000.0  # rad/s^3
@@ -51,6 +53,61 @@ N_PARAMS = 5
 RANGE_TOLERANCE = 1e-9
 #: The UR e-series control period T, s.
 DEFAULT_PERIOD = CONTROL_PERIOD
+
+
+def _columns(actions: np.ndarray, A, dt) -> dict[str, np.ndarray]:
+    """J, J_y, J_s (rad/s^3), P (s) and H (1/s) of clipped actions (rows, N_PARAMS), each (rows,);
+    A (rad/s^2) and dt (s): scalars or (rows,). Row by row the same numbers for any number of rows."""
+    u = (actions + 1.0) / 2.0
+    J = J_MIN * (J_MAX / J_MIN) ** u[:, 0]
+    Jy = J * JY_RATIO_MIN ** (1.0 - u[:, 1])
+    Js = JS_MIN * (JS_MAX / JS_MIN) ** u[:, 2]
+    p_lo = np.maximum(A / J - dt, 0.0) + P_MARGIN
+    P = p_lo * (P_MAX / p_lo) ** u[:, 3]
+    h_lo = 1.0 / P
+    H = h_lo * (H_MAX / h_lo) ** u[:, 4]
+    Jy = np.minimum(Jy, J)  # exact at u = 1 despite rounding
+    return {"J": J, "P": P, "H": H, "Js": Js, "Jy": Jy}
+
+
+def decode_batch(
+    codecs: list[ActionCodec], u: np.ndarray, joints: list
+) -> list[tuple[LimiterParams, np.ndarray | None]]:
+    """:meth:`ActionCodec.decode_u` of B robots in one numpy pass (the native vector env's step):
+    the same limiters, robot by robot, as B calls, each with its coefficient rows C_VV..C_JY
+    ((8, 1) for one group, else (8, n_c): those of :func:`limiter_coefficients`, for
+    :meth:`jerkadm_env.tasks.experiment.Experiment.run`), or None where (28) fails somewhere in
+    the batch (the controller's checked path then raises with the numbers).
+
+    Args:
+        codecs: each robot's codec (the same number of groups).
+        u: (B, size) parameters in [0, 1] units.
+        joints: each robot's controlled joints.
+    """
+    groups = codecs[0].groups
+    if any(c.groups != groups for c in codecs):
+        raise ValueError("decode_batch needs codecs with the same number of groups")
+    actions = np.clip(2.0 * np.asarray(u, dtype=np.float64) - 1.0, -1.0, 1.0).reshape(-1, N_PARAMS)
+    dt = codecs[0].dt
+    if any(c.dt != dt for c in codecs):
+        raise ValueError("decode_batch needs codecs with the same control period")
+    A = np.repeat(np.array([c.A for c in codecs]), groups)
+    cols = _columns(actions, A, dt)
+    V = np.repeat(np.array([c.V for c in codecs]), groups)
+    coeffs = np.ascontiguousarray(np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1))
+    if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
+        coeffs = None  # a broken (28) somewhere: the controller's checked path names it
+    out = []
+    for b, codec in enumerate(codecs):
+        if groups == 1:
+            fields: dict[str, Any] = {k: float(v[b]) for k, v in cols.items()}
+            sel: Any = slice(b, b + 1)
+        else:
+            sel = b * groups + np.asarray(list(joints[b]), dtype=np.intp)
+            fields = {k: v[sel] for k, v in cols.items()}
+        rows = None if coeffs is None else np.ascontiguousarray(coeffs[sel].T)
+        out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
+    return out
 
 
 class ActionCodec:
@@ -90,19 +147,28 @@ class ActionCodec:
     def to_params(self, action) -> LimiterParams:
         """Limiter parameters for an action (clipped to [-1, 1]): scalars for one
         group, arrays of shape (groups,) otherwise; J_y <= J and (28) hold."""
-        u = (self.check(action).reshape(-1, N_PARAMS) + 1.0) / 2.0
-        J = J_MIN * (J_MAX / J_MIN) ** u[:, 0]
-        Jy = J * JY_RATIO_MIN ** (1.0 - u[:, 1])
-        Js = JS_MIN * (JS_MAX / JS_MIN) ** u[:, 2]
-        p_lo = np.maximum(self.A / J - self.dt, 0.0) + P_MARGIN
-        P = p_lo * (P_MAX / p_lo) ** u[:, 3]
-        h_lo = 1.0 / P
-        H = h_lo * (H_MAX / h_lo) ** u[:, 4]
-        Jy = np.minimum(Jy, J)  # exact at u = 1 despite rounding
-        vals: dict[str, Any] = dict(V=self.V, A=self.A, J=J, P=P, H=H, Js=Js, Jy=Jy)
+        return LimiterParams(**self._fields(action))
+
+    def decode_u(self, u: np.ndarray, joints) -> LimiterParams:
+        """The limiter of ``u`` (parameters in [0, 1] units; the action 2u - 1), per-joint fields cut
+        to the controlled ``joints``: :meth:`to_params` in the same operations, without the
+        constructor's checks, which hold by construction (the env's per-step path).
+
+        Raises:
+            ValueError: an action of the wrong shape, NaN or inf (as :meth:`check`).
+        """
+        fields = self._fields(2.0 * np.asarray(u, dtype=np.float64) - 1.0)
+        if self.groups > 1:
+            j = list(joints)
+            fields = {k: v[j] if isinstance(v, np.ndarray) else v for k, v in fields.items()}
+        return LimiterParams.trusted(**fields)
+
+    def _fields(self, action) -> dict[str, Any]:
+        """The fields of :meth:`to_params` (floats for one group, else (groups,) arrays)."""
+        vals: dict[str, Any] = {"V": self.V, "A": self.A, **_columns(self.check(action).reshape(-1, N_PARAMS), self.A, self.dt)}
         if self.groups == 1:
             vals = {k: (float(v[0]) if isinstance(v, np.ndarray) else v) for k, v in vals.items()}
-        return LimiterParams(**vals)
+        return vals
 
     def to_action(self, limiter: LimiterParams) -> np.ndarray:
         """The action (float32) that :meth:`to_params` maps to ``limiter``.

@@ -20,9 +20,21 @@ import numpy as np
 from ..metrics import CHATTER_CUTOFF_HZ
 from .codec import J_MAX
 
-__all__ = ["window_features", "vibration_band_rms", "N_FEATURES", "TAU_SCALE", "TAU_VIB_SCALE", "ACC_VIB_SCALE"]
+__all__ = [
+    "window_features",
+    "vibration_band_rms",
+    "measure_window",
+    "METRIC_ROWS",
+    "N_FEATURES",
+    "TAU_SCALE",
+    "TAU_VIB_SCALE",
+    "ACC_VIB_SCALE",
+    "RESP_SCALE",
+    "observation_into",
+]
 
 TAU_SCALE = 10.0  # Nm
+RESP_SCALE = 0.01  # rad of RMS tracking error against the ideal proxy
 TAU_VIB_SCALE = 1.0  # Nm of band RMS
 ACC_VIB_SCALE = 1.0  # rad/s^2 of band RMS
 #: Features per joint (see :func:`window_features`).
@@ -178,3 +190,215 @@ def vibration_band_rms(tau_hist, acc_hist, dt: float, cutoff_hz: float) -> tuple
     power, _, band = _band_power(signals, dt, cutoff_hz)
     rms = np.sqrt((band * power).sum(axis=0)) / n
     return rms[0], rms[1]
+
+
+# =============================================================================
+# The whole measurement of one robot's window in one compiled call (the env's per-step path)
+# =============================================================================
+#: Rows of :func:`measure_window`'s ``metrics`` output, in order.
+METRIC_ROWS = ("vibration", "responsiveness", "vib_tau_Nm", "vib_acc_rad_s2", "resp_err_rad")
+
+
+@numba.njit(nogil=True, cache=True)
+def _detrended(x, n, c, linear, out):
+    """x[:n, c] minus its mean (and, if ``linear``, its least-squares line), into out[:n]: the
+    operations of :func:`_detrend_into` for one column."""
+    mid = (n - 1) / 2.0
+    tt = 0.0
+    for k in range(n):
+        tt += (k - mid) * (k - mid)
+    tt = max(tt, 1e-300)
+    mean = 0.0
+    for k in range(n):
+        mean += x[k, c]
+    mean /= n
+    slope = 0.0
+    if linear:
+        for k in range(n):
+            slope += (k - mid) * (x[k, c] - mean)
+        slope /= tt
+    for k in range(n):
+        out[k] = x[k, c] - mean - slope * (k - mid)
+
+
+@numba.njit(nogil=True, cache=True)
+def _bin_power(x, n, k):
+    """|X_k|^2 of the n-point DFT of x[:n]."""
+    re = 0.0
+    im = 0.0
+    w = 2.0 * np.pi * k / n
+    for t in range(n):
+        re += x[t] * np.cos(w * t)
+        im -= x[t] * np.sin(w * t)
+    return re * re + im * im
+
+
+@numba.njit(nogil=True, cache=True)
+def _band_rms_parseval(x, n, dt, f_lo):
+    """The one-sided band RMS above f_lo (Hz) of x[:n] (:func:`jerkadm_env.metrics.band_rms` of an
+    already detrended x): by Parseval, the whole power less that of the bins below f_lo."""
+    total = 0.0
+    for t in range(n):
+        total += x[t] * x[t]
+    total *= n
+    k = 0
+    while k <= n // 2 and k / (n * dt) < f_lo:
+        weight = 1.0 if (k == 0 or 2 * k == n) else 2.0
+        total -= weight * _bin_power(x, n, k)
+        k += 1
+    return np.sqrt(max(total, 0.0)) / n
+
+
+@numba.njit(nogil=True, cache=True)
+def _centroid(x, n, dt, f_lo):
+    """Power-weighted mean frequency (Hz) of x[:n] above f_lo (x with its mean removed), 0 without
+    power: :func:`jerkadm_env.metrics.spectral_centroid`."""
+    num = 0.0
+    den = 0.0
+    for k in range(n // 2 + 1):
+        f = k / (n * dt)
+        if f >= f_lo:
+            p = _bin_power(x, n, k)
+            num += p * f
+            den += p
+    return num / den if den > 0.0 else 0.0
+
+
+@numba.njit(nogil=True, cache=True)
+def measure_window(
+    n, tau6, v_cmd, a_cmd, j_cmd, qd6, bound, f, q6, pd, joints, V, A, dt,
+    hist_tau, hist_acc, hist_len, vib_cutoff_hz, ideal, before, feats, metrics,
+):  # fmt: skip
+    """Everything the env measures about one robot's window of ``n`` >= 2 ticks, in one call.
+
+    The features of :func:`window_features` (into ``feats``, (c, N_FEATURES)); the trailing
+    vibration history (``hist_tau``, ``hist_acc``: (keep, c) rows, ``hist_len[0]`` of them
+    filled, updated here) and its band RMS above ``vib_cutoff_hz`` (:func:`vibration_band_rms`);
+    the ideal admittance's response (:class:`jerkadm_env.control.IdealAdmittance`, as its
+    recursion) and the RMS error of the measured q against it; into ``metrics`` the rows of
+    METRIC_ROWS (the env's reward terms before weighting, and their parts).
+
+    Args:
+        tau6, qd6, q6: (>= n, 6) f_hat_c (Nm), measured velocity (rad/s), measured q (rad).
+        v_cmd, a_cmd, j_cmd, f, pd: (>= n, c) commanded v, a, j, the force f (Nm) and p_d (rad).
+        bound: (>= n, c) Bound codes. joints: (c,) controlled joints.
+        V, A: rad/s, rad/s^2. dt: T, s.
+        ideal: (3, c) c1, c2, c3 of the recursion e_k = c1 e_{k-1} - c2 e_{k-2} + c3 f_k.
+        before: (4, c) q (rad) and v (rad/s) of the controller, p_{d,k-1} and p_{d,k-2} (rad)
+            before the window.
+    """
+    nc = joints.shape[0]
+    keep = hist_tau.shape[0]
+    # the trailing history: drop the oldest rows, append this window
+    old = min(hist_len[0], keep - min(n, keep))
+    start = hist_len[0] - old
+    for r in range(old):
+        for c in range(nc):
+            hist_tau[r, c] = hist_tau[start + r, c]
+            hist_acc[r, c] = hist_acc[start + r, c]
+    first = n - min(n, keep)
+    for r in range(n - first):
+        for c in range(nc):
+            hist_tau[old + r, c] = tau6[first + r, joints[c]]
+            hist_acc[old + r, c] = a_cmd[first + r, c]
+    m = old + n - first
+    hist_len[0] = m
+    x = np.empty(max(n, m))
+    col = np.empty((n, 1))
+    vib_sum = tau_sum = acc_sum = err_sum = 0.0
+    for c in range(nc):
+        j = joints[c]
+        # time-domain features: _window_stats
+        s_tau = 0.0
+        s_f = 0.0
+        for k in range(n):
+            s_tau += tau6[k, j]
+            s_f += f[k, c]
+        m_tau = s_tau / n
+        ss_tau = ss_v = ss_a = ss_j = ss_qd = 0.0
+        at_v = at_a = at_j = 0
+        for k in range(n):
+            d = tau6[k, j] - m_tau
+            ss_tau += d * d
+            ss_v += v_cmd[k, c] * v_cmd[k, c]
+            ss_a += a_cmd[k, c] * a_cmd[k, c]
+            ss_j += j_cmd[k, c] * j_cmd[k, c]
+            ss_qd += qd6[k, j] * qd6[k, j]
+            code = abs(bound[k, c])
+            at_v += code == 1
+            at_a += code == 2
+            at_j += code == 3
+        feats[c, 0] = m_tau / TAU_SCALE
+        feats[c, 1] = np.sqrt(ss_tau / n) / TAU_SCALE
+        feats[c, 4] = np.sqrt(ss_v / n) / V
+        feats[c, 5] = np.sqrt(ss_a / n) / A
+        feats[c, 7] = np.sqrt(ss_j / n) / J_MAX
+        feats[c, 8] = np.sqrt(ss_qd / n) / V
+        feats[c, 9] = at_v / n
+        feats[c, 10] = at_a / n
+        feats[c, 11] = at_j / n
+        feats[c, 12] = s_f / n / TAU_SCALE
+        # the chatter band of f_hat_c and a, and f_hat_c's centroid
+        for k in range(n):
+            col[k, 0] = tau6[k, j]
+        _detrended(col, n, 0, True, x)
+        feats[c, 2] = _band_rms_parseval(x, n, dt, CHATTER_CUTOFF_HZ) / TAU_VIB_SCALE
+        _detrended(col, n, 0, False, x)
+        feats[c, 3] = _centroid(x, n, dt, CHATTER_CUTOFF_HZ) * 2.0 * dt
+        _detrended(a_cmd, n, c, True, x)
+        feats[c, 6] = _band_rms_parseval(x, n, dt, CHATTER_CUTOFF_HZ) / A
+        # the reward's vibration band over the trailing history
+        vt = va = 0.0
+        if m >= 2:
+            _detrended(hist_tau, m, c, True, x)
+            vt = _band_rms_parseval(x, m, dt, vib_cutoff_hz)
+            _detrended(hist_acc, m, c, True, x)
+            va = _band_rms_parseval(x, m, dt, vib_cutoff_hz)
+        vib_sum += vt / TAU_VIB_SCALE + va / ACC_VIB_SCALE
+        tau_sum += vt
+        acc_sum += va
+        # the ideal admittance (5) from the controller's state before the window
+        e1 = before[0, c] - before[2, c]
+        e2 = before[0, c] - dt * before[1, c] - before[3, c]
+        ss_e = 0.0
+        for k in range(n):
+            e = ideal[0, c] * e1 - ideal[1, c] * e2 + ideal[2, c] * f[k, c]
+            d = q6[k, j] - (pd[k, c] + e)
+            ss_e += d * d
+            e2 = e1
+            e1 = e
+        err_sum += np.sqrt(ss_e / n)
+    metrics[0] = -(vib_sum / nc) / 2.0
+    metrics[1] = -(err_sum / nc) / RESP_SCALE
+    metrics[2] = tau_sum / nc
+    metrics[3] = acc_sum / nc
+    metrics[4] = err_sum / nc
+
+
+@numba.njit(nogil=True, cache=True)
+def observation_into(feats, measured, joints, u, w, clip, out):
+    """The observation of :func:`jerkadm_env.envs.tuning_env.observation_vector` into ``out``
+    (float32): the features (c, N_FEATURES) of the controlled joints in the 6-joint layout (zeros
+    where not ``measured``), the joint mask, the parameters in force 2u - 1, then w unless it is
+    NaN; NaN to 0, each entry clipped to +-``clip``."""
+    n_joints = (out.shape[0] - u.shape[0] - (0 if np.isnan(w) else 1)) // (N_FEATURES + 1)
+    for i in range(n_joints * (N_FEATURES + 1)):
+        out[i] = 0.0
+    for c in range(joints.shape[0]):
+        out[n_joints * N_FEATURES + joints[c]] = 1.0
+        if measured:
+            for i in range(N_FEATURES):
+                out[joints[c] * N_FEATURES + i] = _clip_finite(feats[c, i], clip)
+    base = n_joints * (N_FEATURES + 1)
+    for i in range(u.shape[0]):
+        out[base + i] = _clip_finite(2.0 * u[i] - 1.0, clip)
+    if not np.isnan(w):
+        out[base + u.shape[0]] = _clip_finite(w, clip)
+
+
+@numba.njit(nogil=True, cache=True)
+def _clip_finite(x, clip):
+    """np.clip(np.nan_to_num(x, nan=0, posinf=clip, neginf=-clip), -clip, clip)."""
+    if np.isnan(x):
+        return 0.0
+    return min(max(x, -clip), clip)

@@ -21,7 +21,18 @@ from ..control.status import Status
 from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
 from ..tasks.task import RANDOMIZATION, check_ranges, draw_config
-from .measure import ACC_VIB_SCALE, N_FEATURES, TAU_SCALE, TAU_VIB_SCALE, vibration_band_rms, window_features  # noqa: F401
+from .measure import (  # noqa: F401  (re-exported)
+    ACC_VIB_SCALE,
+    METRIC_ROWS,
+    N_FEATURES,
+    RESP_SCALE,
+    TAU_SCALE,
+    TAU_VIB_SCALE,
+    measure_window,
+    observation_into,
+    vibration_band_rms,
+    window_features,
+)
 from .rendering import check_human_display, check_offscreen_gl
 
 __all__ = [
@@ -61,7 +72,6 @@ VALIDATION_SEEDS = tuple(range(TRAIN_SEED_LIMIT + 1000, TRAIN_SEED_LIMIT + 1020)
 from .codec import H_MAX, J_MAX, J_MIN, JS_MAX, JS_MIN, JY_RATIO_MIN, P_MARGIN, P_MAX, ActionCodec  # noqa: E402, F401
 
 # --- normalisation of observation and reward ---------------------------------
-RESP_SCALE = 0.01  # rad of RMS tracking error against the ideal proxy
 OBS_CLIP = 10.0
 
 DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
@@ -170,6 +180,11 @@ def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float
         r = max_param_rate / 2.0  # in u units; the rate is given in action units
         u = np.clip(u, u_prev - r, u_prev + r)
     return u
+
+
+def _mean(x: np.ndarray) -> float:
+    """float(np.mean(x)), without numpy's reduction for a scalar."""
+    return float(x) if x.ndim == 0 else float(np.mean(x))
 
 
 def limiter_from_u(codec: ActionCodec, u: np.ndarray, joints, per_joint: bool) -> LimiterParams:
@@ -423,6 +438,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._viewer = None
         self._u = np.zeros(5 * groups)
         self._pending: LimiterParams | None = None  # the step's decision, applied decision_delay ticks in
+        self._pending_rows: np.ndarray | None = None  # its coefficient rows, where decoded in a batch
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
@@ -495,8 +511,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._mask[self._joints] = 1.0
         self._ideal = IdealAdmittance(cfg.admittance(), T, n_dof=n_c)
         self._logs = []
-        self._tau_hist = np.zeros((0, n_c))
-        self._acc_hist = np.zeros((0, n_c))
+        # what measure_window keeps and fills: the trailing vibration history, the ideal proxy's
+        # recursion, the state before the window, the features and the metrics
+        self._hist = (np.zeros((self._vib_ticks, n_c)), np.zeros((self._vib_ticks, n_c)), np.zeros(1, dtype=np.int64))
+        self._ideal_c = self._ideal.coefficients
+        self._before = np.zeros((4, n_c))
+        self._feats = np.zeros((n_c, N_FEATURES))
+        self._metrics = np.zeros(len(METRIC_ROWS))
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -532,59 +553,83 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self.render()
         return out
 
-    def _begin_step(self, action) -> None:
+    def _begin_step(self, action, decided: tuple | None = None) -> None:
         """Take the action (it applies ``decision_delay`` ticks into the window); note what the
-        window's metrics need from before it."""
-        self._u = next_u(self.codec, action, self._u, self.max_param_rate)
-        self._pending = None
-        if self.variant != "linear":
-            self._pending = limiter_from_u(self.codec, self._u, self.experiment.cfg.joints, self.per_joint)
-            self.limiter = self._pending
+        window's metrics need from before it. ``decided``: the parameters in [0, 1] units, the
+        limiter of ``action`` and its coefficient rows (or None), where the native vector env has
+        decoded a batch at once."""
+        self._pending_rows = None
+        if decided is None:
+            self._u = next_u(self.codec, action, self._u, self.max_param_rate)
+            pending = self.codec.decode_u(self._u, self.experiment.cfg.joints) if self.variant != "linear" else None
+        else:
+            self._u, pending, self._pending_rows = decided
+        self._pending = pending
+        if pending is not None:
+            self.limiter = pending
         exp = self.experiment
-        q_cmd0, v0 = exp.controller.position, exp.controller.velocity  # copies: the step overwrites the state
+        before = self._before  # q (rad) and v (rad/s) of the controller, p_{d,k-1}, p_{d,k-2} (rad)
+        before[0], before[1] = exp.controller.state_view()[:2]  # copied: the step overwrites the state
         # p_{d,k-1}, p_{d,k-2} before the window (the run starts at rest on pd_at(0))
-        pd_prev = exp.pd_at(max(exp.k - 1, 0))
-        pd_prev2 = exp.pd_at(max(exp.k - 2, 0))
-        self._before = (q_cmd0, v0, pd_prev, pd_prev2)
+        if exp.k >= 2:
+            before[3], before[2] = exp.task.pd(exp.k - 2, 2)
+        else:
+            before[2] = exp.pd_at(max(exp.k - 1, 0))
+            before[3] = exp.pd_at(max(exp.k - 2, 0))
 
     def run_window(self):
         """The step's window of ``ticks_per_step`` ticks, the action's parameters in force from
         tick ``decision_delay`` on (a LoopLog)."""
-        return self.experiment.run(self.ticks_per_step, self._pending, self.decision_delay)
+        return self.experiment.run(self.ticks_per_step, self._pending, self.decision_delay, self._pending_rows)
 
     def _finish_step(self, log):
         """Observation, reward terms, termination and info of the window ``log``."""
-        measured = self._measure_inputs(log)
-        if measured is None:
-            return self._finish_from(log, None, None, None)
-        feats = window_features(*(x[None] for x in measured["window"]), V=self._V, A=self._A, dt=self.control_period)
-        vib = vibration_band_rms(
-            measured["tau_hist"][None], measured["acc_hist"][None], self.control_period, self.vibration_cutoff_hz
-        )
-        return self._finish_from(log, feats[0], vib[0][0], vib[1][0])
+        return self._finish_from(log, self.measure_window(log))
 
-    def _measure_inputs(self, log) -> dict | None:
-        """The window's arrays for :mod:`.measure` (controlled joints only); None for a window under 2 ticks.
-        Also keeps the trailing vibration history."""
+    def measure_window(self, log) -> bool:
+        """Measure the window ``log`` (a LoopLog) in one compiled call that holds no GIL
+        (:func:`.measure.measure_window`: its features, the vibration band over the trailing
+        ``vibration_window``, the ideal admittance's response); the native vector env calls it on
+        its threads. False for a window under 2 ticks (nothing measured)."""
         if self.record_trace:
             self._logs.append(log)
         if log.ticks < 2:
-            return None
-        j = self._joints
-        tau = log.tau_motor[:, j]
-        keep = self._vib_ticks
-        self._tau_hist = np.concatenate([self._tau_hist, tau])[-keep:]
-        self._acc_hist = np.concatenate([self._acc_hist, log.a_cmd])[-keep:]
-        return {
-            "window": window_inputs(log, j),
-            "tau_hist": self._tau_hist,
-            "acc_hist": self._acc_hist,
-        }
+            return False
+        a = log.arrays
+        hist_tau, hist_acc, hist_len = self._hist
+        measure_window(
+            log.ticks,
+            a["tau_motor"],
+            a["v_cmd"],
+            a["a_cmd"],
+            a["j_cmd"],
+            a["qd"],
+            a["bound"],
+            a["f"],
+            a["q"],
+            a["pd"],
+            self._joints,
+            self._V,
+            self._A,
+            self.control_period,
+            hist_tau,
+            hist_acc,
+            hist_len,
+            self.vibration_cutoff_hz,
+            self._ideal_c,
+            self._before,
+            self._feats,
+            self._metrics,
+        )
+        return True
 
-    def _finish_from(self, log, feats, vib_tau, vib_acc):
-        """The step's result from the measured features (c, N_FEATURES) and vibration band RMS (c,)."""
+    def _finish_from(self, log, measured: bool):
+        """The step's result once :meth:`measure_window` has measured the window (``measured``)."""
         exp = self.experiment
-        metrics = self._window_metrics(log, *self._before, vib_tau, vib_acc)
+        if measured:
+            metrics = dict(zip(METRIC_ROWS, self._metrics.tolist(), strict=True))
+        else:
+            metrics = dict.fromkeys(METRIC_ROWS, 0.0)
         terms = {"vibration": metrics["vibration"], "responsiveness": metrics["responsiveness"], "stop": 0.0}
         reason = log.stop_reason or ""
         terminated = log.status != Status.OK
@@ -595,35 +640,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
             terms["stop"] = -self.stop_penalty * (1 + steps_left)
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
-        obs = self._observation(feats)
+        obs = self._observation(self._feats if measured else None)
         info = self._info(terms, reason, metrics, log.status)
         return obs, float(reward), terminated, truncated, info
 
-    # ------------------------------------------------------------ measurement
-    def _window_metrics(self, log, q0, v0, pd_prev, pd_prev2, vib_tau, vib_acc) -> dict[str, float]:
-        if log.ticks < 2:
-            return {
-                "vibration": 0.0,
-                "responsiveness": 0.0,
-                "vib_tau_Nm": 0.0,
-                "vib_acc_rad_s2": 0.0,
-                "resp_err_rad": 0.0,
-            }
-        # ideal admittance: (5) without limits or deadtime, the same measured f
-        q_ideal = self._ideal.response(log.f, log.pd, q0, v0, pd_prev, pd_prev2)
-        err = np.sqrt(np.mean((log.q[:, self._joints] - q_ideal) ** 2, axis=0))
-        vib = float(np.mean(vib_tau / TAU_VIB_SCALE + vib_acc / ACC_VIB_SCALE) / 2.0)
-        return {
-            "vibration": -vib,
-            "responsiveness": -float(np.mean(err) / RESP_SCALE),
-            "vib_tau_Nm": float(np.mean(vib_tau)),
-            "vib_acc_rad_s2": float(np.mean(vib_acc)),
-            "resp_err_rad": float(np.mean(err)),
-        }
-
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
-        """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the parameters."""
-        return observation_vector(feats, self._joints, self._u, self._w)
+        """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the
+        parameters: :func:`observation_vector`, compiled."""
+        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        w = math.nan if self._w is None else float(self._w)
+        observation_into(self._feats if feats is None else feats, feats is not None, self._joints, self._u, w, OBS_CLIP, obs)
+        return obs
 
     def _info(
         self, terms: dict[str, float], reason: str, metrics: dict | None, status: Status = Status.OK
@@ -640,11 +667,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             "time": float(exp.k * self.control_period),
             "termination_reason": reason,
             "status": int(status),
-            "J": float(np.mean(self.limiter.J)),
-            "Jy": float(np.mean(self.limiter.Jy)),
-            "Js": float(np.mean(self.limiter.Js)),
-            "P": float(np.mean(self.limiter.P)),
-            "H": float(np.mean(self.limiter.H)),
+            **{name: _mean(getattr(self.limiter, name)) for name in ("J", "Jy", "Js", "P", "H")},
             **({"preference": float(self._w)} if self._w is not None else {}),
         }
 

@@ -2,11 +2,12 @@
 
 Each sub-env is a :class:`JerkAdmittanceTuningEnv` (its own MuJoCo model and
 data, its own randomised episode); one vector step applies the N actions,
-then runs every robot's whole window of control ticks as compiled calls
-(:func:`jerkadm_env.loop.window.run_window`, which holds no GIL) on
+then runs every robot's whole window of control ticks and its measurement as
+compiled calls (:func:`jerkadm_env.loop.window.run_window` and
+:func:`jerkadm_env.envs.measure.measure_window`, which hold no GIL) on
 ``num_threads`` threads, each thread taking its share of the robots through
-the whole env step, and joins once per env step; then it measures the N
-windows. Transitions equal those of N single envs seeded alike.
+the whole env step, and joins once per env step; then it builds the N
+observations and rewards. Transitions equal those of N single envs seeded alike.
 
 Autoreset follows Gymnasium >= 1.1's default, NEXT_STEP: the step after a
 sub-env's episode ended resets it (reward 0, not terminated, not
@@ -24,7 +25,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .measure import vibration_band_rms, window_features
+from .codec import decode_batch
 from .tuning_env import JerkAdmittanceTuningEnv
 
 __all__ = ["JerkAdmittanceTuningVecEnv", "DEFAULT_THREADS"]
@@ -121,13 +122,11 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict] = [{}] * self.num_envs
-        stepping = []
-        for i, env in enumerate(self.envs):
-            if self._autoreset[i]:
-                obs[i], infos[i] = env.reset()
-            else:
-                env._begin_step(actions[i])
-                stepping.append(i)
+        stepping = [i for i in range(self.num_envs) if not self._autoreset[i]]
+        for i in np.flatnonzero(self._autoreset):
+            obs[i], infos[i] = self.envs[i].reset()
+        for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
+            self.envs[i]._begin_step(actions[i], decided)
         logs = self._run_windows(stepping)
         for i, result in self._measure(stepping, logs).items():
             obs[i], rewards[i], terminated[i], truncated[i], infos[i] = result
@@ -135,12 +134,35 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
 
+    def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any]]:
+        """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass:
+        the same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`."""
+        if not indices:
+            return []
+        envs = [self.envs[i] for i in indices]
+        u = (np.clip(actions[indices], -1.0, 1.0) + 1.0) / 2.0
+        rate = envs[0].max_param_rate
+        if rate is not None:
+            r = rate / 2.0  # in u units; the rate is given in action units
+            prev = np.stack([e._u for e in envs])
+            u = np.clip(u, prev - r, prev + r)
+        if envs[0].variant == "linear":
+            return [(u[b], None, None) for b in range(len(envs))]
+        decoded = decode_batch([e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs])
+        return [(u[b], lim, rows) for b, (lim, rows) in enumerate(decoded)]
+
     def _run_windows(self, indices: list[int]) -> dict[int, Any]:
-        """Each listed robot's window; the threads split the robots, not the ticks."""
+        """Each listed robot's window and its measurement (both compiled, without the GIL); the
+        threads split the robots, not the ticks. Returns (log, measured) per robot."""
         chosen = set(indices)
 
         def run(chunk: list[int]) -> dict[int, Any]:
-            return {i: self.envs[i].run_window() for i in chunk if i in chosen}
+            out = {}
+            for i in chunk:
+                if i in chosen:
+                    log = self.envs[i].run_window()
+                    out[i] = (log, self.envs[i].measure_window(log))
+            return out
 
         if self._pool is None:
             return run(indices)
@@ -150,33 +172,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return logs
 
     def _measure(self, indices: list[int], logs: dict[int, Any]) -> dict[int, tuple]:
-        """Each robot's step result, the window measurements computed once per group of
-        robots whose windows have the same shape (one numpy call serves the group)."""
-        measured = {i: self.envs[i]._measure_inputs(logs[i]) for i in indices}
-        groups: dict[tuple, list[int]] = {}
-        ready = {i: m for i, m in measured.items() if m is not None}
-        for i, m in ready.items():
-            key = (m["window"][0].shape, m["tau_hist"].shape)
-            groups.setdefault(key, []).append(i)
-        results: dict[int, tuple] = {}
-        for members in groups.values():
-            envs = [self.envs[i] for i in members]
-            parts = [ready[i] for i in members]
-            window = [np.stack([m["window"][k] for m in parts]) for k in range(len(parts[0]["window"]))]
-            T = envs[0].control_period
-            feats = window_features(*window, V=[e._V for e in envs], A=[e._A for e in envs], dt=T)
-            vib_tau, vib_acc = vibration_band_rms(
-                np.stack([m["tau_hist"] for m in parts]),
-                np.stack([m["acc_hist"] for m in parts]),
-                T,
-                envs[0].vibration_cutoff_hz,
-            )
-            for b, i in enumerate(members):
-                results[i] = self.envs[i]._finish_from(logs[i], feats[b], vib_tau[b], vib_acc[b])
-        for i, inputs in measured.items():
-            if inputs is None:
-                results[i] = self.envs[i]._finish_from(logs[i], None, None, None)
-        return results
+        """Each robot's step result from its measured window."""
+        return {i: self.envs[i]._finish_from(*logs[i]) for i in indices}
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""

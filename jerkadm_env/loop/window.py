@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..control.compiled import controller_step
-from ..control.layout import S_A, S_JERK, S_JSTAR, S_Q, S_V
+from ..control.compiled import bound_code, controller_step
+from ..control.layout import C_VV, N_COEFFS, S_A, S_APREV, S_JERK, S_JSTAR, S_Q, S_V, S_VPREV
 from ..robots.gravity import gravity_torque
 from ..robots.sim.kernels import (
     F_VR,
@@ -44,7 +44,7 @@ N_WCFG = 5
 
 
 @numba.njit(nogil=True, cache=True)
-def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step, noise, hand_target, log):
+def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step, noise, hand_target, log, switch):
     """``n_ticks`` control ticks of the admittance loop on the MuJoCo plant.
 
     The same steps, in the same order and arithmetic, as
@@ -59,12 +59,17 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
         hand: (mocap_pos, site_xpos, ten_velocity, [k N/m, d N s/m]).
         est: (motor torque view (Nm), k_c (Nm/A), F (Nm), gravity scale,
             GravityModel's dh, masses, coms, g).
-        ctrl: (controller state, coefficients, [empty-L_k count]) of JerkLimitedAdmittance.
+        ctrl: (controller state, coefficients, [empty-L_k count, switched]) of JerkLimitedAdmittance.
         wcfg: W_* integers. joints: controlled joint indices.
         pd: (n_ticks, n_c) desired positions, rad. fd: (n_c,) desired force, Nm.
         accel_step: (6,) A* T of speedJ, rad/s. noise: (n_ticks, 6) current noise, A.
         hand_target: (n_ticks, 3) hand positions (m), or (0, 3) to leave the hand.
-        log: rows of LOG_FIELDS (bound excepted) plus contact and hand force.
+        log: rows of LOG_FIELDS (bound excepted) plus contact, hand force and the Bound codes.
+        switch: (tick, limiter rows C_VV..C_JY (N_COEFFS - C_VV, n_c or 1)): before that tick of the
+            window (-1: none) the limiter rows of the coefficients become the new ones (the
+            decision that takes effect mid-window), and ``counters[1]`` is set to 1. The Bound
+            code of each tick is classified with the limiter in force at that tick, as
+            :meth:`JerkLimitedAdmittance.classify_bounds` does.
 
     Returns:
         (ticks completed, status code).
@@ -106,7 +111,9 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
         log_tau,
         log_contact,
         log_hand_force,
+        log_bound,
     ) = log
+    switch_tick, new_rows = switch
     n_c = joints.shape[0]
     variant = wcfg[W_VARIANT]
     mocap = wcfg[W_MOCAP]
@@ -120,6 +127,12 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
     f_c = np.empty(n_c)
     command = np.zeros(6)
     for k in range(n_ticks):
+        if k == switch_tick:
+            width = new_rows.shape[1]  # n_c, or 1 for one setting of every joint
+            for r in range(N_COEFFS - C_VV):
+                for c in range(n_c):
+                    ccoeffs[C_VV + r, c] = new_rows[r, c % width]
+            counters[1] = 1
         # --- the world, before the tick
         if moving_hand:
             for r in range(3):
@@ -173,6 +186,9 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
             log_j_cmd[k, c] = cstate[S_JERK, c]
             log_j_star[k, c] = cstate[S_JSTAR, c]
             log_f[k, c] = f_c[c]
+            log_bound[k, c] = bound_code(
+                ccoeffs, c, variant, cstate[S_VPREV, c], cstate[S_APREV, c], cstate[S_JSTAR, c], cstate[S_JERK, c]
+            )
         # getTargetQd before the command, as the reference reads it
         head = istate[I_HEAD]
         pending = istate[I_COUNT] > 0 and line_due[head] <= istate[I_SUBSTEP]

@@ -93,10 +93,15 @@ class ForceEstimator:
 
     def noise_rows(self, n: int) -> np.ndarray:
         """The next ``n`` readings' current noise, A, shape (n, joints): the same
-        sequence whether taken one reading at a time or a window at once."""
+        sequence whether taken one reading at a time or a window at once (read it, do not write:
+        it may be a view of the block drawn)."""
         width = self.current_noise_std.shape[0]
         if not self._noisy:
             return np.zeros((n, width))
+        if self._noise_next + n <= len(self._noise):  # inside the block: a view
+            out = self._noise[self._noise_next : self._noise_next + n]
+            self._noise_next += n
+            return out
         out = np.empty((n, width))
         done = 0
         while done < n:

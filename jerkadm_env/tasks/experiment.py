@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
+from ..control.layout import C_VV, N_COEFFS
 from ..control.params import CONTROL_PERIOD
 from ..control.status import Status
 from ..loop import window
@@ -247,6 +248,10 @@ class Experiment:
             dtype=np.int64,
         )
         self._hand_kd = np.zeros(2)
+        self._no_rows = np.zeros((N_COEFFS - C_VV, len(cfg.joints)))  # run_window's switch rows when none
+        self._counters = np.zeros(2, dtype=np.int64)  # run_window's empty-L_k count and switch flag
+        self._kargs: tuple | None = None  # run_window's arguments that last the episode
+        self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
     def pd_at(self, k: int) -> np.ndarray:
@@ -259,27 +264,43 @@ class Experiment:
         """True once all ticks have run or the run stopped."""
         return self.k >= self.ticks or self.loop.status != Status.OK
 
-    def run(self, ticks: int | None = None, limiter: LimiterParams | None = None, limiter_tick: int = 0) -> LoopLog:
+    def run(
+        self,
+        ticks: int | None = None,
+        limiter: LimiterParams | None = None,
+        limiter_tick: int = 0,
+        limiter_rows: np.ndarray | None = None,
+    ) -> LoopLog:
         """Run the next ``ticks`` ticks (default: to the end); return their log.
 
         ``limiter``: new limiter parameters that take effect before the window's tick
         ``limiter_tick`` (0: before its first); the parameters in force hold until then
         (the decision a tuner makes during the previous window, applied when it is ready).
         The log also holds ``contact`` (n,) and ``hand_force`` (n, 3), N.
+        ``limiter_rows``: the limiter's coefficient rows C_VV..C_JY, (8, n_c) or (8, 1), already
+        derived and checked (:func:`jerkadm_env.envs.codec.decode_batch`); by default the
+        controller derives and checks them.
         """
         k0 = self.k
         n = self.ticks - k0 if ticks is None else max(min(int(ticks), self.ticks - k0), 0)
         if limiter is not None and limiter_tick < 0:
             raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
         switch = k0 + int(limiter_tick) if limiter is not None else None
+        # the compiled window switches the limiter itself at its tick and classifies each tick's
+        # bound with the limiter then in force; the reference switches between two segments
+        rows = None
+        if limiter is not None and self.compiled:
+            rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
         log = self.loop.new_log(n)
-        v0, a0 = self.controller.velocity, self.controller.acceleration
+        v0 = a0 = None  # the reference classifies its bounds after the ticks, from v and a before them
+        if not self.compiled:
+            v0, a0 = self.controller.velocity, self.controller.acceleration
         events = self.task.events
         done = classified = 0
         while done < n and self.loop.status == Status.OK:
             k = self.k
-            if switch == k and limiter is not None:  # the bounds of the ticks so far are those of the old limiter
-                self.loop.classify_bounds(log, v0, a0, done, classified)
+            if switch == k and limiter is not None and not self.compiled:
+                self.loop.classify_bounds(log, v0, a0, done, classified)  # the ticks so far: the old limiter
                 v0, a0, classified = self.controller.velocity, self.controller.acceleration, done
                 self.controller.set_limiter(limiter)
                 switch = None
@@ -287,20 +308,56 @@ class Experiment:
                 self.task.apply_event(k, self.plant)
                 self._next_event += 1
             nxt = events[self._next_event] if self._next_event < len(events) else self.ticks
-            if switch is not None:
+            if switch is not None and not self.compiled:
                 nxt = min(nxt, switch)
             m = min(k0 + n, nxt) - k
-            ran = (self._segment_compiled if self.compiled else self._segment_reference)(k, m, log, done)
+            if self.compiled:
+                rel = switch - k if switch is not None and k <= switch < k + m else -1
+                ran, switched = self._segment_compiled(k, m, log, done, rel, rows)
+                if switched:
+                    self.controller.limiter = limiter  # the kernel wrote its coefficient rows
+                    switch = None
+            else:
+                ran = self._segment_reference(k, m, log, done)
             done += ran
             self.k += ran
             if ran < m:
                 break
-        self.loop.classify_bounds(log, v0, a0, done, classified)
-        if self.cfg.name == "exp2" and done:
-            touched = np.logical_or.accumulate(self.contact[k0 : k0 + done]) | self._touched
-            self.phase[k0 : k0 + done] = np.where(touched, "contact", "approach")
-            self._touched = bool(touched[-1])
+        if not self.compiled:
+            self.loop.classify_bounds(log, v0, a0, done, classified)
+        if self.cfg.name == "exp2" and done:  # "approach" (the task's label) until the first contact
+            if self._touched:
+                self.phase[k0 : k0 + done] = "contact"
+            elif self.contact[k0 : k0 + done].any():
+                first = k0 + int(np.argmax(self.contact[k0 : k0 + done]))
+                self.phase[first : k0 + done] = "contact"
+                self._touched = True
         return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
+
+    def _kernel_args(self) -> tuple:
+        """run_window's plant, hand, estimator and controller arguments: the same arrays for the
+        whole episode (the plant, the estimator and the controller are set up before tick 0)."""
+        if self._kargs is None:
+            plant, est, ctrl, d = self.plant, self.estimator, self.controller, self.plant.data
+            gm = est.gravity
+            if not isinstance(gm, GravityModel):
+                raise TypeError("the compiled tick needs a GravityModel as the estimator's gravity model")
+            self._kargs = (
+                plant.kernel_arrays(),
+                (d.mocap_pos, d.site_xpos, d.ten_velocity, self._hand_kd),
+                (
+                    plant.motor_torque_view,
+                    est.torque_constants,
+                    est.deadzone,
+                    est.gravity_scale,
+                    gm.dh,
+                    gm.masses,
+                    gm.coms,
+                    gm.g,
+                ),
+                (ctrl.state, ctrl.coeffs, self._counters),
+            )
+        return self._kargs
 
     def _world_rows(self, k: int, m: int):
         return self.task.hand_targets(k, m), np.ascontiguousarray(self.task.pd(k, m))
@@ -322,46 +379,41 @@ class Experiment:
                 return i + 1
         return m
 
-    def _segment_compiled(self, k: int, m: int, log: dict, row: int) -> int:
-        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.loop.window.run_window`."""
-        plant, est, ctrl = self.plant, self.estimator, self.controller
+    def _segment_compiled(
+        self, k: int, m: int, log: dict, row: int, switch: int = -1, new_rows: np.ndarray | None = None
+    ) -> tuple[int, bool]:
+        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.loop.window.run_window`; before the
+        segment's tick ``switch`` (-1: none) the limiter rows become ``new_rows``. Returns the ticks
+        run and whether the switch happened."""
+        plant, ctrl = self.plant, self.controller
         targets, pd = self._world_rows(k, m)
         t = plant.hand_tendon_id
         if t >= 0:
             self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
-        d = plant.data
         rows = slice(row, row + m)
         logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (
             self.contact[k : k + m],
             self.hand_force[k : k + m],
+            log["bound"][rows],
         )
-        counters = np.zeros(1, dtype=np.int64)
-        gm = est.gravity
-        if not isinstance(gm, GravityModel):
-            raise TypeError("the compiled tick needs a GravityModel as the estimator's gravity model")
+        counters = self._counters
+        counters[:] = 0
+        kplant, khand, kest, kctrl = self._kernel_args()
         ran, code = window.run_window(
             m,
-            plant.kernel_arrays(),
-            (d.mocap_pos, d.site_xpos, d.ten_velocity, self._hand_kd),
-            (
-                plant.motor_torque_view,
-                est.torque_constants,
-                est.deadzone,
-                est.gravity_scale,
-                gm.dh,
-                gm.masses,
-                gm.coms,
-                gm.g,
-            ),
-            (ctrl.state, ctrl.coeffs, counters),
+            kplant,
+            khand,
+            kest,
+            kctrl,
             self._wcfg,
             self._joints,
             pd,
-            np.zeros(len(self._joints)),
+            self._fd,
             self._accel_step,
-            est.noise_rows(m),
+            self.estimator.noise_rows(m),
             np.ascontiguousarray(targets),
             logs,
+            (switch, new_rows if new_rows is not None else self._no_rows),
         )
         ctrl.steps += ran + (code in (window.ST_PROTECTIVE_STOP,))
         ctrl.empty_set_count += int(counters[0])
@@ -377,7 +429,7 @@ class Experiment:
             else:
                 reason = "diverged: non-finite input or command in the controller"
             self.loop.status, self.loop.stop_reason = status, reason
-        return int(ran)
+        return int(ran), bool(counters[1])
 
     def trace(self, log: LoopLog) -> Trace:
         """The :class:`Trace` of a log that covers the run from tick 0."""

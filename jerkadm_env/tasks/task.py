@@ -318,9 +318,19 @@ class Task:
         changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
         self.events = tuple(changes) if cfg.name == "exp1" else (0,)
         self._origin = np.zeros(3)
+        self._pd_all: np.ndarray | None = None
 
     def pd(self, k0: int, n: int) -> np.ndarray:
-        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c)."""
+        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c): for ticks
+        inside the episode, rows of the episode's p_d (computed on first use; do not write them)."""
+        if 0 <= k0 and k0 + n <= self.ticks:
+            if self._pd_all is None:
+                self._pd_all = np.ascontiguousarray(self._pd_rows(0, self.ticks))
+            return self._pd_all[k0 : k0 + n]
+        return self._pd_rows(k0, n)
+
+    def _pd_rows(self, k0: int, n: int) -> np.ndarray:
+        """:meth:`pd`, computed (elementwise: each row as for any other k0)."""
         cfg, k = self.cfg, np.arange(k0, k0 + n)
         if cfg.name == "exp2":
             pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
