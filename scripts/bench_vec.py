@@ -8,6 +8,8 @@ all measured in the same run, best of ``--repeats``:
 - the single env (``gym.make``) against raw physics of one model;
 - the native vector env at N = 1, 4, 16, 64, one thread and two threads,
   against raw physics of N models, one thread;
+- the Python time per robot per env step outside the compiled calls (N = 16, one thread): the
+  step's thread time less that spent in the compiled window, measurement and observation;
 - RSS memory per sub-env (MB), from the growth of the process between N = 0 and N = 64;
 - numba's compile time on first use: cold (an empty cache) and from the cache.
 
@@ -61,6 +63,44 @@ def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
     elapsed = time.perf_counter() - t0
     vec.close()
     return steps * n * TICKS_PER_STEP / elapsed
+
+
+def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
+    """Thread time (us) per robot per env step of the vector env (one thread, random actions,
+    autoresets included) outside the compiled calls (run_window, measure_window,
+    observation_into), and inside them."""
+    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv, tuning_env
+    from jerkadm_env.loop import window
+
+    inside = [0.0]
+
+    def timed(fn):
+        def call(*args):
+            t = time.thread_time()
+            out = fn(*args)
+            inside[0] += time.thread_time() - t
+            return out
+
+        return call
+
+    originals = (window.run_window, tuning_env.measure_window, tuning_env.observation_into)
+    window.run_window, tuning_env.measure_window, tuning_env.observation_into = (timed(f) for f in originals)
+    try:
+        vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=1)
+        vec.reset(seed=0)
+        acts = np.random.default_rng(0).uniform(-1, 1, (steps + 2, n, 5)).astype(np.float32)
+        for a in acts[:2]:
+            vec.step(a)
+        inside[0] = 0.0
+        t0 = time.thread_time()
+        for a in acts[2:]:
+            vec.step(a)
+        total = time.thread_time() - t0
+        vec.close()
+    finally:
+        window.run_window, tuning_env.measure_window, tuning_env.observation_into = originals
+    per = 1e6 / (steps * n)
+    return {"python_us": round((total - inside[0]) * per, 1), "compiled_us": round(inside[0] * per, 1)}
 
 
 def single_ticks_per_s(steps: int) -> float:
@@ -135,7 +175,12 @@ def main() -> None:
 
     plant = URPlant("pole")
     model, n_sub = plant.model, plant.n_substeps
-    res: dict = {"env": ENV_ID, "ticks_per_step": TICKS_PER_STEP, "substeps_per_tick": n_sub}
+    res: dict = {
+        "env": ENV_ID,
+        "ticks_per_step": TICKS_PER_STEP,
+        "substeps_per_tick": n_sub,
+        "load_average_start": [round(x, 2) for x in os.getloadavg()],
+    }
     best = lambda f: max(f() for _ in range(args.repeats))  # noqa: E731
     raw1 = best(lambda: raw_ticks_per_s(model, 1, n_sub, args.steps * TICKS_PER_STEP * 2))
     single = best(lambda: single_ticks_per_s(args.steps * 2))
@@ -156,16 +201,21 @@ def main() -> None:
                 "two_threads_ratio": round(two / raw, 3),
             }
         )
+    res["python_per_robot_step_n16"] = min(
+        (python_us_per_robot_step(16, max(args.steps, 20)) for _ in range(args.repeats)), key=lambda r: r["python_us"]
+    )
     res["machine_two_thread_speedup_bare_physics"] = round(
         best(lambda: thread_scaling(model, n_sub, args.steps * TICKS_PER_STEP * 4)), 2
     )
     res["memory_mb_per_subenv"] = round(memory_per_subenv(), 2)
     res.update(compile_seconds())
+    res["load_average_end"] = [round(x, 2) for x in os.getloadavg()]
     res["targets"] = {
         "single_env_ratio": 0.5,
-        "vector_16_one_thread_ratio": 0.8,
-        "vector_16_two_threads_ratio": 1.25,
-        "memory_mb_per_subenv": 30,
+        "vector_16_one_thread_ratio": 0.9,
+        "vector_16_two_threads_ratio": 1.6,
+        "python_us_per_robot_step": 50,
+        "memory_mb_per_subenv": 5,
     }
     print(json.dumps(res, indent=2))
 

@@ -173,11 +173,12 @@ def test_plant_setters_refuse_bad_values():
 WARMUP = 17
 
 
-def _window_after(limiter: LimiterParams, decision_delay: int):
-    """The window of ``limiter`` after WARMUP steps of Table 1 on the pole: its jerk (rad/s^3) and
-    the tick of the window at which the controller's limiter was set."""
+def _window_after(limiter: LimiterParams, decision_delay: int, compiled: bool):
+    """The window of ``limiter`` after WARMUP steps of Table 1 on the pole: its jerk (rad/s^3), the
+    ticks of the window at which the reference tick set the controller's limiter (the compiled
+    window switches inside its one call) and the limiter in force after the window."""
     env = gym.make(
-        "jerkadm/PoleContact-v0", randomize=False, record_trace=True, decision_delay=decision_delay
+        "jerkadm/PoleContact-v0", randomize=False, record_trace=True, decision_delay=decision_delay, compiled=compiled
     ).unwrapped
     env.reset(seed=0)
     table1 = env.params_to_action(LimiterParams.table1())
@@ -194,16 +195,20 @@ def _window_after(limiter: LimiterParams, decision_delay: int):
     exp.controller.set_limiter = spy
     env.step(env.params_to_action(limiter))
     window = slice(WARMUP * n, (WARMUP + 1) * n)
-    return env.episode_trace().j_cmd[window, 0], set_at
+    return env.episode_trace().j_cmd[window, 0], set_at, exp.controller.limiter
 
 
+@pytest.mark.parametrize("compiled", [True, False])
 @pytest.mark.parametrize("delay", [0, 4, 10])
-def test_a_decision_takes_effect_at_exactly_its_tick(delay):
+def test_a_decision_takes_effect_at_exactly_its_tick(delay, compiled):
     """The window of a new setting equals the window that kept the old one up to tick
-    ``delay``; the limiter is set before that tick, and from it the new one acts."""
-    same, _ = _window_after(LimiterParams.table1(), delay)
-    changed, set_at = _window_after(LimiterParams.table1().replace(J=30.0, Jy=30.0, Js=10.0, P=0.2), delay)
-    assert set_at == [delay]
+    ``delay``; the limiter is set before that tick, and from it the new one acts (the reference
+    tick by tick and the compiled window alike)."""
+    new = LimiterParams.table1().replace(J=30.0, Jy=30.0, Js=10.0, P=0.2)
+    same, _, _ = _window_after(LimiterParams.table1(), delay, compiled)
+    changed, set_at, in_force = _window_after(new, delay, compiled)
+    assert set_at == ([] if compiled else [delay])
+    assert float(in_force.J) == 30.0 and float(in_force.P) == pytest.approx(0.2, rel=1e-6)  # float32 actions
     np.testing.assert_array_equal(same[:delay], changed[:delay])
     assert np.any(same[delay:] != changed[delay:])
     assert np.max(np.abs(changed[delay + 1 :])) <= 30.0 + 1e-9  # the new J bounds every later tick

@@ -363,8 +363,9 @@ class JerkLimitedAdmittance:
         self.limiter = limiter
 
     def limiter_rows(self, limiter: LimiterParams) -> np.ndarray:
-        """The coefficient rows C_VV..C_JY that :meth:`set_limiter` would write for ``limiter``,
-        checked as it checks them, without applying them (for a switch inside a compiled window).
+        """The coefficient rows C_VV..C_JY that :meth:`set_limiter` would write, not applied.
+
+        Checked as :meth:`set_limiter` checks them; for a switch inside a compiled window.
 
         Raises:
             ValueError: as :meth:`set_limiter`.
@@ -375,10 +376,7 @@ class JerkLimitedAdmittance:
             # the compiled twin (the same rows); the checked path below raises with the numbers
             rows = np.empty((N_COEFFS - C_VV,) + shape)
             flags = self._kernels.limiter_rows(*(v.reshape(-1) for v in fields.values()), self.dt, rows)
-            if self.variant == "proposed":
-                failed = flags
-            else:
-                failed = flags & self._kernels.LIMIT_P
+            failed = flags if self.variant == "proposed" else flags & self._kernels.LIMIT_P
             if not (failed and self.enforce_condition_28 and self.variant != "linear"):
                 return rows
         if self.variant != "linear" and self.enforce_condition_28:
@@ -572,8 +570,10 @@ class IdealAdmittance:
 
     @property
     def coefficients(self) -> np.ndarray:
-        """(3, n_dof): c1, c2 (1) and c3 (rad/Nm) of the recursion e_k = c1 e_{k-1} - c2 e_{k-2} +
-        c3 (f_k + fd_k), e = q - pd."""
+        """(3, n_dof): c1, c2 (1) and c3 (rad/Nm) of the recursion of (5).
+
+        e_k = c1 e_{k-1} - c2 e_{k-2} + c3 (f_k + fd_k), with e = q - pd.
+        """
         return np.array(self._c, dtype=np.float64)
 
     def _matrices(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

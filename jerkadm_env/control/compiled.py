@@ -141,9 +141,10 @@ LIMIT_P, LIMIT_H = 1, 2
 
 @numba.njit(nogil=True, cache=True)
 def limiter_rows(V, A, J, P, H, Js, Jy, dt, out):
-    """Rows C_VV..C_JY of the coefficients into ``out`` (8, n): the compiled twin of
-    :func:`jerkadm_env.control.admittance.limiter_coefficients`, in its operations, with the test
-    of condition (28).
+    """Rows C_VV..C_JY of the coefficients into ``out`` (8, n), and the test of condition (28).
+
+    The compiled twin of :func:`jerkadm_env.control.admittance.limiter_coefficients`, in its
+    operations.
 
     Args:
         V, A, J, P, H, Js, Jy: (m,) the limiter's fields (rad/s, rad/s^2, rad/s^3, s, 1/s,
@@ -185,8 +186,11 @@ def limiter_rows(V, A, J, P, H, Js, Jy, dt, out):
 
 @numba.njit(nogil=True, cache=True)
 def _bounds(c, i, variant, v1, a1):
-    """(24e)-(24j) for element i: (Vb, Vt, Ab, At, Jb, Jt), rad/s^3, in the operations of
-    :func:`jerkadm_env.control.admittance.interval_bounds` (not for the linear variant)."""
+    """(24e)-(24j) for element i: (Vb, Vt, Ab, At, Jb, Jt), rad/s^3.
+
+    In the operations of :func:`jerkadm_env.control.admittance.interval_bounds` (not for the
+    linear variant).
+    """
     neg_a1_t = a1 * c[C_NEG_INV_T, i]
     base_v = c[C_VV, i] * v1
     base_v += c[C_VA, i] * a1
@@ -206,10 +210,13 @@ def _bounds(c, i, variant, v1, a1):
 
 @numba.njit(nogil=True, cache=True)
 def bound_code(c, i, variant, v1, a1, jstar, jerk):
-    """The Bound code (int) of one recorded step of element i: the compiled twin of
-    :meth:`JerkLimitedAdmittance.classify_bounds` (v1 rad/s and a1 rad/s^2 before the step,
-    j* and the applied j in rad/s^3, the coefficients ``c`` in force). The binding bound is the
-    one equal to the applied jerk; where several are, acceleration wins over velocity over jerk."""
+    """The Bound code (int) of one recorded step of element i.
+
+    The compiled twin of :meth:`JerkLimitedAdmittance.classify_bounds` (v1 rad/s and a1 rad/s^2
+    before the step, j* and the applied j in rad/s^3, the coefficients ``c`` in force). The
+    binding bound is the one equal to the applied jerk; where several are, acceleration wins over
+    velocity over jerk.
+    """
     if variant == _LINEAR:
         return 0
     vb, vt, ab, at, jb, jt = _bounds(c, i, variant, v1, a1)

@@ -150,9 +150,11 @@ class LimiterParams:
 
     @classmethod
     def trusted(cls, **fields: ArrayLike) -> LimiterParams:
-        """Parameters that their maker has checked already (finite, positive, J_y <= J), as the
-        constructor would store them but without its checks: for code that derives them by
-        construction on every env step (:meth:`jerkadm_env.envs.codec.ActionCodec.decode_u`)."""
+        """Parameters that their maker has checked already (finite, positive, J_y <= J).
+
+        Stored as the constructor stores them, without its checks: for code that derives them
+        by construction on every env step (:meth:`jerkadm_env.envs.codec.ActionCodec.decode_u`).
+        """
         obj = object.__new__(cls)
         for field in dataclasses.fields(cls):
             arr = np.array(fields[field.name], dtype=np.float64)

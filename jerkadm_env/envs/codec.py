@@ -94,7 +94,9 @@ def decode_batch(
     A = np.repeat(np.array([c.A for c in codecs]), groups)
     cols = _columns(actions, A, dt)
     V = np.repeat(np.array([c.V for c in codecs]), groups)
-    coeffs = np.ascontiguousarray(np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1))
+    coeffs = np.ascontiguousarray(
+        np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1)
+    )
     if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
         coeffs = None  # a broken (28) somewhere: the controller's checked path names it
     out = []
@@ -165,7 +167,11 @@ class ActionCodec:
 
     def _fields(self, action) -> dict[str, Any]:
         """The fields of :meth:`to_params` (floats for one group, else (groups,) arrays)."""
-        vals: dict[str, Any] = {"V": self.V, "A": self.A, **_columns(self.check(action).reshape(-1, N_PARAMS), self.A, self.dt)}
+        vals: dict[str, Any] = {
+            "V": self.V,
+            "A": self.A,
+            **_columns(self.check(action).reshape(-1, N_PARAMS), self.A, self.dt),
+        }
         if self.groups == 1:
             vals = {k: (float(v[0]) if isinstance(v, np.ndarray) else v) for k, v in vals.items()}
         return vals

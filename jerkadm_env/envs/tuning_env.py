@@ -580,7 +580,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def run_window(self):
         """The step's window of ``ticks_per_step`` ticks, the action's parameters in force from
         tick ``decision_delay`` on (a LoopLog)."""
-        return self.experiment.run(self.ticks_per_step, self._pending, self.decision_delay, self._pending_rows)
+        return self.experiment.run(
+            self.ticks_per_step,
+            self._pending,
+            self.decision_delay,
+            self._pending_rows,
+            reuse_log=not self.record_trace,  # the log lives until the step's measurement
+        )
 
     def _finish_step(self, log):
         """Observation, reward terms, termination and info of the window ``log``."""
@@ -649,7 +655,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         parameters: :func:`observation_vector`, compiled."""
         obs = np.empty(self.observation_space.shape, dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
-        observation_into(self._feats if feats is None else feats, feats is not None, self._joints, self._u, w, OBS_CLIP, obs)
+        observation_into(
+            self._feats if feats is None else feats, feats is not None, self._joints, self._u, w, OBS_CLIP, obs
+        )
         return obs
 
     def _info(

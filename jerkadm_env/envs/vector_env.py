@@ -178,6 +178,15 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
         out: dict[str, Any] = {}
+        first = infos[0]
+        if first and all(info.keys() == first.keys() for info in infos):  # every key in every info
+            for key, sample in first.items():
+                if isinstance(sample, (bool, int, float, np.bool_, np.integer, np.floating)):
+                    out[key] = np.array([info[key] for info in infos])
+                else:
+                    out[key] = np.array([info[key] for info in infos], dtype=object)
+                out["_" + key] = np.ones(len(infos), dtype=bool)
+            return out
         keys = dict.fromkeys(k for info in infos for k in info)
         for key in keys:
             present = np.array([key in info for info in infos])

@@ -251,6 +251,7 @@ class Experiment:
         self._no_rows = np.zeros((N_COEFFS - C_VV, len(cfg.joints)))  # run_window's switch rows when none
         self._counters = np.zeros(2, dtype=np.int64)  # run_window's empty-L_k count and switch flag
         self._kargs: tuple | None = None  # run_window's arguments that last the episode
+        self._log_buffer: dict[str, np.ndarray] | None = None  # the log arrays run(reuse_log=True) rewrites
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
@@ -270,6 +271,7 @@ class Experiment:
         limiter: LimiterParams | None = None,
         limiter_tick: int = 0,
         limiter_rows: np.ndarray | None = None,
+        reuse_log: bool = False,
     ) -> LoopLog:
         """Run the next ``ticks`` ticks (default: to the end); return their log.
 
@@ -279,7 +281,9 @@ class Experiment:
         The log also holds ``contact`` (n,) and ``hand_force`` (n, 3), N.
         ``limiter_rows``: the limiter's coefficient rows C_VV..C_JY, (8, n_c) or (8, 1), already
         derived and checked (:func:`jerkadm_env.envs.codec.decode_batch`); by default the
-        controller derives and checks them.
+        controller derives and checks them. ``reuse_log``: write the log into the arrays of the
+        previous call of the same length (the returned log is valid until the next run; for callers
+        that keep no log, such as the env without ``record_trace``).
         """
         k0 = self.k
         n = self.ticks - k0 if ticks is None else max(min(int(ticks), self.ticks - k0), 0)
@@ -291,7 +295,12 @@ class Experiment:
         rows = None
         if limiter is not None and self.compiled:
             rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
-        log = self.loop.new_log(n)
+        if reuse_log:
+            if self._log_buffer is None or len(self._log_buffer["q"]) != n:
+                self._log_buffer = self.loop.new_log(n)
+            log = self._log_buffer
+        else:
+            log = self.loop.new_log(n)
         v0 = a0 = None  # the reference classifies its bounds after the ticks, from v and a before them
         if not self.compiled:
             v0, a0 = self.controller.velocity, self.controller.acceleration

@@ -323,7 +323,7 @@ class Task:
     def pd(self, k0: int, n: int) -> np.ndarray:
         """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c): for ticks
         inside the episode, rows of the episode's p_d (computed on first use; do not write them)."""
-        if 0 <= k0 and k0 + n <= self.ticks:
+        if k0 >= 0 and k0 + n <= self.ticks:
             if self._pd_all is None:
                 self._pd_all = np.ascontiguousarray(self._pd_rows(0, self.ticks))
             return self._pd_all[k0 : k0 + n]
