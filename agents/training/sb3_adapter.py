@@ -67,14 +67,17 @@ class SB3VecEnv(VecEnv):
         return obs.copy(), rewards.astype(np.float32), done, infos
 
     def _split_infos(self, info: dict[str, Any]) -> list[dict[str, Any]]:
+        """Gymnasium's vector info (each key an array of N, with its ``_key`` mask) as N dicts, numpy
+        scalars as Python ones; a sub-env's dict holds the keys its mask marks, in the info's order."""
+        keys = [key for key in info if not key.startswith("_")]
+        columns = [_python_items(info[key]) for key in keys]
+        masks = [info.get("_" + key) for key in keys]
+        if keys and all(mask is None or np.all(mask) for mask in masks):  # every dict holds every key
+            return [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
         out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for key, values in info.items():
-            if key.startswith("_"):
-                continue
-            mask = info.get("_" + key, np.ones(self.num_envs, dtype=bool))
-            for i in np.flatnonzero(mask):
-                value = values[i]
-                out[i][key] = value.item() if isinstance(value, np.generic) else value
+        for key, items, mask in zip(keys, columns, masks, strict=True):
+            for i in range(self.num_envs) if mask is None else np.flatnonzero(mask):
+                out[i][key] = items[i]
         return out
 
     def close(self) -> None:
@@ -106,6 +109,17 @@ class SB3VecEnv(VecEnv):
 
     def get_images(self):
         return list(self.venv.render())
+
+
+def _python_items(values) -> list[Any]:
+    """The N entries of one vector info key, each numpy scalar as its Python scalar (``.item()``).
+
+    A 1-D numeric array converts in one ``tolist()`` call (the same Python values as ``.item()`` of
+    each entry, without N numpy scalars made first); an object array or a sequence entry by entry;
+    the rows of a 2-D array stay arrays."""
+    if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
+        return values.tolist()
+    return [value.item() if isinstance(value, np.generic) else value for value in values]
 
 
 def make_sb3_vec_env(
