@@ -491,7 +491,11 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
         """V (rad/s) and A (rad/s^2) come from the configuration; the codec checks
         that the action ranges can keep (28) for that A."""
-        self.codec = ActionCodec(N_JOINTS if self.per_joint else 1, cfg.V, cfg.A, self.control_period)
+        key = (N_JOINTS if self.per_joint else 1, float(cfg.V), float(cfg.A), float(self.control_period))
+        if getattr(self, "_codec_key", None) != key:  # a new codec (and its Table 1 point) only when these change
+            self.codec = ActionCodec(*key)
+            self._codec_key = key
+            self._u_table1 = (self.codec.to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
         self._V, self._A = float(cfg.V), float(cfg.A)
 
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
@@ -531,7 +535,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self._draw_config(self.np_random)
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
-        self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
+        self._u = self._u_table1.copy()
         self._set_limiter()  # every episode starts with Table 1
         if self.preference == PREFERENCE_RANDOM:  # drawn last: the episode itself is the one without preference
             self._w = float(self.np_random.uniform(0.0, 1.0))
@@ -541,7 +545,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, info
 
     def _set_limiter(self) -> None:
-        lim = limiter_from_u(self.codec, self._u, self.experiment.cfg.joints, self.per_joint)
+        lim = self.codec.decode_u(self._u, self.experiment.cfg.joints)
         self.experiment.controller.set_limiter(lim)
         self.limiter = lim
 

@@ -15,6 +15,7 @@ Units: s, rad, m, N/m, N s/m, Nm.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -292,6 +293,12 @@ def rotate_z(p: np.ndarray, angles) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def _one_phase(name: str, ticks: int) -> np.ndarray:
+    """``ticks`` labels ``name`` (object array; copy it before writing)."""
+    return np.full(ticks, name, dtype=object)
+
+
 class Task:
     """What experiment ``cfg.name`` asks, tick by tick (T = ``dt`` s).
 
@@ -306,17 +313,16 @@ class Task:
         self.cfg, self.dt = cfg, float(dt)
         self.ticks = int(round(cfg.duration / self.dt))
         self.joints = tuple(cfg.joints)
-        t = np.arange(self.ticks) * self.dt
         if cfg.name == "exp1":
+            t = np.arange(self.ticks) * self.dt
             self.phase_names = np.select(
                 [t < cfg.t_push, t < cfg.t_grasp, t < cfg.t_release], ["rest", "A", "B"], "release"
             ).astype(object)
-        elif cfg.name == "exp3":
-            self.phase_names = np.full(self.ticks, "circle", dtype=object)
-        else:
-            self.phase_names = np.full(self.ticks, "approach", dtype=object)
-        changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
-        self.events = tuple(changes) if cfg.name == "exp1" else (0,)
+            changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
+            self.events = tuple(changes)
+        else:  # one phase throughout (exp2's contact comes from the contact itself)
+            self.phase_names = _one_phase("circle" if cfg.name == "exp3" else "approach", self.ticks).copy()
+            self.events = (0,)
         self._origin = np.zeros(3)
         self._pd_all: np.ndarray | None = None
 
