@@ -17,10 +17,9 @@ mkdir -p "$out/logs"
 train() {  # train CONFIG SEED NAME
     local name=$3
     if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
-    local resume=()
-    [ -d "$out/$name" ] && resume=(--resume)
-    jerkadm train --config "$1" --seed "$2" --name "$name" --runs-dir "$out" --total-timesteps "$budget" \
-        "${resume[@]}" >"$out/logs/$name.log" 2>&1
+    local args=(--config "$1" --seed "$2" --name "$name" --runs-dir "$out")
+    [ -d "$out/$name" ] && args=(--resume "$out/$name")  # an interrupted run goes on from its checkpoint
+    jerkadm train "${args[@]}" --total-timesteps "$budget" >>"$out/logs/$name.log" 2>&1
     echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
 }
 
