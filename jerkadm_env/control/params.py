@@ -156,16 +156,26 @@ class LimiterParams:
         by construction on every env step (:meth:`jerkadm_env.envs.codec.ActionCodec.decode_u`).
         """
         obj = object.__new__(cls)
-        for field in dataclasses.fields(cls):
-            arr = np.array(fields[field.name], dtype=np.float64)
+        values = [fields[name] for name in _LIMITER_FIELDS]
+        if all(type(v) is float for v in values):  # the common case: one setting, 0-d views of one array
+            packed = np.array(values)
+            packed.setflags(write=False)
+            for i, name in enumerate(_LIMITER_FIELDS):
+                object.__setattr__(obj, name, packed[i, ...])
+            return obj
+        for name, value in zip(_LIMITER_FIELDS, values, strict=True):
+            arr = np.array(value, dtype=np.float64)
             arr.setflags(write=False)
-            object.__setattr__(obj, field.name, arr)
+            object.__setattr__(obj, name, arr)
         return obj
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """The fields by name."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
+
+#: LimiterParams' fields, in order.
+_LIMITER_FIELDS = tuple(f.name for f in dataclasses.fields(LimiterParams))
 
 #: The control rate: the RTDE cycle of a UR e-series, Hz (ur_rtde's 500 Hz).
 CONTROL_FREQUENCY = 500.0
