@@ -400,3 +400,23 @@ def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
     )
     assert deploy.command(args, clock=VirtualClock()) == 0
     assert json.loads(str(np.load(log)["meta"]))["config"]["gravity_scale"] == 0.97
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("joints", (0, 7), "--joints takes distinct joints 0..5"),
+        ("joints", (1, 1), "--joints takes distinct joints 0..5"),
+        ("duration", float("nan"), "--duration must be positive"),
+        ("speed_limit", 0.0, "--speed-limit must be positive"),
+        ("preflight_ticks", 0, "--preflight-ticks must be a whole number >= 1"),
+        ("payload_mass", -0.1, "--payload-mass must be >= 0 kg"),
+        ("torque_limits", (40.0,) * 5, "--torque-limit takes 6 finite numbers > 0"),
+        ("window_center", (0.0,) * 6 + (1.0,), "--window-center takes 6 finite numbers"),
+        ("controller_backend", "gpu", "--controller must be one of"),
+    ],
+)
+def test_deploy_config_refuses_what_the_cli_refuses(field, value, message):
+    """A library caller gets the CLI's refusals: DeployConfig checks its own fields."""
+    with pytest.raises(ValueError, match=re.escape(message)):
+        DeployConfig(**{field: value})

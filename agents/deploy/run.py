@@ -153,18 +153,75 @@ class DeployConfig:
     max_lateness: float = DEFAULT_MAX_LATENESS  # s, total lateness of the cycles that stops the robot
 
     def __post_init__(self) -> None:
-        if self.decision_delay is not None and (
-            int(self.decision_delay) != self.decision_delay or self.decision_delay < 0
-        ):
+        """Refuse what a deployment cannot run with, as ``jerkadm deploy`` refuses its flags.
+
+        Raises:
+            ValueError: naming the field, its flag and the value.
+        """
+        joints = tuple(self.joints)
+        if not joints or len(set(joints)) != len(joints) or not all(_is_whole(j) and 0 <= j < 6 for j in joints):
+            raise ValueError(f"--joints takes distinct joints 0..5 (joints), got {self.joints!r}")
+        for name in ("duration", "window_halfwidth", "speed_limit", "max_lateness", "speedj_acceleration"):
+            value = getattr(self, name)
+            if not (_is_number(value) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{_flag(name)} must be positive ({name}), got {value!r}")
+        for name in ("overrun_streak", "preflight_ticks", "max_misses"):
+            value = getattr(self, name)
+            if not (_is_whole(value) and value >= 1):
+                raise ValueError(f"{_flag(name)} must be a whole number >= 1 ({name}), got {value!r}")
+        if self.decision_delay is not None and not (_is_whole(self.decision_delay) and self.decision_delay >= 0):
             raise ValueError(f"decision_delay must be a whole number of ticks >= 0, got {self.decision_delay!r}")
-        if int(self.max_misses) != self.max_misses or self.max_misses < 1:
-            raise ValueError(f"max_misses must be a whole number >= 1, got {self.max_misses!r}")
-        if not (math.isfinite(self.max_lateness) and self.max_lateness > 0):
-            raise ValueError(f"max_lateness must be positive, s, got {self.max_lateness!r}")
+        if not (_is_number(self.payload_mass) and math.isfinite(self.payload_mass) and self.payload_mass >= 0):
+            raise ValueError(f"--payload-mass must be >= 0 kg (payload_mass), got {self.payload_mass!r}")
+        if not (_is_number(self.gravity_scale) and math.isfinite(self.gravity_scale) and self.gravity_scale > 0):
+            raise ValueError(f"--gravity-scale must be positive (gravity_scale), got {self.gravity_scale!r}")
+        _check_values("deadzone", self.deadzone, (1, 6), low=0.0)
+        _check_values("payload_com", self.payload_com, (3,))
+        _check_values("torque_limits", self.torque_limits, (6,), low=0.0, strict=True)
+        _check_values("torque_constants", self.torque_constants, (6,), low=0.0, strict=True)
+        if self.pd is not None:
+            _check_values("pd", self.pd, (len(joints),))
+        if self.window_center is not None:
+            _check_values("window_center", self.window_center, (6,))
+        if self.controller_backend not in CONTROLLER_BACKENDS:
+            raise ValueError(
+                f"--controller must be one of {CONTROLLER_BACKENDS} (controller_backend), got {self.controller_backend!r}"
+            )
 
     def per_joint(self, value) -> np.ndarray:
         """A scalar or (6,) value as a float array (6,)."""
         return np.broadcast_to(np.asarray(value, dtype=np.float64), (6,)).copy()
+
+
+#: The controller kernels a deployment may use (``DeployConfig.controller_backend``).
+CONTROLLER_BACKENDS = ("compiled", "numpy")
+#: Command-line flags whose name is not the field's.
+_FLAGS = {"torque_limits": "--torque-limit", "controller_backend": "--controller", "payload_com": "--payload-com"}
+
+
+def _flag(name: str) -> str:
+    return _FLAGS.get(name, "--" + name.replace("_", "-"))
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+def _is_whole(x) -> bool:
+    return _is_number(x) and float(x).is_integer()
+
+
+def _check_values(name: str, value, sizes: tuple[int, ...], *, low: float | None = None, strict: bool = False) -> None:
+    """ValueError unless ``value`` holds finite numbers, as many as one of ``sizes``, above ``low``."""
+    arr = np.atleast_1d(np.asarray(value, dtype=object))
+    ok = arr.ndim == 1 and arr.size in sizes and all(_is_number(v) and math.isfinite(v) for v in arr)
+    if ok and low is not None:
+        ok = all(v > low if strict else v >= low for v in arr)
+    if not ok:
+        bound = "" if low is None else f" {'>' if strict else '>='} {low:g}"
+        raise ValueError(
+            f"{_flag(name)} takes {' or '.join(map(str, sizes))} finite numbers{bound} ({name}), got {value!r}"
+        )
 
 
 class Tuner:
@@ -967,24 +1024,20 @@ def config_from_args(args) -> DeployConfig:
     """The :class:`DeployConfig` of parsed arguments (UsageError for a bad value)."""
     from ..common.errors import UsageError
 
-    joints = tuple(int(x) for x in floats(args.joints, "--joints", tuple(range(1, 7))))
-    if len(set(joints)) != len(joints) or not all(0 <= j < 6 for j in joints):
-        raise UsageError(f"--joints takes distinct joints 0..5, got {args.joints!r}")
-    for flag, value in (
-        ("--duration", args.duration),
-        ("--window-halfwidth", args.window_halfwidth),
-        ("--speed-limit", args.speed_limit),
-        ("--frequency", args.frequency),
-        ("--max-lateness", args.max_lateness),
-    ):
-        if not (math.isfinite(value) and value > 0):
-            raise UsageError(f"{flag} must be positive, got {value!r}")
-    if args.overrun_streak < 1 or args.preflight_ticks < 1 or args.max_misses < 1:
-        raise UsageError("--overrun-streak, --preflight-ticks and --max-misses must be >= 1")
+    joints = tuple(float(x) for x in floats(args.joints, "--joints", tuple(range(1, 7))))
+    joints = tuple(int(j) if float(j).is_integer() else j for j in joints)  # 0.5 stays, and is refused below
+    if not (math.isfinite(args.frequency) and args.frequency > 0):
+        raise UsageError(f"--frequency must be positive, got {args.frequency!r}")
     if args.rt_priority is not None and args.rt_priority < 0:
         raise UsageError(f"--rt-priority must be >= 0, got {args.rt_priority!r}")
-    if not (math.isfinite(args.payload_mass) and args.payload_mass >= 0):
-        raise UsageError(f"--payload-mass must be >= 0 kg, got {args.payload_mass!r}")
+    try:
+        return _config_from_args(args, joints)
+    except ValueError as err:  # DeployConfig refuses a field: say it as a usage error
+        raise UsageError(str(err)) from None
+
+
+def _config_from_args(args, joints: tuple) -> DeployConfig:
+    """The DeployConfig of parsed arguments; ValueError (from DeployConfig) for a bad value."""
     deadzone = floats(args.deadzone, "--deadzone", (1, 6))
     pd = floats(args.pd, "--pd", (len(joints),)) if args.pd is not None else None
     center = floats(args.window_center, "--window-center", (6,)) if args.window_center is not None else None
