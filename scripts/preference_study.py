@@ -20,7 +20,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from tuner_study import RESULTS_DIR, _git  # noqa: E402
+from tuner_study import RESULTS_DIR, git  # noqa: E402
 
 
 def table(path: str) -> str:
@@ -75,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     doc = {
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "config": dataclasses.asdict(cfg),
-        "commit": _git("rev-parse", "HEAD"),
-        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "commit": git("rev-parse", "HEAD"),
+        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
         "weights": args.weights,
         "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
         "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},

@@ -30,7 +30,7 @@ RESULTS_DIR = "results"
 TUNER = "PPO tuner"
 
 
-def _git(*args: str) -> str:
+def git(*args: str) -> str:
     try:
         return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.TimeoutExpired):
@@ -51,8 +51,8 @@ def run_study(args: argparse.Namespace) -> dict:
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "config_file": args.config,
         "config": dataclasses.asdict(base),
-        "commit": _git("rev-parse", "HEAD"),
-        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "commit": git("rev-parse", "HEAD"),
+        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
         "best_fixed": {
             "budget_steps": base.total_timesteps,
             "episodes_per_trial": args.bf_episodes_per_trial,

@@ -248,10 +248,10 @@ class Tuner:
         self.max_param_rate = env.max_param_rate
         cfg = env.experiment.cfg
         self.admittance, self.limiter0 = cfg.admittance(), cfg.limiter()
-        self.V, self.A = env._V, env._A
+        self.V, self.A = env.V, env.A
         self.joints = np.asarray(joints, dtype=np.intp)
         # a preference-conditioned tuner sees its trade-off w as the env showed it (None: no such entry)
-        self.preference = getattr(env, "_w", None)
+        self.preference = env.episode_preference
         self.u = (self.codec.to_action(type(self.limiter0).table1()).astype(np.float64) + 1.0) / 2.0
         self.observations: list[np.ndarray] = []
         self.actions: list[np.ndarray] = []
@@ -1071,10 +1071,10 @@ def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
 
     import jerkadm_env  # noqa: F401  (registers the env ids)
 
-    from ..evaluation.video import _load_policy
+    from ..evaluation.video import load_policy
 
     torch.set_num_threads(TORCH_THREADS)  # a 64x64 MLP gains nothing from threads; they add jitter to the cycle
-    policy = _load_policy(policy_dir, params)
+    policy = load_policy(policy_dir, params)
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))
     print(f"deploy: the policy was trained on {trained_on(env.unwrapped)}", flush=True)

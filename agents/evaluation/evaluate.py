@@ -580,14 +580,14 @@ def _write_provenance(out_dir: str, argv: list[str] | None, env_kwargs: dict | N
     import json
     import sys
 
-    from ..training.train import _git_commit
+    from ..common.provenance import git_commit
 
     with open(os.path.join(out_dir, "command.json"), "w") as fh:
         json.dump(
             {
                 "command": "jerkadm evaluate " + " ".join(sys.argv[2:] if argv is None else argv),
                 "env_kwargs": env_kwargs,
-                "commit": _git_commit(),
+                "commit": git_commit(),
             },
             fh,
             indent=1,

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..common.errors import UsageError
 
-__all__ = ["record_episode", "VideoResult", "ensure_offscreen_backend", "DEFAULT_FPS"]
+__all__ = ["record_episode", "VideoResult", "ensure_offscreen_backend", "load_policy", "DEFAULT_FPS"]
 
 #: Frame rate (frames per simulated second) of a ``--params`` video; 1/(fps T) must be a whole number of ticks.
 DEFAULT_FPS = 25
@@ -92,7 +92,7 @@ def ensure_offscreen_backend() -> str | None:
     return backend or None
 
 
-def _load_policy(policy: str | None, params: str | None):
+def load_policy(policy: str | None, params: str | None):
     """The policy to play: a run directory (SB3 model) or a constant parameter set."""
     from ..training.validate import check_file, check_run_dir
     from .evaluate import load_run
@@ -169,7 +169,7 @@ def record_episode(
     if seconds is not None and not (math.isfinite(seconds) and seconds > 0):
         raise UsageError(f"--seconds must be > 0, got {seconds}")
     writer_cls = _ffmpeg_writer()
-    pol = _load_policy(policy, params)
+    pol = load_policy(policy, params)
     trained = isinstance(pol, TrainedPolicy)
     env_id = env_id or getattr(pol, "env_id", None) or "jerkadm/PoleContact-v0"
     kwargs = {**(env_kwargs or {}), **getattr(pol, "env_kwargs", {})}

@@ -36,6 +36,8 @@ __all__ = [
     "open_storage",
     "TrialBook",
     "study_progress",
+    "action_space_of",
+    "quiet_optuna",
 ]
 
 
@@ -475,7 +477,7 @@ def _worker_id(pid: int | None = None) -> str:
     return f"{socket.gethostname()}:{os.getpid() if pid is None else pid}"
 
 
-def _action_space(env_id: str, env_kwargs: dict[str, Any]) -> dict:
+def action_space_of(env_id: str, env_kwargs: dict[str, Any]) -> dict:
     """The search space: one FloatDistribution in [-1, 1] per action dimension."""
     from optuna.distributions import FloatDistribution
 
@@ -496,7 +498,7 @@ def _sampler_seed(seed: int, worker: int, storage: str | None) -> int:
     return int(np.random.SeedSequence(mix).generate_state(1)[0])
 
 
-def _quiet_optuna() -> None:
+def quiet_optuna() -> None:
     """Optuna's notes on what this search does on purpose: heartbeats outside Study.optimize,
     fail_stale_trials (experimental), and the INFO line per trial."""
     import warnings
@@ -511,7 +513,7 @@ def _quiet_optuna() -> None:
 def _load_study(study_name: str, storage: str | None, heartbeat_interval: int, grace_period: int, sampler_seed: int):
     import optuna
 
-    _quiet_optuna()
+    quiet_optuna()
     sampler = optuna.samplers.TPESampler(seed=sampler_seed, constant_liar=True)
     if storage is None:  # one worker, in this process: the study keeps the sampler it was made with
         return _MEMORY_STUDIES[study_name]
@@ -566,7 +568,7 @@ def _search(spec: SearchSpec, worker: int) -> None:
     seed, storage, study_name, batch = spec.seed, spec.storage, spec.study_name, spec.batch
     heartbeat_interval, grace_period, verbose = spec.heartbeat_interval, spec.grace_period, spec.verbose
     study = _load_study(study_name, storage, heartbeat_interval, grace_period, _sampler_seed(seed, worker, storage))
-    book = TrialBook(study, _worker_id(), _action_space(env_id, env_kwargs), grace_period=grace_period)
+    book = TrialBook(study, _worker_id(), action_space_of(env_id, env_kwargs), grace_period=grace_period)
     venv = make_batch_env(env_id, batch, env_kwargs)
     t0 = time.time()
     try:
@@ -770,7 +772,7 @@ def tune_fixed(
     if n_workers > 1 and storage is None:
         raise ValueError("n_workers > 1 needs a storage (an RDB URL or an out file)")
     study_name = study_name or f"best_fixed_{env_id.replace('/', '_')}_{seed}"
-    _quiet_optuna()
+    quiet_optuna()
     study = optuna.create_study(
         direction="maximize",
         storage=open_storage(storage, heartbeat_interval, grace_period),
@@ -781,7 +783,7 @@ def tune_fixed(
     if storage is None:
         _MEMORY_STUDIES[study_name] = study
     t0 = time.time()
-    space = _action_space(env_id, env_kwargs)
+    space = action_space_of(env_id, env_kwargs)
     spec = SearchSpec(
         env_id=env_id,
         env_kwargs=env_kwargs,

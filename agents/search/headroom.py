@@ -63,10 +63,10 @@ def oracle_search(
     """
     import optuna
 
-    from .best_fixed import _action_space, _quiet_optuna, make_batch_env, play_batch
+    from .best_fixed import action_space_of, make_batch_env, play_batch, quiet_optuna
 
-    _quiet_optuna()
-    space = _action_space(env_id, env_kwargs or {})
+    quiet_optuna()
+    space = action_space_of(env_id, env_kwargs or {})
     names = list(space)
     study = optuna.create_study(direction="maximize", sampler=optuna.samplers.TPESampler(seed=sampler_seed))
     for a in first:

@@ -23,9 +23,9 @@ from .best_fixed import (
     HEARTBEAT_INTERVAL,
     STORAGE_POLL_SECONDS,
     TrialBook,
-    _quiet_optuna,
     _worker_id,
     open_storage,
+    quiet_optuna,
     shown_url,
 )
 
@@ -118,7 +118,7 @@ def sweep(
     base = load_config(config)  # fails early on a bad config
     runs_dir = runs_dir or base.runs_dir
     study_name = study_name or f"sweep_{os.path.splitext(os.path.basename(config))[0]}"
-    _quiet_optuna()
+    quiet_optuna()
     study = optuna.create_study(
         study_name=study_name,
         storage=open_storage(storage, heartbeat_interval, grace_period),

@@ -49,12 +49,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
-import subprocess
 import time
 from typing import Any
 
 import yaml
 
+from ..common.provenance import git_commit
 from .config import (  # noqa: F401  (re-exported: the config's public names)
     ALGOS,
     INTERRUPTED_EXIT,
@@ -115,19 +115,6 @@ def make_train_env(cfg: TrainConfig, seed: int | None = None):
     return SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
 
 
-def _git_commit() -> str:
-    try:
-        here = os.path.dirname(os.path.abspath(__file__))
-        return (
-            subprocess.run(
-                ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10
-            ).stdout.strip()
-            or "unknown"
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
-
-
 def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     """Train per ``cfg``; return the run directory.
 
@@ -162,7 +149,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             sort_keys=False,
         )
     with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
-        fh.write(_git_commit() + "\n")
+        fh.write(git_commit() + "\n")
 
     # Small MLPs: one torch thread, so the env workers keep the other cores.
     torch.set_num_threads(TORCH_THREADS)

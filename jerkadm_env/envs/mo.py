@@ -47,8 +47,8 @@ class MOJerkAdmittanceTuningEnv(JerkAdmittanceTuningEnv):
         self.reward_space = spaces.Box(-np.inf, 0.0, (len(REWARD_NAMES),), dtype=np.float64)
         self.reward_dim = len(REWARD_NAMES)
 
-    def _finish_from(self, log, measured):
-        obs, _, terminated, truncated, info = super()._finish_from(log, measured)
+    def finish_window(self, log, measured):
+        obs, _, terminated, truncated, info = super().finish_window(log, measured)
         stop = info["reward_stop"]
         vector = np.array([info[f"reward_{name}"] + stop for name in REWARD_NAMES], dtype=np.float64)
         return obs, vector, terminated, truncated, info

@@ -446,6 +446,26 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._set_limiter()
 
     @property
+    def V(self) -> float:
+        """The velocity limit of the episode's configuration, rad/s (the limiter's V)."""
+        return self._V
+
+    @property
+    def A(self) -> float:
+        """The acceleration limit of the episode's configuration, rad/s^2 (the limiter's A)."""
+        return self._A
+
+    @property
+    def u(self) -> np.ndarray:
+        """The limiter parameters in force (or pending this step), in [0, 1] units (a copy)."""
+        return self._u.copy()
+
+    @property
+    def episode_preference(self) -> float | None:
+        """This episode's trade-off w in [0, 1] (the observation's last entry), None without ``preference``."""
+        return self._w
+
+    @property
     def experiment(self) -> Experiment:
         """The episode's :class:`~jerkadm_env.tasks.experiment.Experiment` (task, plant and loop)."""
         if self._exp is None:  # only while __init__ runs
@@ -550,18 +570,22 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.limiter = lim
 
     def step(self, action):
-        self._begin_step(action)
+        self.begin_step(action)
         log = self.run_window()
         out = self._finish_step(log)
         if self.render_mode == "human":
             self.render()
         return out
 
-    def _begin_step(self, action, decided: tuple | None = None) -> None:
-        """Take the action (it applies ``decision_delay`` ticks into the window); note what the
-        window's metrics need from before it. ``decided``: the parameters in [0, 1] units, the
-        limiter of ``action`` and its coefficient rows (or None), where the native vector env has
-        decoded a batch at once."""
+    def begin_step(self, action, decided: tuple | None = None) -> None:
+        """Take the action (it applies ``decision_delay`` ticks into the window).
+
+        Also notes what the window's metrics need from before it. :meth:`step` is this,
+        :meth:`run_window`, :meth:`measure_window` and :meth:`finish_window`; the native vector
+        env calls them in turn (the middle two on its threads). ``decided``: the parameters in
+        [0, 1] units, the limiter of ``action`` and its coefficient rows (or None), where the
+        native vector env has decoded a batch at once.
+        """
         self._pending_rows = None
         if decided is None:
             self._u = next_u(self.codec, action, self._u, self.max_param_rate)
@@ -594,7 +618,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _finish_step(self, log):
         """Observation, reward terms, termination and info of the window ``log``."""
-        return self._finish_from(log, self.measure_window(log))
+        return self.finish_window(log, self.measure_window(log))
 
     def measure_window(self, log) -> bool:
         """Measure the window ``log`` (a LoopLog) in one compiled call that holds no GIL
@@ -633,7 +657,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         )
         return True
 
-    def _finish_from(self, log, measured: bool):
+    def finish_window(self, log, measured: bool):
         """The step's result once :meth:`measure_window` has measured the window (``measured``)."""
         exp = self.experiment
         if measured:

@@ -126,7 +126,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         for i in np.flatnonzero(self._autoreset):
             obs[i], infos[i] = self.envs[i].reset()
         for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
-            self.envs[i]._begin_step(actions[i], decided)
+            self.envs[i].begin_step(actions[i], decided)
         logs = self._run_windows(stepping)
         for i, result in self._measure(stepping, logs).items():
             obs[i], rewards[i], terminated[i], truncated[i], infos[i] = result
@@ -144,7 +144,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         rate = envs[0].max_param_rate
         if rate is not None:
             r = rate / 2.0  # in u units; the rate is given in action units
-            prev = np.stack([e._u for e in envs])
+            prev = np.stack([e.u for e in envs])
             u = np.clip(u, prev - r, prev + r)
         if envs[0].variant == "linear":
             return [(u[b], None, None) for b in range(len(envs))]
@@ -173,7 +173,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
 
     def _measure(self, indices: list[int], logs: dict[int, Any]) -> dict[int, tuple]:
         """Each robot's step result from its measured window."""
-        return {i: self.envs[i]._finish_from(*logs[i]) for i in indices}
+        return {i: self.envs[i].finish_window(*logs[i]) for i in indices}
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
