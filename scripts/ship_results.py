@@ -145,11 +145,15 @@ def _read_json(path: str) -> dict:
         return json.load(fh)
 
 
-def ship(study: str) -> None:
-    """models/<task>/: the shipped seed's run files, its BestFixed result(s), SHA256SUMS."""
+def ship(study: str, tasks: list[str] | None = None) -> None:
+    """models/<task>/: the shipped seed's run files, its BestFixed result(s), SHA256SUMS.
+
+    A BestFixed search not run yet is left out and named (the README says which)."""
     from agents.training.integrity import MANIFEST_NAME, write_manifest
 
     for task, spec in TASKS.items():
+        if tasks and task not in tasks:
+            continue
         src = os.path.join(study, f"{task}_s{SHIPPED_SEED}")
         if not os.path.exists(os.path.join(src, "model.zip")):
             print(f"not shipped: {src} has no model.zip yet")
@@ -159,9 +163,11 @@ def ship(study: str) -> None:
         for name in SHIPPED_RUN_FILES:
             shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
         for env_id, bf in spec["best_fixed"].items():
-            shutil.copy2(
-                os.path.join(study, f"{bf}.json"), os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json")
-            )
+            found = os.path.join(study, f"{bf}.json")
+            if not os.path.exists(found):
+                print(f"{task}: no BestFixed search for {env_id} in {study}: shipped without it")
+                continue
+            shutil.copy2(found, os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json"))
         with open(os.path.join(dst, "git_commit.txt"), "w") as fh:
             fh.write(_read(os.path.join(src, "git_commit.txt")) + "\n")
         write_manifest(dst, [n for n in os.listdir(dst) if n != MANIFEST_NAME])  # every file, the BestFixed results too
@@ -200,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     s = sub.add_parser("ship")
     s.add_argument("study", nargs="?", default="runs/ship")
+    s.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     t = sub.add_parser("table")
     t.add_argument("paths", nargs="*", default=[os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS])
     args = p.parse_args(argv)
@@ -211,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
                 json.dump(doc, fh, indent=1)
             print(f"wrote {out}")
     elif args.cmd == "ship":
-        ship(args.study)
+        ship(args.study, args.tasks)
     else:
         print(table(args.paths), end="")
     return 0
