@@ -326,7 +326,7 @@ class JerkLimitedAdmittance:
         if backend is None:
             backend = default_backend()
         if variant not in VARIANTS:
-            raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+            raise ValueError(f"variant must be one of {[v.value for v in VARIANTS]}, got {variant!r}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if not (np.isfinite(dt) and dt > 0.0):
@@ -335,8 +335,8 @@ class JerkLimitedAdmittance:
             raise ValueError(f"n_dof must be a positive integer, got {n_dof!r}")
         self.dt = float(dt)
         self.n_dof = int(n_dof)
-        self.variant: Variant = variant
-        self.variant_code = VARIANT_CODES[variant]
+        self.variant = Variant(variant)
+        self.variant_code = self.variant.code
         self.enforce_condition_28 = enforce_condition_28
         self.backend = backend
         if backend == "compiled":

@@ -8,10 +8,12 @@ per-joint array.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
-from typing import Literal
 
 import numpy as np
+
+from .layout import VARIANT_CODES
 
 __all__ = [
     "Variant",
@@ -34,9 +36,26 @@ __all__ = [
     "TABLE1_JY",
 ]
 
-#: The controller variants: the paper's cP, cN, and plain admittance.
-Variant = Literal["proposed", "simple", "linear"]
-VARIANTS: tuple[Variant, ...] = ("proposed", "simple", "linear")
+
+class Variant(enum.StrEnum):
+    """The controller variants.
+
+    Each member equals its name as a string, so ``"proposed"`` works wherever a Variant is asked
+    for (configs and env kwargs keep their strings).
+    """
+
+    PROPOSED = "proposed"  # the paper's cP: (24) with the acceleration-dependent jerk bound
+    SIMPLE = "simple"  # cN: (24) with a constant jerk bound (H and J_s unused)
+    LINEAR = "linear"  # plain admittance (5): no limits
+
+    @property
+    def code(self) -> int:
+        """The compiled kernel's code of the variant (``VARIANT_CODES``)."""
+        return VARIANT_CODES[self.value]
+
+
+#: The variants, in the paper's order.
+VARIANTS: tuple[Variant, ...] = tuple(Variant)
 
 ArrayLike = float | np.ndarray
 
