@@ -3,6 +3,8 @@ the paper's claims (short versions of ``jerkadm reproduce``)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -217,3 +219,18 @@ def test_claim_plain_admittance_unstable_in_contact():
     prop = run_experiment("exp2", "proposed")
     vib = {k: band_rms(tr.a_cmd[tr.mask("contact")], T).sum() for k, tr in (("lin", lin), ("prop", prop))}
     assert lin.stop_reason is not None or vib["lin"] > 5 * vib["prop"]
+
+
+def test_each_experiment_is_a_task_class_in_the_registry():
+    """One Task subclass per experiment, found by name; a config is refused by another task's class."""
+    from jerkadm_env.tasks.task import TASKS, CircleTask, HandGuideTask, PoleContactTask, make_task
+
+    assert TASKS == {"exp1": HandGuideTask, "exp2": PoleContactTask, "exp3": CircleTask}
+    for name, cls in TASKS.items():
+        task = make_task(experiment_config(name), 0.002)
+        assert type(task) is cls and task.ticks == round(experiment_config(name).duration / 0.002)
+    assert [cls.contact_task for cls in TASKS.values()] == [False, True, False]
+    with pytest.raises(ValueError, match="PoleContactTask runs 'exp2'"):
+        PoleContactTask(experiment_config("exp1"), 0.002)
+    with pytest.raises(ValueError, match="no task for experiment"):
+        make_task(dataclasses.replace(experiment_config("exp1"), name="exp9"), 0.002)

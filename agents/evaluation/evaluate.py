@@ -49,6 +49,7 @@ import jerkadm_env  # noqa: F401
 from jerkadm_env.control.status import Status
 from jerkadm_env.envs import EVAL_SEEDS
 from jerkadm_env.metrics import contact_losses
+from jerkadm_env.tasks.task import TASKS
 
 from ..training.runs import ObservationLayoutError, TrainedPolicy, load_run, load_shipped  # noqa: F401  (re-exported)
 
@@ -112,7 +113,7 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
         "responsiveness": resp / steps,
         "vib_tau_Nm": vib_tau / steps,
         "resp_err_rad": resp_err / steps,
-        "bounces": float(contact_losses(trace.contact)) if trace.name == "exp2" else 0.0,
+        "bounces": float(contact_losses(trace.contact)) if TASKS[trace.name].contact_task else 0.0,
         "stops": float(status == Status.PROTECTIVE_STOP),
         "diverged": float(status.is_divergence),
         "steps": float(steps),

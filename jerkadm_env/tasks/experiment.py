@@ -31,7 +31,6 @@ exp3 (Sec. 4.5, Fig. 10)
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
@@ -53,9 +52,12 @@ from .task import (  # noqa: F401  (re-exported: the experiments' public names)
     EXP3_DEADZONE,
     EXPERIMENTS,
     HOME_POSE,
+    TASKS,
     ExperimentConfig,
     Task,
     experiment_config,
+    make_task,
+    place_pole_for_contact,
 )
 
 __all__ = [
@@ -68,7 +70,8 @@ __all__ = [
     "HOME_POSE",
 ]
 
-EXPERIMENT_SCENES = {"exp1": "hand", "exp2": "pole", "exp3": "hand"}
+#: The scene of each experiment (its task's).
+EXPERIMENT_SCENES = {name: cls.scene for name, cls in TASKS.items()}
 
 
 @dataclasses.dataclass
@@ -114,29 +117,6 @@ class Trace:
     def mask(self, phase: str) -> np.ndarray:
         """Boolean mask of the ticks in ``phase``."""
         return self.phase == phase
-
-
-def _ee_at(plant: URPlant, q: np.ndarray) -> np.ndarray:
-    """The ee site's world position (m) at pose q (rad); leaves the plant reset at q."""
-    plant.reset(np.asarray(q, dtype=float))
-    return plant.ee_position()
-
-
-def place_pole_for_contact(plant: URPlant, q_contact: np.ndarray) -> np.ndarray:
-    """Put the pole where the tool touches it when joint 0 reaches q_contact[0]
-    moving in the negative direction; returns the pole foot position (m)."""
-    import mujoco
-
-    ee = _ee_at(plant, q_contact)
-    radial = np.array([ee[0], ee[1], 0.0])
-    radial /= np.linalg.norm(radial)
-    motion = -np.array([-radial[1], radial[0], 0.0])  # d(ee)/d(q0) is z x r; q0 decreases
-    m = plant.model
-    r_pole = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "pole_geom")][0])
-    r_tool = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ee_geom")][0])
-    foot = np.array([ee[0], ee[1], 0.0]) + motion * (r_pole + r_tool)
-    plant.set_pole_position(foot)
-    return foot
 
 
 #: URPlant keyword arguments that set the servo's gains (then ``servo_bandwidth`` must stay nominal).
@@ -204,7 +184,7 @@ class Experiment:
         apply_robot(plant, cfg)
         self.plant = plant
         self.T = plant.control_period
-        self.task = Task(cfg, self.T)
+        self.task: Task = make_task(cfg, self.T)
         deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
         self.estimator = ForceEstimator(
             plant.torque_constants,
@@ -226,15 +206,10 @@ class Experiment:
         self.hand_force = np.zeros((self.ticks, 3))
         q0 = np.asarray(cfg.q0, dtype=float)
         self._joints = np.asarray(cfg.joints, dtype=np.intp)
-        if cfg.name == "exp2":
-            plant.set_pole_stiffness_scale(cfg.pole_stiffness_scale)
-            q_contact = q0.copy()
-            q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
-            place_pole_for_contact(plant, q_contact)
+        self.task.prepare_world(plant, q0)
         plant.reset(q0)
         self.loop.reset(pd0=self.task.pd_at(0))
         self._next_event = 0
-        self._touched = False
         self._accel_step = np.full(6, cfg.speedj_acceleration * self.T)
         m = plant.model
         self._wcfg = np.array(
@@ -334,13 +309,7 @@ class Experiment:
                 break
         if not self.compiled:
             self.loop.classify_bounds(log, v0, a0, done, classified)
-        if self.cfg.name == "exp2" and done:  # "approach" (the task's label) until the first contact
-            if self._touched:
-                self.phase[k0 : k0 + done] = "contact"
-            elif self.contact[k0 : k0 + done].any():
-                first = k0 + int(np.argmax(self.contact[k0 : k0 + done]))
-                self.phase[first : k0 + done] = "contact"
-                self._touched = True
+        self.task.label_run(self.phase, self.contact, k0, done)
         return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
 
     def _kernel_args(self) -> tuple:
@@ -453,7 +422,7 @@ class Experiment:
             contact=self.contact[:n].copy(),
             phase=self.phase[:n].astype(str),
             stop_reason=log.stop_reason,
-            hand_force=self.hand_force[:n].copy() if self.cfg.name != "exp2" else None,
+            hand_force=self.hand_force[:n].copy() if self.task.has_hand else None,
             dt=self.T,
             status=log.status,
         )

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -43,6 +43,12 @@ __all__ = [
     "ExperimentConfig",
     "experiment_config",
     "Task",
+    "HandGuideTask",
+    "PoleContactTask",
+    "CircleTask",
+    "TASKS",
+    "make_task",
+    "place_pole_for_contact",
     "RANDOMIZATION",
     "DEADTIME_STEP",
     "draw_config",
@@ -300,31 +306,45 @@ def _one_phase(name: str, ticks: int) -> np.ndarray:
 
 
 class Task:
-    """What experiment ``cfg.name`` asks, tick by tick (T = ``dt`` s).
+    """What an experiment asks, tick by tick (T = ``dt`` s): one subclass per task, as in
+    dm_control's suite (:data:`TASKS`; :func:`make_task` picks the class of ``cfg.name``).
+
+    A task owns its phases, its desired position p_d, its world events (the hand's stiffness and
+    target), the hand's path, the world set up before tick 0, and how a run's ticks get their
+    phase labels. The :class:`~jerkadm_env.tasks.experiment.Experiment` joins it to the plant and
+    the loop.
 
     Attributes:
         ticks: episode length in control ticks (derived once from the duration).
         phase_names: the phase label of every tick that does not depend on
-            the robot (exp2's approach/contact comes from the contact itself).
+            the robot (the pole's approach/contact comes from the contact itself).
         events: sorted ticks before which the world changes (see :meth:`apply_event`).
     """
 
+    #: The experiment's name (``ExperimentConfig.name``).
+    name: ClassVar[str]
+    #: The MuJoCo scene it runs in (``URPlant(scene)``).
+    scene: ClassVar[str]
+    #: Whether the hand spring acts (the trace then records its force).
+    has_hand: ClassVar[bool]
+    #: Whether the task is about keeping contact (its evaluation counts the bounces).
+    contact_task: ClassVar[bool] = False
+    #: The one phase label of a task without scripted phases.
+    phase: ClassVar[str] = ""
+
     def __init__(self, cfg: ExperimentConfig, dt: float) -> None:
+        if cfg.name != self.name:
+            raise ValueError(f"{type(self).__name__} runs {self.name!r}, got a config of {cfg.name!r}")
         self.cfg, self.dt = cfg, float(dt)
         self.ticks = int(round(cfg.duration / self.dt))
         self.joints = tuple(cfg.joints)
-        if cfg.name == "exp1":
-            t = np.arange(self.ticks) * self.dt
-            self.phase_names = np.select(
-                [t < cfg.t_push, t < cfg.t_grasp, t < cfg.t_release], ["rest", "A", "B"], "release"
-            ).astype(object)
-            changes = [0] + (np.flatnonzero(self.phase_names[1:] != self.phase_names[:-1]) + 1).tolist()
-            self.events = tuple(changes)
-        else:  # one phase throughout (exp2's contact comes from the contact itself)
-            self.phase_names = _one_phase("circle" if cfg.name == "exp3" else "approach", self.ticks).copy()
-            self.events = (0,)
+        self.phase_names, self.events = self._phases()
         self._origin = np.zeros(3)
         self._pd_all: np.ndarray | None = None
+
+    def _phases(self) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The phase labels and the event ticks: one phase throughout, one event at tick 0."""
+        return _one_phase(self.phase, self.ticks).copy(), (0,)
 
     def pd(self, k0: int, n: int) -> np.ndarray:
         """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c): for ticks
@@ -336,60 +356,168 @@ class Task:
         return self._pd_rows(k0, n)
 
     def _pd_rows(self, k0: int, n: int) -> np.ndarray:
-        """:meth:`pd`, computed (elementwise: each row as for any other k0)."""
-        cfg, k = self.cfg, np.arange(k0, k0 + n)
-        if cfg.name == "exp2":
-            pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
-            return pd[:, None]
-        q0 = np.asarray(cfg.q0, dtype=float)[list(self.joints)]
+        """:meth:`pd`, computed (elementwise: each row as for any other k0): hold the start pose."""
+        q0 = np.asarray(self.cfg.q0, dtype=float)[list(self.joints)]
         return np.broadcast_to(q0, (n, len(self.joints)))
 
     def pd_at(self, k: int) -> np.ndarray:
         """p_d at tick k, rad, (n_c,)."""
         return self.pd(k, 1)[0]
 
+    def prepare_world(self, plant, q0: np.ndarray) -> None:
+        """Set up the world before tick 0, the robot about to be put at ``q0`` (rad)."""
+
     def apply_event(self, k: int, plant) -> None:
         """Change the world before tick k, through named plant methods."""
-        cfg, phase = self.cfg, self.phase_names[k]
-        if cfg.name == "exp1":
-            if phase == "rest":
-                plant.set_hand_stiffness(0.0, 0.0)
-                plant.set_hand_target(plant.ee_position())
-            elif phase == "A":  # the hand arrives at the ee
-                self._origin = plant.ee_position()
-                plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
-            elif phase == "B":
-                # The hand grips the ee where it is and keeps pushing as hard as
-                # it did: the stiffer spring is pre-stretched so that the force
-                # stays continuous.
-                plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
-                plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
-            else:
-                plant.set_hand_stiffness(0.0, 0.0)
-        elif cfg.name == "exp3":
-            self._origin = plant.ee_position()
-            plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
-            plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
 
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
         """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) where the hand stays put.
         A segment never crosses an event."""
+        return np.zeros((0, 3))
+
+    def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
+        """Write the phase labels (``phase``) of ticks k0..k0+done-1 that depend on the run
+        (``contact`` of each tick); the scripted ones are already there."""
+
+
+class HandGuideTask(Task):
+    """Exp I (Sec. 4.3, Fig. 8): the hand pushes joint 0, grasps, holds and lets go."""
+
+    name, scene, has_hand = "exp1", "hand", True
+
+    def _phases(self) -> tuple[np.ndarray, tuple[int, ...]]:
         cfg = self.cfg
-        t = np.arange(k0, k0 + n) * self.dt
-        if cfg.name == "exp1" and n and self.phase_names[k0] == "A":
+        t = np.arange(self.ticks) * self.dt
+        names = np.select([t < cfg.t_push, t < cfg.t_grasp, t < cfg.t_release], ["rest", "A", "B"], "release").astype(
+            object
+        )
+        changes = [0] + (np.flatnonzero(names[1:] != names[:-1]) + 1).tolist()
+        return names, tuple(changes)
+
+    def apply_event(self, k: int, plant) -> None:
+        cfg, phase = self.cfg, self.phase_names[k]
+        if phase == "rest":
+            plant.set_hand_stiffness(0.0, 0.0)
+            plant.set_hand_target(plant.ee_position())
+        elif phase == "A":  # the hand arrives at the ee
+            self._origin = plant.ee_position()
+            plant.set_hand_stiffness(cfg.push_stiffness, cfg.push_damping)
+        elif phase == "B":
+            # The hand grips the ee where it is and keeps pushing as hard as
+            # it did: the stiffer spring is pre-stretched so that the force
+            # stays continuous.
+            plant.set_hand_target(plant.ee_position() + plant.hand_force() / cfg.grasp_stiffness)
+            plant.set_hand_stiffness(cfg.grasp_stiffness, cfg.grasp_damping)
+        else:
+            plant.set_hand_stiffness(0.0, 0.0)
+
+    def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        cfg = self.cfg
+        if n and self.phase_names[k0] == "A":
+            t = np.arange(k0, k0 + n) * self.dt
             return rotate_z(
                 self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t]
             )
-        if cfg.name == "exp3":
-            omega = 2.0 * math.pi / cfg.circle_period
-            center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
-            out = np.empty((n, 3))
-            for i, tk in enumerate(t.tolist()):
-                angle = (
-                    omega * tk * tk / (2.0 * cfg.circle_ramp)
-                    if tk < cfg.circle_ramp
-                    else omega * (tk - cfg.circle_ramp / 2.0)
-                )
-                out[i] = center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0])
-            return out
         return np.zeros((0, 3))
+
+
+class PoleContactTask(Task):
+    """Exp II (Sec. 4.4, Fig. 9): p_d ramps joint 0 slowly into a stiff aluminium pole."""
+
+    name, scene, has_hand, contact_task, phase = "exp2", "pole", False, True, "approach"
+
+    def __init__(self, cfg: ExperimentConfig, dt: float) -> None:
+        super().__init__(cfg, dt)
+        self._touched = False  # contact made in an earlier run of the episode
+
+    def _pd_rows(self, k0: int, n: int) -> np.ndarray:
+        cfg, k = self.cfg, np.arange(k0, k0 + n)
+        pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
+        return pd[:, None]
+
+    def prepare_world(self, plant, q0: np.ndarray) -> None:
+        """The pole's stiffness, and the pole placed where the tool touches it at joint 0 =
+        pd0 - ``contact_offset`` (rad)."""
+        cfg = self.cfg
+        plant.set_pole_stiffness_scale(cfg.pole_stiffness_scale)
+        q_contact = np.array(q0, dtype=float)
+        q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
+        place_pole_for_contact(plant, q_contact)
+
+    def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
+        """ "approach" (the task's label) until the first contact, "contact" from it on."""
+        if not done:
+            return
+        if self._touched:
+            phase[k0 : k0 + done] = "contact"
+        elif contact[k0 : k0 + done].any():
+            first = k0 + int(np.argmax(contact[k0 : k0 + done]))
+            phase[first : k0 + done] = "contact"
+            self._touched = True
+
+
+class CircleTask(Task):
+    """Exp III (Sec. 4.5, Fig. 10): the hand grasps the tool and moves it along a circle."""
+
+    name, scene, has_hand, phase = "exp3", "hand", True, "circle"
+
+    def apply_event(self, k: int, plant) -> None:
+        cfg = self.cfg
+        self._origin = plant.ee_position()
+        plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
+        plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
+
+    def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        cfg = self.cfg
+        t = np.arange(k0, k0 + n) * self.dt
+        omega = 2.0 * math.pi / cfg.circle_period
+        center = self._origin - np.array([cfg.circle_radius, 0.0, 0.0])
+        out = np.empty((n, 3))
+        for i, tk in enumerate(t.tolist()):
+            angle = (
+                omega * tk * tk / (2.0 * cfg.circle_ramp)
+                if tk < cfg.circle_ramp
+                else omega * (tk - cfg.circle_ramp / 2.0)
+            )
+            out[i] = center + cfg.circle_radius * np.array([math.cos(angle), math.sin(angle), 0.0])
+        return out
+
+
+#: The tasks by experiment name (``ExperimentConfig.name``).
+TASKS: dict[str, type[Task]] = {cls.name: cls for cls in (HandGuideTask, PoleContactTask, CircleTask)}
+
+
+def make_task(cfg: ExperimentConfig, dt: float) -> Task:
+    """The :class:`Task` of ``cfg`` (its class from :data:`TASKS`), T = ``dt`` s.
+
+    Raises:
+        ValueError: an experiment name without a task.
+    """
+    try:
+        cls = TASKS[cfg.name]
+    except KeyError:
+        raise ValueError(f"no task for experiment {cfg.name!r}; the tasks are {sorted(TASKS)}") from None
+    return cls(cfg, dt)
+
+
+def _ee_at(plant, q: np.ndarray) -> np.ndarray:
+    """The ee site's world position (m) at pose q (rad); leaves the plant reset at q."""
+    plant.reset(np.asarray(q, dtype=float))
+    return plant.ee_position()
+
+
+def place_pole_for_contact(plant, q_contact: np.ndarray) -> np.ndarray:
+    """Put the pole where the tool touches it when joint 0 reaches q_contact[0]
+    moving in the negative direction; returns the pole foot position (m)."""
+    import mujoco
+
+    ee = _ee_at(plant, q_contact)
+    radial = np.array([ee[0], ee[1], 0.0])
+    radial /= np.linalg.norm(radial)
+    motion = -np.array([-radial[1], radial[0], 0.0])  # d(ee)/d(q0) is z x r; q0 decreases
+    m = plant.model
+    r_pole = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "pole_geom")][0])
+    r_tool = float(m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ee_geom")][0])
+    foot = np.array([ee[0], ee[1], 0.0]) + motion * (r_pole + r_tool)
+    plant.set_pole_position(foot)
+    return foot
