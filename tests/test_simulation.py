@@ -225,7 +225,7 @@ def test_each_experiment_is_a_task_class_in_the_registry():
     """One Task subclass per experiment, found by name; a config is refused by another task's class."""
     from jerkadm_env.tasks.task import TASKS, CircleTask, HandGuideTask, PoleContactTask, make_task
 
-    assert TASKS == {"exp1": HandGuideTask, "exp2": PoleContactTask, "exp3": CircleTask}
+    assert {"exp1": HandGuideTask, "exp2": PoleContactTask, "exp3": CircleTask} == TASKS
     for name, cls in TASKS.items():
         task = make_task(experiment_config(name), 0.002)
         assert type(task) is cls and task.ticks == round(experiment_config(name).duration / 0.002)
