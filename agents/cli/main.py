@@ -12,6 +12,10 @@
     jerkadm deploy ...            run a tuned controller on a UR e-series arm over RTDE (--sim: on the simulator)
     jerkadm identify ...          measure deadtime, noise, gravity model, servo bandwidth and friction of a robot (--sim)
 
+Each subcommand is a module of this package (or of its own room: deploy, identify) with
+``add_parser(sub)`` and ``run(args)``; train, evaluate, sweep and headroom parse their own
+arguments (``PASSTHROUGH``).
+
 A user mistake (a missing file, an unknown env id or config key, env
 kwargs the env rejects, a storage without its driver) ends as one line on
 stderr, ``jerkadm <subcommand>: error: ...``, and exit code 2; ``--debug``,
@@ -23,96 +27,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..common.errors import (
-    DEBUG_FLAG,
-    USAGE_EXIT,
-    USER_OS_ERRORS,
-    CliParser,
-    UsageError,
-    check_storage,
-    one_line,
-    positive_int,
-)
-
-
-def _cmd_demo(args: argparse.Namespace) -> int:
-    from jerkadm_env.paper import demo
-
-    demo.main()
-    return 0
-
-
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from jerkadm_env.paper.reproduce import reproduce
-
-    plant = None
-    if args.plant_config:
-        from ..training.plant_config import read_plant_config
-
-        plant = read_plant_config(args.plant_config)
-    reproduce(args.out, seed=args.seed, plant=plant)
-    return 0
-
-
-def _cmd_quickstart(args: argparse.Namespace) -> int:
-    from .quickstart import quickstart
-
-    quickstart(args.out, timesteps=args.timesteps, episodes=args.episodes, seed=args.seed)
-    return 0
-
-
-def _cmd_tune_fixed(args: argparse.Namespace) -> int:
-    import json
-
-    from ..search.best_fixed import tune_fixed
-    from ..training.validate import check_env_config
-
-    check_storage(args.storage)
-    check_env_config(args.env)
-    res = tune_fixed(
-        args.env,
-        args.budget,
-        episodes_per_trial=args.episodes_per_trial,
-        seed=args.seed,
-        storage=args.storage,
-        study_name=args.study_name,
-        out=args.out,
-        n_workers=args.workers,
-        env_kwargs=json.loads(args.env_kwargs),
-        batch=args.batch,
-        heartbeat_interval=args.heartbeat_interval,
-        grace_period=args.grace_period,
-    )
-    print(
-        json.dumps(
-            {k: res[k] for k in ("action", "limiter", "train_return", "trials", "env_steps", "storage")}, indent=2
-        )
-    )
-    return 0
-
-
-def _cmd_video(args: argparse.Namespace) -> int:
-    from ..evaluation.video import ensure_offscreen_backend
-
-    ensure_offscreen_backend()  # before anything imports MuJoCo
-    from ..evaluation.video import record_episode
-    from ..training.validate import json_dict
-
-    kwargs = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
-    res = record_episode(
-        args.out,
-        policy=args.policy,
-        params=args.params,
-        env_id=args.env,
-        seed=args.seed,
-        fps=args.fps,
-        seconds=args.seconds,
-        env_kwargs=kwargs,
-    )
-    end = f", ended by {res.termination_reason}" if res.termination_reason else ""
-    print(f"wrote {res.path}: {res.frames} frames at {res.fps:g} fps, {res.seconds:.2f} s of the episode{end}")
-    return 0
-
+from ..common.errors import DEBUG_FLAG, USAGE_EXIT, USER_OS_ERRORS, CliParser, UsageError, one_line
+from . import demo, quickstart, reproduce, tune_fixed, video
 
 #: Subcommands whose own argument parser takes the rest of the command line.
 PASSTHROUGH = {
@@ -145,20 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(DEBUG_FLAG, action="store_true", help="show the traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser(
-        "quickstart",
-        help="the shipped tuner against every baseline, then a short training run as proof that training works (~3 min)",
-    )
-    p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
-    p.add_argument(
-        "--timesteps",
-        type=positive_int,
-        default=None,
-        help="env steps of the short training run (default 40000)",
-    )
-    p.add_argument("--episodes", type=positive_int, default=20, help="held-out evaluation episodes (default 20)")
-    p.add_argument("--seed", type=int, default=0)
-    p.set_defaults(func=_cmd_quickstart)
+    quickstart.add_parser(sub)
     sub.add_parser("train", help="train a tuning policy from a YAML config (jerkadm train --help)")
     sub.add_parser("evaluate", help="evaluate runs and baselines on the held-out seeds (jerkadm evaluate --help)")
     sub.add_parser(
@@ -169,72 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep",
         help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)",
     )
-    from ..search import best_fixed as baselines
-
-    p = sub.add_parser("tune-fixed", help="search the best fixed limiter parameters with Optuna")
-    p.add_argument("--env", default="jerkadm/PoleContact-v0")
-    p.add_argument(
-        "--budget", type=positive_int, default=20000, help="env steps for the whole search (match the RL run)"
-    )
-    p.add_argument(
-        "--episodes-per-trial",
-        type=positive_int,
-        default=baselines.DEFAULT_EPISODES_PER_TRIAL,
-        help="episodes averaged per trial (default %(default)s)",
-    )
-    p.add_argument(
-        "--batch",
-        type=positive_int,
-        default=baselines.DEFAULT_BATCH,
-        help="trials a worker plays at once in one vector env (default %(default)s)",
-    )
-    p.add_argument("--env-kwargs", default="{}", help="JSON object of env keyword arguments")
-    p.add_argument(
-        "--heartbeat-interval",
-        type=positive_int,
-        default=baselines.HEARTBEAT_INTERVAL,
-        help="s between a worker's heartbeats (default %(default)s)",
-    )
-    p.add_argument(
-        "--grace-period",
-        type=positive_int,
-        default=baselines.GRACE_PERIOD,
-        help="s without a heartbeat before a worker's trials are failed and retried (default %(default)s)",
-    )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--storage",
-        default=None,
-        help="Optuna RDB URL (default: an SQLite file beside --out); an existing study of the same name is resumed and its env steps count against --budget",
-    )
-    p.add_argument("--study-name", default=None)
-    p.add_argument("--workers", type=positive_int, default=1, help="parallel search processes sharing the storage")
-    p.add_argument("--out", default="runs/best_fixed.json")
-    p.set_defaults(func=_cmd_tune_fixed)
-    p = sub.add_parser("demo", help="compare cP, cN and plain admittance on a constant push (no robot)")
-    p.set_defaults(func=_cmd_demo)
-    p = sub.add_parser("reproduce", help="reproduce Fig. 6 and Experiments I-III; writes PNGs and claims.json")
-    p.add_argument("--out", default="out/reproduce", help="output directory (default: out/reproduce)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the current noise (default 0)")
-    p.add_argument(
-        "--plant-config",
-        default=None,
-        help="a plant config from jerkadm identify: your robot's deadtime, noise, servo and friction",
-    )
-    p.set_defaults(func=_cmd_reproduce)
-    p = sub.add_parser(
-        "video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it"
-    )
-    who = p.add_mutually_exclusive_group(required=True)
-    who.add_argument("--policy", help="a training run directory (it holds pickles: only runs you trust)")
-    who.add_argument("--params", help="constant parameters: table1, simplejerk, linear or a tune-fixed result JSON")
-    p.add_argument("--env", default=None, help="env id (default: the run's env, else jerkadm/PoleContact-v0)")
-    p.add_argument("--seed", type=int, default=0, help="the episode's seed (default 0)")
-    p.add_argument("--out", default="episode.mp4", help="the mp4 to write (default episode.mp4)")
-    p.add_argument("--fps", type=float, default=None, help="frames per simulated second, --params only (default 25)")
-    p.add_argument("--seconds", type=float, default=None, help="cut the episode to this many simulated seconds")
-    p.add_argument("--env-kwargs", default=None, help="JSON dict of env keyword arguments")
-    p.set_defaults(func=_cmd_video)
+    for command in (tune_fixed, demo, reproduce, video):
+        command.add_parser(sub)
     from ..deploy import identify
     from ..deploy import run as deploy
 

@@ -19,18 +19,6 @@ import os
 import shutil
 import time
 
-from ..evaluation.evaluate import (
-    evaluate,
-    load_run,
-    load_shipped,
-    markdown_table,
-    paired_differences,
-    paired_table,
-    write_outputs,
-)
-from ..evaluation.policies import BASELINES, BestFixed
-from ..training.train import TrainConfig, train
-
 #: The shipped PoleContact tuner and its BestFixed (``scripts/ship_results.py ship``).
 SHIPPED_MODEL_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "pole")
 SHIPPED_BEST_FIXED = "best_fixed_PoleContact-v0.json"
@@ -69,6 +57,8 @@ QUICKSTART_CONFIG = dict(
 
 def _stage(policies, env_id: str, seeds, env_kwargs: dict | None, out_dir: str, tuner: str) -> dict:
     """Evaluate ``policies`` on ``seeds``; print and write the tables; the summary and the tuner's paired rows."""
+    from ..evaluation.evaluate import evaluate, markdown_table, paired_differences, paired_table, write_outputs
+
     episodes = evaluate(policies, [env_id], seeds, env_kwargs=env_kwargs, verbose=False)
     rows = write_outputs(episodes, out_dir)
     paired = [r for r in paired_differences(episodes) if r["policy"] == tuner]
@@ -86,6 +76,10 @@ def quickstart(
 ) -> dict:
     """Run both stages; return a summary (also written to ``out_dir/quickstart.json``)."""
     from jerkadm_env.envs import EVAL_SEEDS
+
+    from ..evaluation.evaluate import evaluate, load_run, load_shipped, paired_differences, paired_table
+    from ..evaluation.policies import BASELINES, BestFixed
+    from ..training.train import TrainConfig, train
 
     t_all = time.time()
     if os.path.isdir(out_dir):
@@ -151,3 +145,29 @@ def quickstart(
     print(f"wrote {out_dir}/ (shipped/, nominal/: summary.md, paired.md, summary.csv, results.csv, plots)")
     print(f"total wall time {summary['seconds']['total']:.0f} s")
     return summary
+
+
+def add_parser(sub) -> None:
+    """``jerkadm quickstart``'s arguments."""
+    from ..common.errors import positive_int
+
+    p = sub.add_parser(
+        "quickstart",
+        help="the shipped tuner against every baseline, then a short training run as proof that training works (~3 min)",
+    )
+    p.add_argument("--out", default="runs/quickstart", help="run directory (default runs/quickstart)")
+    p.add_argument(
+        "--timesteps",
+        type=positive_int,
+        default=None,
+        help="env steps of the short training run (default 40000)",
+    )
+    p.add_argument("--episodes", type=positive_int, default=20, help="held-out evaluation episodes (default 20)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """``jerkadm quickstart``: the shipped tuner against every baseline, then a short training run."""
+    quickstart(args.out, timesteps=args.timesteps, episodes=args.episodes, seed=args.seed)
+    return 0
