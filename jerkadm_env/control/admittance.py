@@ -317,7 +317,7 @@ class JerkLimitedAdmittance:
         limiter: LimiterParams,
         dt: float,
         n_dof: int = 1,
-        variant: Variant = "proposed",
+        variant: Variant | str = Variant.PROPOSED,
         *,
         batch_shape: tuple[int, ...] = (),
         enforce_condition_28: bool = True,
@@ -375,7 +375,8 @@ class JerkLimitedAdmittance:
         if self.backend == "compiled" and len(shape) == 1 and all(v.size in (1, shape[0]) for v in fields.values()):
             # the compiled twin (the same rows); the checked path below raises with the numbers
             rows = np.empty((N_COEFFS - C_VV,) + shape)
-            flags = self._kernels.limiter_rows(*(v.reshape(-1) for v in fields.values()), self.dt, rows)
+            V, A, J, P, H, Js, Jy = (v.reshape(-1) for v in fields.values())
+            flags = self._kernels.limiter_rows(V, A, J, P, H, Js, Jy, self.dt, rows)
             failed = flags if self.variant == "proposed" else flags & self._kernels.LIMIT_P
             if not (failed and self.enforce_condition_28 and self.variant != "linear"):
                 return rows

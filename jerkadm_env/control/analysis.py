@@ -322,7 +322,7 @@ def describing_function(
     admittance: AdmittanceParams | None = None,
     limiter: LimiterParams | None = None,
     dt: float = DEFAULT_DT,
-    variant: Variant = "proposed",
+    variant: Variant | str = Variant.PROPOSED,
     settle_time: float | None = None,
     periods: int = DEFAULT_PERIODS,
 ) -> np.ndarray:
@@ -380,7 +380,7 @@ def describing_function(
         return np.zeros(U_b.shape, dtype=np.complex128)
     n_window = _window_lengths(w_b, dt, int(periods))
     n_settle = _settle_steps(settle_time, admittance, w_b, dt)
-    psi = _simulate_psi(U_b, w_b, n_window, n_settle, admittance, limiter, float(dt), variant)
+    psi = _simulate_psi(U_b, w_b, n_window, n_settle, admittance, limiter, float(dt), Variant(variant))
     return psi.reshape(U_b.shape)
 
 
@@ -419,7 +419,7 @@ def limit_cycles(
     admittance: AdmittanceParams | None = None,
     limiter: LimiterParams | None = None,
     dt: float = DEFAULT_DT,
-    variant: Variant = "proposed",
+    variant: Variant | str = Variant.PROPOSED,
     settle_time: float | None = None,
     periods: int = DEFAULT_PERIODS,
     max_iter: int = 12,
@@ -580,7 +580,7 @@ def harmonic_balance(
     admittance: AdmittanceParams | None = None,
     limiter: LimiterParams | None = None,
     dt: float = DEFAULT_DT,
-    variant: Variant = "proposed",
+    variant: Variant | str = Variant.PROPOSED,
     settle_time: float | None = None,
     periods: int = DEFAULT_PERIODS,
 ) -> LimitCycle | None:

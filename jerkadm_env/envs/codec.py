@@ -94,12 +94,12 @@ def decode_batch(
     A = np.repeat(np.array([c.A for c in codecs]), groups)
     cols = _columns(actions, A, dt)
     V = np.repeat(np.array([c.V for c in codecs]), groups)
-    coeffs = np.ascontiguousarray(
+    coeffs: np.ndarray | None = np.ascontiguousarray(
         np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1)
     )
     if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
         coeffs = None  # a broken (28) somewhere: the controller's checked path names it
-    out = []
+    out: list[tuple[LimiterParams, np.ndarray | None]] = []
     for b, codec in enumerate(codecs):
         if groups == 1:
             fields: dict[str, Any] = {k: float(v[b]) for k, v in cols.items()}

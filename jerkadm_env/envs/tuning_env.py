@@ -356,7 +356,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         *,
         ticks_per_step: int = DEFAULT_TICKS_PER_STEP,
         per_joint: bool = False,
-        variant: Variant = "proposed",
+        variant: Variant | str = Variant.PROPOSED,
         randomize: bool = True,
         vibration_weight: float = 1.0,
         responsiveness_weight: float = 1.0,
@@ -403,7 +403,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.dt = self.ticks_per_step * self.control_period  # s per env step
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
         self.per_joint = bool(per_joint)
-        self.variant = variant
+        self.variant = Variant(variant)
         self.randomize = bool(randomize)
         self.reward_weights = {"vibration": float(vibration_weight), "responsiveness": float(responsiveness_weight)}
         self.preference = check_preference(preference)
@@ -681,7 +681,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
         """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the
         parameters: :func:`observation_vector`, compiled."""
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        obs = np.empty(self.obs_layout["size"], dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
         observation_into(
             self._feats if feats is None else feats, feats is not None, self._joints, self._u, w, OBS_CLIP, obs

@@ -134,7 +134,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
 
-    def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any]]:
+    def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any, Any]]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass:
         the same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`."""
         if not indices:

@@ -292,7 +292,7 @@ def _plot_experiment(traces: dict[str, Trace], path: str, title: str) -> None:
 def reproduce(
     out_dir: str,
     seed: int = 0,
-    variants: tuple[Variant, ...] = ("simple", "proposed", "linear"),
+    variants: tuple[Variant | str, ...] = ("simple", "proposed", "linear"),
     verbose: bool = True,
     plant: dict[str, Any] | None = None,
 ) -> dict:
@@ -321,7 +321,7 @@ def reproduce(
         traces: dict[str, Trace] = {}
         for variant in variants:
             log(f"{title} with {VARIANT_STYLE[variant][0]} ...")
-            traces[variant] = run_experiment(name, variant, seed=seed, **overrides)
+            traces[variant] = run_experiment(name, Variant(variant), seed=seed, **overrides)
         results[name] = {v: experiment_metrics(tr) for v, tr in traces.items()}
         _plot_experiment(traces, os.path.join(out_dir, fname), title)
     claims = evaluate_claims(fig6, results)

@@ -276,7 +276,8 @@ class Experiment:
             log = self._log_buffer
         else:
             log = self.loop.new_log(n)
-        v0 = a0 = None  # the reference classifies its bounds after the ticks, from v and a before them
+        # the reference classifies its bounds after the ticks, from v and a before them
+        v0 = a0 = np.empty(0)
         if not self.compiled:
             v0, a0 = self.controller.velocity, self.controller.acceleration
         events = self.task.events
@@ -298,7 +299,7 @@ class Experiment:
             if self.compiled:
                 rel = switch - k if switch is not None and k <= switch < k + m else -1
                 ran, switched = self._segment_compiled(k, m, log, done, rel, rows)
-                if switched:
+                if switched and limiter is not None:
                     self.controller.limiter = limiter  # the kernel wrote its coefficient rows
                     switch = None
             else:
