@@ -42,40 +42,50 @@ N_FEATURES = 13
 
 
 @numba.njit(nogil=True, cache=True)
+def _column_stats(tau, jt, v_cmd, a_cmd, j_cmd, qd, jq, bound, f, c, n, V, A, out):
+    """The time-domain features (all but 2, 3 and 6) of one joint's window into out (N_FEATURES,):
+    rows 0..n-1 of column ``jt`` of ``tau`` (f_hat_c, Nm) and ``jq`` of ``qd`` (rad/s), column c
+    of the others."""
+    s_tau = 0.0
+    s_f = 0.0
+    for k in range(n):
+        s_tau += tau[k, jt]
+        s_f += f[k, c]
+    m_tau = s_tau / n
+    ss_tau = ss_v = ss_a = ss_j = ss_qd = 0.0
+    at_v = at_a = at_j = 0
+    for k in range(n):
+        d = tau[k, jt] - m_tau
+        ss_tau += d * d
+        ss_v += v_cmd[k, c] * v_cmd[k, c]
+        ss_a += a_cmd[k, c] * a_cmd[k, c]
+        ss_j += j_cmd[k, c] * j_cmd[k, c]
+        ss_qd += qd[k, jq] * qd[k, jq]
+        code = abs(bound[k, c])
+        at_v += code == 1
+        at_a += code == 2
+        at_j += code == 3
+    out[0] = m_tau / TAU_SCALE
+    out[1] = np.sqrt(ss_tau / n) / TAU_SCALE
+    out[4] = np.sqrt(ss_v / n) / V
+    out[5] = np.sqrt(ss_a / n) / A
+    out[7] = np.sqrt(ss_j / n) / J_MAX
+    out[8] = np.sqrt(ss_qd / n) / V
+    out[9] = at_v / n
+    out[10] = at_a / n
+    out[11] = at_j / n
+    out[12] = s_f / n / TAU_SCALE
+
+
+@numba.njit(nogil=True, cache=True)
 def _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, V, A, out):
     """The time-domain features (all but 2, 3 and 6) of (B, n, c) windows into out (B, c, N_FEATURES)."""
     nb, n, nc = tau.shape
     for b in range(nb):
         for c in range(nc):
-            s_tau = 0.0
-            s_f = 0.0
-            for k in range(n):
-                s_tau += tau[b, k, c]
-                s_f += f[b, k, c]
-            m_tau = s_tau / n
-            ss_tau = ss_v = ss_a = ss_j = ss_qd = 0.0
-            at_v = at_a = at_j = 0
-            for k in range(n):
-                d = tau[b, k, c] - m_tau
-                ss_tau += d * d
-                ss_v += v_cmd[b, k, c] * v_cmd[b, k, c]
-                ss_a += a_cmd[b, k, c] * a_cmd[b, k, c]
-                ss_j += j_cmd[b, k, c] * j_cmd[b, k, c]
-                ss_qd += qd[b, k, c] * qd[b, k, c]
-                code = abs(bound[b, k, c])
-                at_v += code == 1
-                at_a += code == 2
-                at_j += code == 3
-            out[b, c, 0] = m_tau / TAU_SCALE
-            out[b, c, 1] = np.sqrt(ss_tau / n) / TAU_SCALE
-            out[b, c, 4] = np.sqrt(ss_v / n) / V[b]
-            out[b, c, 5] = np.sqrt(ss_a / n) / A[b]
-            out[b, c, 7] = np.sqrt(ss_j / n) / J_MAX
-            out[b, c, 8] = np.sqrt(ss_qd / n) / V[b]
-            out[b, c, 9] = at_v / n
-            out[b, c, 10] = at_a / n
-            out[b, c, 11] = at_j / n
-            out[b, c, 12] = s_f / n / TAU_SCALE
+            _column_stats(
+                tau[b], c, v_cmd[b], a_cmd[b], j_cmd[b], qd[b], c, bound[b], f[b], c, n, V[b], A[b], out[b, c]
+            )
 
 
 @numba.njit(nogil=True, cache=True)
@@ -308,36 +318,7 @@ def measure_window(
     vib_sum = tau_sum = acc_sum = err_sum = 0.0
     for c in range(nc):
         j = joints[c]
-        # time-domain features: _window_stats
-        s_tau = 0.0
-        s_f = 0.0
-        for k in range(n):
-            s_tau += tau6[k, j]
-            s_f += f[k, c]
-        m_tau = s_tau / n
-        ss_tau = ss_v = ss_a = ss_j = ss_qd = 0.0
-        at_v = at_a = at_j = 0
-        for k in range(n):
-            d = tau6[k, j] - m_tau
-            ss_tau += d * d
-            ss_v += v_cmd[k, c] * v_cmd[k, c]
-            ss_a += a_cmd[k, c] * a_cmd[k, c]
-            ss_j += j_cmd[k, c] * j_cmd[k, c]
-            ss_qd += qd6[k, j] * qd6[k, j]
-            code = abs(bound[k, c])
-            at_v += code == 1
-            at_a += code == 2
-            at_j += code == 3
-        feats[c, 0] = m_tau / TAU_SCALE
-        feats[c, 1] = np.sqrt(ss_tau / n) / TAU_SCALE
-        feats[c, 4] = np.sqrt(ss_v / n) / V
-        feats[c, 5] = np.sqrt(ss_a / n) / A
-        feats[c, 7] = np.sqrt(ss_j / n) / J_MAX
-        feats[c, 8] = np.sqrt(ss_qd / n) / V
-        feats[c, 9] = at_v / n
-        feats[c, 10] = at_a / n
-        feats[c, 11] = at_j / n
-        feats[c, 12] = s_f / n / TAU_SCALE
+        _column_stats(tau6, j, v_cmd, a_cmd, j_cmd, qd6, j, bound, f, c, n, V, A, feats[c])
         # the chatter band of f_hat_c and a, and f_hat_c's centroid
         for k in range(n):
             col[k, 0] = tau6[k, j]
