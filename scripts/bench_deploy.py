@@ -84,13 +84,12 @@ def _stats(xs_s: np.ndarray) -> dict[str, float]:
 
 def bench(run: str, seconds: float, tmp: str) -> dict:
     """One --sim deploy of ``seconds``; its figures."""
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     log = os.path.join(tmp, "bench.npz")
     argv = ["deploy", "--sim", "--policy", run, "--duration", str(seconds), "--log", log, *LIFTED]
     parsed = build_parser().parse_args(argv)
-    code = deploy.command(parsed)
+    code = deploy.run(parsed)
     data = np.load(log)
     meta = json.loads(str(data["meta"]))
     compute, T = data["compute_s"], float(meta["timing"]["period_ms"]) / MS
@@ -120,7 +119,7 @@ def bench(run: str, seconds: float, tmp: str) -> dict:
 
 def _default_stops(busy: np.ndarray, T: float, missed: list[int]) -> dict:
     """When the default bounds (lifted for the benchmark) would have stopped the run, s (None: never)."""
-    from agents.deploy.run import DEFAULT_MAX_MISSES as DEFAULT_MISSES
+    from agents.deploy.config import DEFAULT_MAX_MISSES as DEFAULT_MISSES
     from jerkadm_env.robots.rtde.plant import DEFAULT_MAX_LATENESS as DEFAULT_LATENESS_S
     from jerkadm_env.robots.rtde.plant import DEFAULT_OVERRUN_STREAK as DEFAULT_STREAK
 

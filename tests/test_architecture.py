@@ -240,3 +240,58 @@ def test_the_gym_entry_points_resolve():
     for point in points:
         module, _, name = point.partition(":")
         assert callable(getattr(importlib.import_module(module), name)), point
+
+
+#: The one module allowed to read Optuna's private parts (a study's storage, a trial's storage id).
+OPTUNA_ADAPTER = "agents.search.storage"
+#: Attribute names of Python and numpy that start with an underscore and are public by convention.
+#: MuJoCo's ``_address`` is its bindings' pointer to the C struct, the way its own rollout code hands
+#: MjModel/MjData to compiled code.
+PUBLIC_UNDERSCORED = {"_asdict", "_replace", "_fields", "_make", "_value_", "_name_", "_missing_", "_address"}
+
+
+def _private_uses(name: str) -> list[str]:
+    """Where module ``name`` imports another module's ``_name`` or reads another object's ``_attr``.
+
+    ``self._x`` and ``cls._x`` are the object's own; ``super()._x()`` is an override calling its
+    parent. Everything else that reads ``<expr>._x`` reaches into another object.
+    """
+    path, _ = MODULES[name]
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom):
+            found += [
+                f"line {node.lineno}: from {node.module} import {a.name}"
+                for a in node.names
+                if a.name.startswith("_") and not a.name.startswith("__")
+            ]
+        elif isinstance(node, ast.Attribute):
+            attr = node.attr
+            if not attr.startswith("_") or attr.startswith("__") or attr in PUBLIC_UNDERSCORED:
+                continue
+            owner = node.value
+            if isinstance(owner, ast.Name) and owner.id in ("self", "cls"):
+                continue
+            if isinstance(owner, ast.Call) and isinstance(owner.func, ast.Name) and owner.func.id == "super":
+                continue
+            if name == OPTUNA_ADAPTER and attr in ("_storage", "_trial_id"):
+                continue
+            found.append(f"line {node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+def test_private_stays_private():
+    """No module imports another's ``_name`` or reads another object's ``_attr`` (Optuna's
+    ``_storage``/``_trial_id`` only in its adapter module)."""
+    uses = {name: hits for name in MODULES if (hits := _private_uses(name))}
+    assert not uses, f"private names used from outside their object: {uses}"
+
+
+def test_the_check_sees_private_uses(tmp_path, monkeypatch):
+    """The privacy check flags what it is for: a foreign ``_attr`` and an imported ``_name``."""
+    path = tmp_path / "probe.py"
+    path.write_text("from jerkadm_env.control import _hidden\n\ndef f(env):\n    return env._exp, self._own\n")
+    monkeypatch.setitem(MODULES, "probe", (path, False))
+    hits = _private_uses("probe")
+    assert any("_hidden" in h for h in hits) and any("env._exp" in h for h in hits)
+    assert not any("self._own" in h for h in hits)

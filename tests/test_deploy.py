@@ -268,12 +268,11 @@ def test_the_watchdog_stops_the_simulated_robot_when_nobody_kicks_it():
 def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path, capsys):
     """``jerkadm deploy --sim --policy RUN`` on a virtual clock: it names the task the policy was
     trained on; log, figure, exit 0."""
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     log = tmp_path / "run.npz"
     args = build_parser().parse_args(["deploy", "--sim", "--policy", tiny_run, "--duration", "0.5", "--log", str(log)])
-    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert deploy.run(args, clock=VirtualClock()) == 0
     assert "trained on jerkadm/PoleContact-v0: pole_contact (exp2)" in capsys.readouterr().out
     data = np.load(log)
     meta = json.loads(str(data["meta"]))
@@ -286,8 +285,7 @@ def test_cli_deploy_sim_runs_a_trained_policy_end_to_end(tiny_run, tmp_path, cap
 
 
 def test_cli_deploy_refusal_exit_code(tmp_path, capsys):
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     args = build_parser().parse_args(
         [
@@ -303,7 +301,7 @@ def test_cli_deploy_refusal_exit_code(tmp_path, capsys):
             str(tmp_path / "r.npz"),
         ]
     )
-    assert deploy.command(args, clock=VirtualClock()) == EXIT_REFUSED
+    assert deploy.run(args, clock=VirtualClock()) == EXIT_REFUSED
     assert "refused to move: pre-flight: joint 0" in capsys.readouterr().out
     assert json.loads(str(np.load(tmp_path / "r.npz")["meta"]))["refused"]
 
@@ -372,14 +370,13 @@ def test_reproduce_takes_a_plant_config(tmp_path, monkeypatch):
 
 def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path, capsys):
     """Exp I's hand pushes harder than a 5 Nm torque-estimate limit: the run stops, exit 4, reason logged."""
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     log = tmp_path / "fault.npz"
     args = build_parser().parse_args(
         ["deploy", "--sim", "--params", "table1", "--duration", "1.5", "--torque-limit", "5", "--log", str(log)]
     )
-    assert deploy.command(args, clock=VirtualClock()) == EXIT_STOPPED
+    assert deploy.run(args, clock=VirtualClock()) == EXIT_STOPPED
     data = np.load(log)
     assert int(data["status"]) == Status.SAFETY_STOP
     assert str(data["reason"]).startswith("torque-estimate limit: joint 0 |f_g - k_c c| = 5.")
@@ -387,8 +384,7 @@ def test_cli_deploy_sim_fault_exits_nonzero_with_the_reason_in_the_log(tmp_path,
 
 
 def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
     from agents.deploy.identify import write_plant_config
 
     path = write_plant_config(
@@ -398,7 +394,7 @@ def test_cli_deploy_takes_the_gravity_scale_of_a_plant_config(tmp_path):
     args = build_parser().parse_args(
         ["deploy", "--sim", "--params", "table1", "--duration", "0.1", "--plant-config", path, "--log", str(log)]
     )
-    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert deploy.run(args, clock=VirtualClock()) == 0
     assert json.loads(str(np.load(log)["meta"]))["config"]["gravity_scale"] == 0.97
 
 

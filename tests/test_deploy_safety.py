@@ -13,9 +13,9 @@ import signal
 import numpy as np
 import pytest
 
+from agents.cli.deploy import INJECT_KINDS
 from agents.deploy.run import (
     EXIT_REFUSED,
-    INJECT_KINDS,
     DeployConfig,
     SafetyEnvelope,
     Tuner,
@@ -76,8 +76,7 @@ def test_every_inject_kind_is_covered():
 @pytest.mark.parametrize("kind", sorted(EXPECTED))
 def test_cli_inject_each_fault_stops_with_its_status_and_exit_code(kind, tmp_path, monkeypatch, capsys):
     """``deploy --sim --inject KIND@0.1``: the stop, its exit code, nothing sent after speedStop, the log whole."""
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     robots = []
     make = deploy.sim_robot
@@ -89,7 +88,7 @@ def test_cli_inject_each_fault_stops_with_its_status_and_exit_code(kind, tmp_pat
     monkeypatch.setattr(deploy, "sim_robot", keep)
     log = tmp_path / "run.npz"
     argv = ["deploy", "--sim", "--params", "table1", "--duration", "0.5", "--inject", f"{kind}@0.1", "--log", str(log)]
-    code = deploy.command(build_parser().parse_args(argv), clock=VirtualClock(), decision_wait=SHORT_WAIT)
+    code = deploy.run(build_parser().parse_args(argv), clock=VirtualClock(), decision_wait=SHORT_WAIT)
     status = EXPECTED[kind]
     assert code == exit_code_of(status) and code not in (0, EXIT_REFUSED)
     robot = robots[0]
@@ -294,8 +293,7 @@ def test_a_connection_error_keeps_the_partial_window_in_the_log():
 
 @pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
 def test_sigterm_and_sighup_stop_the_robot_like_ctrl_c(signame, tmp_path, monkeypatch):
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     robots = []
     make = deploy.sim_robot
@@ -310,7 +308,7 @@ def test_sigterm_and_sighup_stop_the_robot_like_ctrl_c(signame, tmp_path, monkey
     before = signal.getsignal(getattr(signal, signame))
     log = tmp_path / "sig.npz"
     args = build_parser().parse_args(["deploy", "--sim", "--params", "table1", "--duration", "0.5", "--log", str(log)])
-    assert deploy.command(args, clock=VirtualClock()) == exit_code_of(Status.INTERRUPTED)
+    assert deploy.run(args, clock=VirtualClock()) == exit_code_of(Status.INTERRUPTED)
     names = robots[0].names()
     assert names.count("speedStop") == 1 and names[-2:] == ["disconnect", "disconnect receive"]
     meta = json.loads(str(np.load(log)["meta"]))
@@ -406,8 +404,7 @@ def test_identify_warms_the_gravity_model_up_before_the_watchdog(monkeypatch):
 
 def test_cli_forks_the_tuner_before_it_connects_to_the_robot(tmp_path, monkeypatch):
     """ur_rtde starts threads when it connects; the tuner's process is forked before any of them exist."""
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
 
     order = []
     make_robot, start = deploy.sim_robot, deploy.start_tuner
@@ -416,7 +413,7 @@ def test_cli_forks_the_tuner_before_it_connects_to_the_robot(tmp_path, monkeypat
     args = build_parser().parse_args(
         ["deploy", "--sim", "--params", "table1", "--duration", "0.1", "--log", str(tmp_path / "r.npz")]
     )
-    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert deploy.run(args, clock=VirtualClock()) == 0
     assert order == ["tuner", "robot"]
 
 

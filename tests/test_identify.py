@@ -65,8 +65,7 @@ def test_identify_ends_at_rest_where_it_started_and_the_env_takes_the_new_file(i
 
 
 def test_deploy_sim_and_reproduce_take_the_new_plant_config(identified, tmp_path, monkeypatch):
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
     from jerkadm_env.paper import reproduce
     from jerkadm_env.robots.rtde.plant import VirtualClock
 
@@ -75,7 +74,7 @@ def test_deploy_sim_and_reproduce_take_the_new_plant_config(identified, tmp_path
     args = build_parser().parse_args(
         ["deploy", "--sim", "--params", "table1", "--duration", "0.1", "--plant-config", path, "--log", str(log)]
     )
-    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert deploy.run(args, clock=VirtualClock()) == 0
     seen = {}
 
     class Seen(Exception):

@@ -48,8 +48,7 @@ def test_the_dry_run_completes_its_9_s_with_the_shipped_general_tuner(tmp_path, 
 
     import numpy as np
 
-    from agents.cli import build_parser
-    from agents.deploy import run as deploy
+    from agents.cli import build_parser, deploy
     from jerkadm_env.robots.rtde.plant import VirtualClock
 
     models = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "mixed")
@@ -57,7 +56,7 @@ def test_the_dry_run_completes_its_9_s_with_the_shipped_general_tuner(tmp_path, 
     args = build_parser().parse_args(
         ["deploy", "--sim", "--joints", "0", "--policy", models, "--duration", "9", "--log", str(log)]
     )
-    assert deploy.command(args, clock=VirtualClock()) == 0
+    assert deploy.run(args, clock=VirtualClock()) == 0
     out = capsys.readouterr().out
     assert "trained on jerkadm/Mixed-v0" in out
     meta = json.loads(str(np.load(log)["meta"]))

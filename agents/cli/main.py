@@ -74,8 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     for command in (tune_fixed, demo, reproduce, video):
         command.add_parser(sub)
-    from ..deploy import identify
-    from ..deploy import run as deploy
+    from . import deploy, identify
 
     deploy.add_parser(sub)
     identify.add_parser(sub)

@@ -186,7 +186,7 @@ def _serve(conn, tuner, log: dict[str, np.ndarray], dt: float, v0: np.ndarray, a
 
 
 class TunerProcess:
-    """The tuner (an :class:`agents.deploy.run.Tuner`) in a forked process over the shared log ``log``.
+    """The tuner (an :class:`agents.deploy.tuner.Tuner`) in a forked process over the shared log ``log``.
 
     Args:
         tuner: the tuner (its policy and env are inherited by the fork, not pickled).

@@ -18,15 +18,15 @@ import os
 import time
 from typing import Any
 
-from .best_fixed import (
+from .storage import (
     GRACE_PERIOD,
     HEARTBEAT_INTERVAL,
     STORAGE_POLL_SECONDS,
     TrialBook,
-    _worker_id,
     open_storage,
     quiet_optuna,
     shown_url,
+    worker_id,
 )
 
 __all__ = ["parse_seeds", "sweep", "main"]
@@ -125,7 +125,7 @@ def sweep(
         direction="maximize",
         load_if_exists=True,
     )
-    book = TrialBook(study, _worker_id(), {}, grace_period=grace_period)
+    book = TrialBook(study, worker_id(), {}, grace_period=grace_period)
     have = {_seed_of(t) for t in book.trials()}
     for s in seeds:
         if s not in have:  # machines starting together may still both enqueue a seed: see _is_duplicate

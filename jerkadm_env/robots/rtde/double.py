@@ -119,7 +119,7 @@ class SimRobot:
         self.connected = False
         self.script_running = False
         self.watchdog_period: float | None = None
-        self._last_kick = 0.0
+        self.last_kick = 0.0
         self.watchdog_tripped = False
         # what the robot reports (ur_rtde's receive interface and the control script)
         self.emergency_stopped = False
@@ -168,7 +168,8 @@ class SimRobot:
         or returns ``fault(value)`` (a callable) instead of its value."""
         self._faults.setdefault(call, []).append((int(at_cycle), fault))
 
-    def _record(self, name: str, value=None):
+    def record(self, name: str, value=None):
+        """Log one interface call at this cycle and return ``value``, or what an injected fault makes of it."""
         self.calls.append((name, self.k))
         for at, fault in self._faults.get(name, ()):
             if self.k >= at:
@@ -220,12 +221,12 @@ class SimRobot:
         elif kind == "disconnect":
             self.connected = False
 
-    def _check_watchdog(self) -> None:
+    def check_watchdog(self) -> None:
         """ur_rtde's watchdog, on the robot's clock: no kick for its period stops the program."""
         if (
             self.watchdog_period is not None
             and self.script_running
-            and self.clock.now() - self._last_kick > self.watchdog_period
+            and self.clock.now() - self.last_kick > self.watchdog_period
         ):
             self.watchdog_tripped = True
             self.script_running = False
@@ -258,7 +259,7 @@ class SimRobot:
 
     def run_cycle(self) -> None:
         """One RTDE cycle of the robot: the watchdog, the physics for T, then the next cycle's world and faults."""
-        self._check_watchdog()
+        self.check_watchdog()
         self.plant.advance()
         self.k += 1
         if self.k > self._stale_until:
@@ -282,19 +283,19 @@ class _Control:
 
     def _live(self, name: str) -> SimRobot:
         r = self.robot
-        r._record(name)
+        r.record(name)
         if not r.connected:
             raise RuntimeError(f"{name}: RTDE control interface is not connected")
         return r
 
     def setWatchdog(self, min_frequency: float = 10.0) -> bool:
         r = self._live("setWatchdog")
-        r.watchdog_period, r._last_kick = 1.0 / min_frequency, r.clock.now()
+        r.watchdog_period, r.last_kick = 1.0 / min_frequency, r.clock.now()
         return True
 
     def kickWatchdog(self) -> bool:
         r = self._live("kickWatchdog")
-        r._last_kick = r.clock.now()
+        r.last_kick = r.clock.now()
         return True
 
     def initPeriod(self) -> datetime.timedelta:
@@ -307,7 +308,7 @@ class _Control:
 
     def speedJ(self, qd, acceleration: float = 0.5, time: float = 0.0) -> bool:
         r = self._live("speedJ")
-        r._check_watchdog()  # the robot checks its watchdog when a command arrives
+        r.check_watchdog()  # the robot checks its watchdog when a command arrives
         if not r.script_running or r.speedj_refuses:
             return False
         return r.plant.speedJ(np.asarray(qd, dtype=np.float64) * r.speed_fraction, acceleration, 0.0)
@@ -321,7 +322,7 @@ class _Control:
 
     def disconnect(self) -> None:
         r = self.robot
-        r._record("disconnect")
+        r.record("disconnect")
         r.connected = False
 
     def isConnected(self) -> bool:
@@ -329,17 +330,17 @@ class _Control:
 
     def isProgramRunning(self) -> bool:
         r = self.robot
-        return bool(r._record("isProgramRunning", r.script_running and r.connected))
+        return bool(r.record("isProgramRunning", r.script_running and r.connected))
 
     def getTCPOffset(self) -> list[float]:
-        return list(self.robot._record("getTCPOffset", self.robot.tcp_offset))
+        return list(self.robot.record("getTCPOffset", self.robot.tcp_offset))
 
     def getFreedriveStatus(self) -> int:
-        return int(self.robot._record("getFreedriveStatus", self.robot.freedrive))
+        return int(self.robot.record("getFreedriveStatus", self.robot.freedrive))
 
     def isJointsWithinSafetyLimits(self, q) -> bool:
         r = self.robot
-        return bool(r._record("isJointsWithinSafetyLimits", bool(np.all(np.abs(np.asarray(q)) <= r.joint_limits))))
+        return bool(r.record("isJointsWithinSafetyLimits", bool(np.all(np.abs(np.asarray(q)) <= r.joint_limits))))
 
 
 class _Receive:
@@ -349,7 +350,7 @@ class _Receive:
         self.robot = robot
 
     def _read(self, name: str, value: np.ndarray) -> list[float]:
-        return list(self.robot._record(name, value))
+        return list(self.robot.record(name, value))
 
     def getActualQ(self) -> list[float]:
         return self._read("getActualQ", self.robot.plant.getActualQ())
@@ -365,36 +366,36 @@ class _Receive:
 
     def isProtectiveStopped(self) -> bool:
         r = self.robot
-        return bool(r._record("isProtectiveStopped", r.protective_stopped or r.plant.isProtectiveStopped()))
+        return bool(r.record("isProtectiveStopped", r.protective_stopped or r.plant.isProtectiveStopped()))
 
     def isEmergencyStopped(self) -> bool:
-        return bool(self.robot._record("isEmergencyStopped", self.robot.emergency_stopped))
+        return bool(self.robot.record("isEmergencyStopped", self.robot.emergency_stopped))
 
     def getSafetyMode(self) -> int:
         r = self.robot
         mode = SAFETY_MODE_PROTECTIVE_STOP if r.plant.isProtectiveStopped() else r.safety_mode
-        return int(r._record("getSafetyMode", mode))
+        return int(r.record("getSafetyMode", mode))
 
     def getRobotMode(self) -> int:
-        return int(self.robot._record("getRobotMode", self.robot.robot_mode))
+        return int(self.robot.record("getRobotMode", self.robot.robot_mode))
 
     def getTargetSpeedFraction(self) -> float:
-        return float(self.robot._record("getTargetSpeedFraction", self.robot.speed_fraction))
+        return float(self.robot.record("getTargetSpeedFraction", self.robot.speed_fraction))
 
     def getSpeedScaling(self) -> float:
-        return float(self.robot._record("getSpeedScaling", self.robot.speed_fraction))
+        return float(self.robot.record("getSpeedScaling", self.robot.speed_fraction))
 
     def getTimestamp(self) -> float:
-        return float(self.robot._record("getTimestamp", self.robot.timestamp))
+        return float(self.robot.record("getTimestamp", self.robot.timestamp))
 
     def getPayload(self) -> float:
-        return float(self.robot._record("getPayload", self.robot.payload_mass))
+        return float(self.robot.record("getPayload", self.robot.payload_mass))
 
     def getPayloadCog(self) -> list[float]:
-        return list(self.robot._record("getPayloadCog", self.robot.payload_cog))
+        return list(self.robot.record("getPayloadCog", self.robot.payload_cog))
 
     def isConnected(self) -> bool:
         return self.robot.connected
 
     def disconnect(self) -> None:
-        self.robot._record("disconnect receive")
+        self.robot.record("disconnect receive")

@@ -17,7 +17,7 @@ Safety (what the plant itself guarantees, whoever drives it):
 - ur_rtde's watchdog is armed by :meth:`RTDEPlant.begin` (``setWatchdog``):
   if the Python process stops kicking it (every ``advance``) for
   ``1 / watchdog_frequency`` s, the robot stops by itself. Warm every
-  compiled path up before ``begin`` (``agents.deploy.run.warm_up``);
+  compiled path up before ``begin`` (``agents.deploy.tuner.warm_up``);
 - before every ``speedJ`` the plant reads what the robot says
   (:meth:`RTDEPlant.robot_fault`): connection, emergency and protective stop,
   safety mode, robot mode, program running, speed slider, and a stalled

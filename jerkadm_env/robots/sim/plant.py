@@ -281,9 +281,9 @@ class URPlant:
             raise ValueError("servo actuators must be ordered servo_p_j0..5, servo_v_j0..5, servo_i_j0..5")
         self._ee_site = m.site(EE_SITE).id
         self._flange_site = m.site(FLANGE_SITE).id
-        self._ee_geom = m.geom(EE_GEOM).id
+        self.ee_geom = m.geom(EE_GEOM).id
         self._pole_body = self._find(mujoco.mjtObj.mjOBJ_BODY, POLE_BODY)
-        self._pole_geom = self._find(mujoco.mjtObj.mjOBJ_GEOM, POLE_GEOM)
+        self.pole_geom = self._find(mujoco.mjtObj.mjOBJ_GEOM, POLE_GEOM)
         hand_body = self._find(mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
         self._hand_mocap = int(m.body_mocapid[hand_body]) if hand_body >= 0 else -1
         self._hand_tendon = self._find(mujoco.mjtObj.mjOBJ_TENDON, HAND_TENDON)
@@ -680,9 +680,9 @@ class URPlant:
 
     def _pole_contacts(self) -> list[int]:
         d = self.data
-        if self._pole_geom < 0 or d.ncon == 0:
+        if self.pole_geom < 0 or d.ncon == 0:
             return []
-        pair = {self._ee_geom, self._pole_geom}
+        pair = {self.ee_geom, self.pole_geom}
         contact = d.contact
         # a Python loop: scenes have one or two contacts, fewer than numpy's overhead
         return [i for i in range(d.ncon) if {int(contact.geom1[i]), int(contact.geom2[i])} == pair]
@@ -804,8 +804,8 @@ def measure_pole_stiffness(
     tangent = np.cross([0.0, 0.0, 1.0], tip)  # +q0 motion direction of the tip
     tangent /= np.linalg.norm(tangent)
     gap = 0.0002
-    tool_radius = float(m.geom_size[plant._ee_geom, 0])
-    pole_radius = float(m.geom_size[plant._pole_geom, 0])
+    tool_radius = float(m.geom_size[plant.ee_geom, 0])
+    pole_radius = float(m.geom_size[plant.pole_geom, 0])
     foot = tip + tangent * (tool_radius + pole_radius + gap)
     foot[2] = 0.0
     plant.set_pole_position(foot)
