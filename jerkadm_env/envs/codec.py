@@ -56,8 +56,11 @@ DEFAULT_PERIOD = CONTROL_PERIOD
 
 
 def _columns(actions: np.ndarray, A, dt) -> dict[str, np.ndarray]:
-    """J, J_y, J_s (rad/s^3), P (s) and H (1/s) of clipped actions (rows, N_PARAMS), each (rows,);
-    A (rad/s^2) and dt (s): scalars or (rows,). Row by row the same numbers for any number of rows."""
+    """Decode clipped actions (rows, N_PARAMS) into the limiter's parameter columns.
+
+    J, J_y, J_s (rad/s^3), P (s) and H (1/s) of the clipped actions, each (rows,);
+    A (rad/s^2) and dt (s): scalars or (rows,). Row by row the same numbers for any number of rows.
+    """
     u = (actions + 1.0) / 2.0
     J = J_MIN * (J_MAX / J_MIN) ** u[:, 0]
     Jy = J * JY_RATIO_MIN ** (1.0 - u[:, 1])
@@ -73,8 +76,9 @@ def _columns(actions: np.ndarray, A, dt) -> dict[str, np.ndarray]:
 def decode_batch(
     codecs: list[ActionCodec], u: np.ndarray, joints: list
 ) -> list[tuple[LimiterParams, np.ndarray | None]]:
-    """:meth:`ActionCodec.decode_u` of B robots in one numpy pass (the native vector env's step):
-    the same limiters, robot by robot, as B calls, each with its coefficient rows C_VV..C_JY
+    """:meth:`ActionCodec.decode_u` of B robots in one numpy pass (the native vector env's step).
+
+    The same limiters, robot by robot, as B calls, each with its coefficient rows C_VV..C_JY
     ((8, 1) for one group, else (8, n_c): those of :func:`limiter_coefficients`, for
     :meth:`jerkadm_env.tasks.experiment.Experiment.run`), or None where (28) fails somewhere in
     the batch (the controller's checked path then raises with the numbers).
@@ -147,13 +151,16 @@ class ActionCodec:
         return np.clip(a, -1.0, 1.0)
 
     def to_params(self, action) -> LimiterParams:
-        """Limiter parameters for an action (clipped to [-1, 1]): scalars for one
-        group, arrays of shape (groups,) otherwise; J_y <= J and (28) hold."""
+        """Limiter parameters for an action (clipped to [-1, 1]).
+
+        Scalars for one group, arrays of shape (groups,) otherwise; J_y <= J and (28) hold.
+        """
         return LimiterParams(**self._fields(action))
 
     def decode_u(self, u: np.ndarray, joints) -> LimiterParams:
-        """The limiter of ``u`` (parameters in [0, 1] units; the action 2u - 1), per-joint fields cut
-        to the controlled ``joints``: :meth:`to_params` in the same operations, without the
+        """The limiter of ``u`` (parameters in [0, 1] units; the action 2u - 1).
+
+        Per-joint fields cut to the controlled ``joints``: :meth:`to_params` in the same operations, without the
         constructor's checks, which hold by construction (the env's per-step path).
 
         Raises:

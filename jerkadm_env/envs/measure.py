@@ -43,9 +43,11 @@ N_FEATURES = 13
 
 @numba.njit(nogil=True, cache=True)
 def _column_stats(tau, jt, v_cmd, a_cmd, j_cmd, qd, jq, bound, f, c, n, V, A, out):
-    """The time-domain features (all but 2, 3 and 6) of one joint's window into out (N_FEATURES,):
-    rows 0..n-1 of column ``jt`` of ``tau`` (f_hat_c, Nm) and ``jq`` of ``qd`` (rad/s), column c
-    of the others."""
+    """The time-domain features (all but 2, 3 and 6) of one joint's window into out (N_FEATURES,).
+
+    Rows 0..n-1 of column ``jt`` of ``tau`` (f_hat_c, Nm) and ``jq`` of ``qd`` (rad/s), column c
+    of the others.
+    """
     s_tau = 0.0
     s_f = 0.0
     for k in range(n):
@@ -90,8 +92,11 @@ def _window_stats(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, V, A, out):
 
 @numba.njit(nogil=True, cache=True)
 def _detrend_into(x, linear, out, slot):
-    """x (B, n, c) minus its mean (and, if ``linear``, its least-squares line) along time, into
-    out[:, slot] of shape (n, S, B, c): :func:`jerkadm_env.metrics.detrend_linear` per window."""
+    """Detrend x (B, n, c) along time into out[:, slot] of shape (n, S, B, c).
+
+    x minus its mean (and, if ``linear``, its least-squares line) along time:
+    :func:`jerkadm_env.metrics.detrend_linear` per window.
+    """
     nb, n, nc = x.shape
     mid = (n - 1) / 2.0
     tt = 0.0
@@ -115,8 +120,10 @@ def _detrend_into(x, linear, out, slot):
 
 @functools.cache
 def _band_weights(n: int, dt: float, f_lo: float, ndim: int) -> tuple[np.ndarray, np.ndarray]:
-    """Frequencies (Hz) of an n-point rfft and the one-sided band weights f >= f_lo of
-    :func:`jerkadm_env.metrics.band_rms`, shaped to broadcast over ndim - 1 trailing axes."""
+    """Frequencies (Hz) of an n-point rfft and the one-sided band weights f >= f_lo.
+
+    The weights of :func:`jerkadm_env.metrics.band_rms`; both shaped to broadcast over ndim - 1 trailing axes.
+    """
     freqs = np.fft.rfftfreq(n, dt)
     weight = np.full(freqs.shape, 2.0)
     weight[0] = 1.0
@@ -187,9 +194,11 @@ def window_features(tau, v_cmd, a_cmd, j_cmd, qd, bound, f, *, V, A, dt: float) 
 
 
 def vibration_band_rms(tau_hist, acc_hist, dt: float, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    """Band RMS above ``cutoff_hz`` (linear trend removed) of f_hat_c (Nm) and of a (rad/s^2)
-    over the trailing windows ``tau_hist``, ``acc_hist`` of shape (B, n, c); each (B, c).
-    Those of :func:`jerkadm_env.metrics.band_rms`, from one FFT of both."""
+    """Band RMS above ``cutoff_hz`` (Hz; linear trend removed) of f_hat_c (Nm) and of a (rad/s^2).
+
+    Over the trailing windows ``tau_hist``, ``acc_hist`` of shape (B, n, c); each (B, c).
+    Those of :func:`jerkadm_env.metrics.band_rms`, from one FFT of both.
+    """
     n = tau_hist.shape[1]
     if n < 2:
         zero = np.zeros((tau_hist.shape[0], tau_hist.shape[2]))
@@ -211,8 +220,11 @@ METRIC_ROWS = ("vibration", "responsiveness", "vib_tau_Nm", "vib_acc_rad_s2", "r
 
 @numba.njit(nogil=True, cache=True)
 def _detrended(x, n, c, linear, out):
-    """x[:n, c] minus its mean (and, if ``linear``, its least-squares line), into out[:n]: the
-    operations of :func:`_detrend_into` for one column."""
+    """Detrend column c of x[:n] into out[:n].
+
+    x[:n, c] minus its mean (and, if ``linear``, its least-squares line), into out[:n]: the
+    operations of :func:`_detrend_into` for one column.
+    """
     mid = (n - 1) / 2.0
     tt = 0.0
     for k in range(n):
@@ -245,8 +257,11 @@ def _bin_power(x, n, k):
 
 @numba.njit(nogil=True, cache=True)
 def _band_rms_parseval(x, n, dt, f_lo):
-    """The one-sided band RMS above f_lo (Hz) of x[:n] (:func:`jerkadm_env.metrics.band_rms` of an
-    already detrended x): by Parseval, the whole power less that of the bins below f_lo."""
+    """The one-sided band RMS above f_lo (Hz) of x[:n].
+
+    :func:`jerkadm_env.metrics.band_rms` of an already detrended x: by Parseval, the whole power
+    less that of the bins below f_lo.
+    """
     total = 0.0
     for t in range(n):
         total += x[t] * x[t]
@@ -261,8 +276,10 @@ def _band_rms_parseval(x, n, dt, f_lo):
 
 @numba.njit(nogil=True, cache=True)
 def _centroid(x, n, dt, f_lo):
-    """Power-weighted mean frequency (Hz) of x[:n] above f_lo (x with its mean removed), 0 without
-    power: :func:`jerkadm_env.metrics.spectral_centroid`."""
+    """Power-weighted mean frequency (Hz) of x[:n] above f_lo (Hz), 0 without power.
+
+    x with its mean removed: :func:`jerkadm_env.metrics.spectral_centroid`.
+    """
     num = 0.0
     den = 0.0
     for k in range(n // 2 + 1):
@@ -358,10 +375,12 @@ def measure_window(
 
 @numba.njit(nogil=True, cache=True)
 def observation_into(feats, measured, joints, u, w, clip, out):
-    """The observation of :func:`jerkadm_env.envs.tuning_env.observation_vector` into ``out``
-    (float32): the features (c, N_FEATURES) of the controlled joints in the 6-joint layout (zeros
+    """The observation of :func:`jerkadm_env.envs.tuning_env.observation_vector` into ``out`` (float32).
+
+    The features (c, N_FEATURES) of the controlled joints in the 6-joint layout (zeros
     where not ``measured``), the joint mask, the parameters in force 2u - 1, then w unless it is
-    NaN; NaN to 0, each entry clipped to +-``clip``."""
+    NaN; NaN to 0, each entry clipped to +-``clip``.
+    """
     n_joints = (out.shape[0] - u.shape[0] - (0 if np.isnan(w) else 1)) // (N_FEATURES + 1)
     for i in range(n_joints * (N_FEATURES + 1)):
         out[i] = 0.0

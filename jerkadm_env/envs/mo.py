@@ -48,6 +48,12 @@ class MOJerkAdmittanceTuningEnv(JerkAdmittanceTuningEnv):
         self.reward_dim = len(REWARD_NAMES)
 
     def finish_window(self, log, measured):
+        """The scalar env's step result with the vector reward in place of the scalar one.
+
+        Returns:
+            (observation, reward (2,) float64: vibration + stop, responsiveness + stop, terminated,
+            truncated, info).
+        """
         obs, _, terminated, truncated, info = super().finish_window(log, measured)
         stop = info["reward_stop"]
         vector = np.array([info[f"reward_{name}"] + stop for name in REWARD_NAMES], dtype=np.float64)

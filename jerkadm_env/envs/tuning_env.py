@@ -132,9 +132,11 @@ def check_preference(preference: Any) -> float | str | None:
 def observation_layout(
     per_joint: bool = False, preference: Any = None, decision_delay: int = DEFAULT_DECISION_DELAY
 ) -> dict[str, Any]:
-    """What a run records about the observation it was trained on and the decision contract: the
-    layout version, the size, whether w (``preference``) is its last entry, and the tick of each
-    window at which a decision takes effect (``decision_delay``)."""
+    """What a run records about the observation it was trained on and the decision contract.
+
+    The layout version, the size, whether w (``preference``) is its last entry, and the tick of each
+    window at which a decision takes effect (``decision_delay``).
+    """
     groups = N_JOINTS if per_joint else 1
     with_w = check_preference(preference) is not None
     return {
@@ -146,8 +148,10 @@ def observation_layout(
 
 
 def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The arrays of a window's log (a LoopLog) that :func:`.measure.window_features` takes, controlled joints
-    only: (f_hat_c Nm, v rad/s, a rad/s^2, j rad/s^3, v_s rad/s, bound, f Nm), each (n, c)."""
+    """The arrays of a window's log (a LoopLog) that :func:`.measure.window_features` takes.
+
+    Controlled joints only: (f_hat_c Nm, v rad/s, a rad/s^2, j rad/s^3, v_s rad/s, bound, f Nm), each (n, c).
+    """
     j = joints
     return (log.tau_motor[:, j], log.v_cmd, log.a_cmd, log.j_cmd, log.qd[:, j], log.bound, log.f)
 
@@ -155,9 +159,12 @@ def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
 def observation_vector(
     feats: np.ndarray | None, joints: np.ndarray, u: np.ndarray, preference: float | None = None
 ) -> np.ndarray:
-    """The observation: features of the controlled joints (c, N_FEATURES; None before the first window) in the
+    """The observation of one robot, float32.
+
+    The features of the controlled joints (c, N_FEATURES; None before the first window) in the
     6-joint layout, the joint mask, the parameters in force (2u - 1), and the preference w when the env
-    has one; clipped to +-OBS_CLIP, float32."""
+    has one; clipped to +-OBS_CLIP, float32.
+    """
     full = np.zeros((N_JOINTS, N_FEATURES))
     mask = np.zeros(N_JOINTS)
     mask[joints] = 1.0
@@ -173,8 +180,10 @@ def observation_vector(
 
 
 def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float | None) -> np.ndarray:
-    """The parameters in [0, 1] units after ``action`` (checked and clipped by ``codec``), at most
-    ``max_param_rate`` (action units per step) from ``u_prev``."""
+    """The parameters in [0, 1] units after ``action`` (checked and clipped by ``codec``).
+
+    At most ``max_param_rate`` (action units per step) from ``u_prev``.
+    """
     u = (codec.check(action) + 1.0) / 2.0
     if max_param_rate is not None:
         r = max_param_rate / 2.0  # in u units; the rate is given in action units
@@ -509,8 +518,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
         )
 
     def _set_safety_limits(self, cfg: ExperimentConfig) -> None:
-        """V (rad/s) and A (rad/s^2) come from the configuration; the codec checks
-        that the action ranges can keep (28) for that A."""
+        """Take V (rad/s) and A (rad/s^2) from the configuration.
+
+        The codec checks that the action ranges can keep (28) for that A.
+        """
         key = (N_JOINTS if self.per_joint else 1, float(cfg.V), float(cfg.A), float(self.control_period))
         if getattr(self, "_codec_key", None) != key:  # a new codec (and its Table 1 point) only when these change
             self.codec = ActionCodec(*key)
@@ -550,6 +561,22 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self._viewer = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a new episode: draw its configuration, set up the experiment, restore Table 1's limiter.
+
+        The scenario's experiment (for ``"mixed"``, one drawn at random) is drawn with the env's
+        randomisation, the plant is reused where it can be, the parameters start at Table 1's,
+        and with ``preference="random"`` a new w is drawn uniformly from [0, 1].
+
+        Args:
+            seed: seeds the env's generator (Gymnasium's convention); None keeps its stream.
+            options: unused.
+
+        Returns:
+            The first observation (no features yet: zeros) and the info, with zero reward terms.
+
+        Raises:
+            RenderUnavailable: ``render_mode="human"`` without a display MuJoCo's viewer can use.
+        """
         if self.render_mode == "human":
             check_human_display()  # raises where MuJoCo's viewer would end the process
         super().reset(seed=seed)
@@ -570,6 +597,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.limiter = lim
 
     def step(self, action):
+        """Apply ``action`` and run one window of ``ticks_per_step`` control ticks.
+
+        :meth:`begin_step`, :meth:`run_window`, :meth:`measure_window` and :meth:`finish_window`
+        in turn (and :meth:`render` in ``"human"`` mode). The new parameters take effect
+        ``decision_delay`` ticks into the window.
+
+        Returns:
+            (observation, reward, terminated, truncated, info): terminated when the robot stops
+            (protective stop or divergence, charged ``stop_penalty`` per step left), truncated at
+            the episode's end.
+        """
         self.begin_step(action)
         log = self.run_window()
         out = self._finish_step(log)
@@ -606,8 +644,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
             before[3] = exp.pd_at(max(exp.k - 2, 0))
 
     def run_window(self):
-        """The step's window of ``ticks_per_step`` ticks, the action's parameters in force from
-        tick ``decision_delay`` on (a LoopLog)."""
+        """Run the step's window of ``ticks_per_step`` ticks and return its log (a LoopLog).
+
+        The action's parameters are in force from tick ``decision_delay`` on.
+        """
         return self.experiment.run(
             self.ticks_per_step,
             self._pending,
@@ -621,10 +661,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return self.finish_window(log, self.measure_window(log))
 
     def measure_window(self, log) -> bool:
-        """Measure the window ``log`` (a LoopLog) in one compiled call that holds no GIL
+        """Measure the window ``log`` (a LoopLog) in one compiled call that holds no GIL.
+
         (:func:`.measure.measure_window`: its features, the vibration band over the trailing
         ``vibration_window``, the ideal admittance's response); the native vector env calls it on
-        its threads. False for a window under 2 ticks (nothing measured)."""
+        its threads. False for a window under 2 ticks (nothing measured).
+        """
         if self.record_trace:
             self._logs.append(log)
         if log.ticks < 2:
@@ -679,8 +721,11 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
-        """Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the
-        parameters: :func:`observation_vector`, compiled."""
+        """The observation of the features ``feats`` (None before the first window), float32.
+
+        Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the
+        parameters: :func:`observation_vector`, compiled.
+        """
         obs = np.empty(self.obs_layout["size"], dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
         observation_into(
@@ -723,6 +768,15 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     # ------------------------------------------------------------ rendering
     def render(self):
+        """Render the robot as ``render_mode`` asks.
+
+        ``"rgb_array"``: the frame, an (height, width, 3) uint8 array from an offscreen renderer
+        (made at the first call); ``"human"``: syncs MuJoCo's passive viewer (opened at the first
+        call) and returns None; no render mode: None.
+
+        Raises:
+            RenderUnavailable: MuJoCo cannot render offscreen with this ``MUJOCO_GL``, or no display for the viewer.
+        """
         if self.render_mode == "rgb_array":
             import mujoco
 
@@ -741,6 +795,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return None
 
     def close(self) -> None:
+        """Close the offscreen renderer and the viewer, if either is open."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

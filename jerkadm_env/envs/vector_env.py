@@ -83,9 +83,11 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        """Reset every sub-env, or those of ``options["reset_mask"]`` (bool (N,); the others keep
-        their episode and their last observation). ``seed``: an int (sub-env i gets seed + i),
-        a list of N, or None."""
+        """Reset every sub-env, or those of ``options["reset_mask"]``.
+
+        ``reset_mask``: bool (N,); the others keep their episode and their last observation.
+        ``seed``: an int (sub-env i gets seed + i), a list of N, or None.
+        """
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is not None:
@@ -110,6 +112,20 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return self._obs.copy(), self._batch_infos(infos)
 
     def step(self, actions):
+        """Step every sub-env with its row of ``actions`` (N, action_dim).
+
+        Sub-envs whose episode ended at the previous step are reset instead and ignore their
+        action (NEXT_STEP autoreset: reward 0, not terminated, not truncated). The others take
+        their actions (decoded in one pass), run their windows and measurements on the threads,
+        and build their results.
+
+        Returns:
+            (observations (N, obs_dim) float32, rewards (N,), terminated (N,) bool, truncated (N,)
+            bool, infos in Gymnasium's vector form).
+
+        Raises:
+            ValueError: ``actions`` of the wrong shape or with NaN/inf in any row (nothing is applied).
+        """
         actions = np.asarray(actions, dtype=np.float64)
         expected = (self.num_envs,) + self.single_action_space.shape
         if actions.shape != expected:
@@ -135,8 +151,10 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
 
     def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any, Any]]:
-        """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass:
-        the same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`."""
+        """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
+
+        The same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`.
+        """
         if not indices:
             return []
         envs = [self.envs[i] for i in indices]
@@ -152,8 +170,10 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return [(u[b], lim, rows) for b, (lim, rows) in enumerate(decoded)]
 
     def _run_windows(self, indices: list[int]) -> dict[int, Any]:
-        """Each listed robot's window and its measurement (both compiled, without the GIL); the
-        threads split the robots, not the ticks. Returns (log, measured) per robot."""
+        """Each listed robot's window and its measurement (both compiled, without the GIL).
+
+        The threads split the robots, not the ticks. Returns (log, measured) per robot.
+        """
         chosen = set(indices)
 
         def run(chunk: list[int]) -> dict[int, Any]:
@@ -230,6 +250,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        """Close every sub-env and shut the thread pool down (waiting for its threads)."""
         for env in self.envs:
             env.close()
         if self._pool is not None:

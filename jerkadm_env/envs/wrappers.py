@@ -27,6 +27,10 @@ class SeedSequenceReset(gym.Wrapper):
         self.episode = 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Reset the wrapped env with ``seed``, or, when it is None, with the next seed of ``seeds``.
+
+        Only a reset without a seed moves on to the next seed of the sequence.
+        """
         if seed is None:
             seed = self.seeds[self.episode % len(self.seeds)]
             self.episode += 1

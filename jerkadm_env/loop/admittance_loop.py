@@ -49,8 +49,10 @@ class URInterface(Protocol):
     control_period: float
 
     def speedJ(self, qd: np.ndarray, acceleration: float = 0.5, time: float = 0.0) -> bool:
-        """Joint velocity command qd (rad/s) with acceleration limit (rad/s^2);
-        False (and ignored) while the robot is stopped."""
+        """Joint velocity command qd (rad/s) with acceleration limit (rad/s^2).
+
+        False (and ignored) while the robot is stopped.
+        """
 
     def speedStop(self, a: float = 10.0) -> None:
         """Decelerate the joints to rest at a (rad/s^2)."""
@@ -79,8 +81,10 @@ class URInterface(Protocol):
         """What stopped the robot, for people (None while running)."""
 
     def advance(self) -> Status | None:
-        """Let one control period T pass (simulation: integrate the physics;
-        a robot: wait for the next RTDE cycle); returns the period's status."""
+        """Let one control period T pass and return the period's status.
+
+        Simulation: integrate the physics; a robot: wait for the next RTDE cycle.
+        """
 
 
 #: Per-tick fields of a :class:`LoopLog`, with their shapes' last axis:
@@ -173,8 +177,9 @@ class AdmittanceLoop:
         return False
 
     def tick(self, pd: np.ndarray | float, fd: np.ndarray | float = 0.0, log: dict | None = None, k: int = 0) -> bool:
-        """Run one control tick; return False (and set ``status`` and
-        ``stop_reason``) if the run must stop.
+        """Run one control tick.
+
+        Returns False (and sets ``status`` and ``stop_reason``) if the run must stop.
 
         Args:
             pd: desired position of the controlled joints, rad.
@@ -267,9 +272,11 @@ class AdmittanceLoop:
     def classify_bounds(
         self, log: dict[str, np.ndarray], v0: np.ndarray, a0: np.ndarray, ticks: int, start: int = 0
     ) -> None:
-        """Fill ``log["bound"]`` for rows ``start``..``ticks - 1`` with the limiter in force now,
-        vectorised over the rows (cheaper than classifying at every tick). v0, a0: the
-        controller's v (rad/s) and a (rad/s^2) before row ``start``."""
+        """Fill ``log["bound"]`` for rows ``start``..``ticks - 1`` with the limiter in force now.
+
+        Vectorised over the rows (cheaper than classifying at every tick). v0, a0: the
+        controller's v (rad/s) and a (rad/s^2) before row ``start``.
+        """
         if ticks <= start:
             return
         rows = slice(start, ticks)

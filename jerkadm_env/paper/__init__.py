@@ -1,2 +1,4 @@
-"""The paper's claims in simulation: Fig. 6 and Experiments I-III (:mod:`.reproduce`), the
-controller alone (:mod:`.demo`)."""
+"""The paper's claims in simulation.
+
+Fig. 6 and Experiments I-III (:mod:`.reproduce`), the controller alone (:mod:`.demo`).
+"""

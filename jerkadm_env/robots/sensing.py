@@ -92,9 +92,11 @@ class ForceEstimator:
         return current + self.noise_rows(1)[0]
 
     def noise_rows(self, n: int) -> np.ndarray:
-        """The next ``n`` readings' current noise, A, shape (n, joints): the same
-        sequence whether taken one reading at a time or a window at once (read it, do not write:
-        it may be a view of the block drawn)."""
+        """The next ``n`` readings' current noise, A, shape (n, joints).
+
+        The same sequence whether taken one reading at a time or a window at once (read it, do not write:
+        it may be a view of the block drawn).
+        """
         width = self.current_noise_std.shape[0]
         if not self._noisy:
             return np.zeros((n, width))

@@ -1,3 +1,6 @@
-"""What the robot is asked to do: the tasks and their randomised families (:mod:`.task`), and the
+"""What the robot is asked to do.
+
+The tasks and their randomised families (:mod:`.task`), and the
 :class:`~jerkadm_env.tasks.experiment.Experiment` that joins a task, the plant and the loop
-(:mod:`.experiment`)."""
+(:mod:`.experiment`).
+"""

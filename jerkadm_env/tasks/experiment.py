@@ -112,6 +112,7 @@ class Trace:
 
     @property
     def joints(self) -> tuple[int, ...]:
+        """The admittance-controlled joints of the run (its configuration's ``joints``)."""
         return self.config.joints
 
     def mask(self, phase: str) -> np.ndarray:
@@ -124,8 +125,9 @@ SERVO_GAIN_KWARGS = ("servo_kp", "servo_kv", "servo_ki")
 
 
 def apply_robot(plant: URPlant, cfg: ExperimentConfig) -> None:
-    """Put the robot fields of ``cfg`` into ``plant`` (a new one or the previous episode's): the
-    servo bandwidth (Hz), the friction and armature factors, and the payload (kg, m).
+    """Put the robot fields of ``cfg`` into ``plant`` (a new one or the previous episode's).
+
+    The servo bandwidth (Hz), the friction and armature factors, and the payload (kg, m).
 
     Raises:
         ValueError: ``cfg.plant_kwargs`` sets servo gains and ``servo_bandwidth`` is not the nominal one.
@@ -314,8 +316,10 @@ class Experiment:
         return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
 
     def _kernel_args(self) -> tuple:
-        """run_window's plant, hand, estimator and controller arguments: the same arrays for the
-        whole episode (the plant, the estimator and the controller are set up before tick 0)."""
+        """run_window's plant, hand, estimator and controller arguments.
+
+        The same arrays for the whole episode (the plant, the estimator and the controller are set up before tick 0).
+        """
         if self._kargs is None:
             plant, est, ctrl, d = self.plant, self.estimator, self.controller, self.plant.data
             gm = est.gravity
@@ -361,9 +365,11 @@ class Experiment:
     def _segment_compiled(
         self, k: int, m: int, log: dict, row: int, switch: int = -1, new_rows: np.ndarray | None = None
     ) -> tuple[int, bool]:
-        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.loop.window.run_window`; before the
-        segment's tick ``switch`` (-1: none) the limiter rows become ``new_rows``. Returns the ticks
-        run and whether the switch happened."""
+        """Ticks k..k+m-1 as one call of :func:`jerkadm_env.loop.window.run_window`.
+
+        Before the segment's tick ``switch`` (-1: none) the limiter rows become ``new_rows``. Returns the ticks
+        run and whether the switch happened.
+        """
         plant, ctrl = self.plant, self.controller
         targets, pd = self._world_rows(k, m)
         t = plant.hand_tendon_id
@@ -434,7 +440,9 @@ KERNEL_LOG_FIELDS = tuple(name for name in LOG_FIELDS if name != "bound")
 
 
 def run_experiment(name: str, variant: Variant, seed: int = 0, **overrides: Any) -> Trace:
-    """Run experiment ``name`` ("exp1", "exp2", "exp3") with ``variant``
-    ("proposed", "simple", "linear"); see the module doc and :class:`Trace`."""
+    """Run experiment ``name`` ("exp1", "exp2", "exp3") with ``variant``.
+
+    ``variant``: "proposed", "simple" or "linear"; see the module doc and :class:`Trace`.
+    """
     exp = Experiment(experiment_config(name, **overrides), variant, seed)
     return exp.trace(exp.run())

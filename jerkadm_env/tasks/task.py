@@ -142,9 +142,14 @@ class ExperimentConfig:
     grip_damping: float = 5.0  # N s/m
 
     def admittance(self) -> AdmittanceParams:
+        """The admittance of this configuration: M (kg m^2), B (Nm s/rad), K (Nm/rad)."""
         return AdmittanceParams(M=self.M, B=self.B, K=self.K)
 
     def limiter(self) -> LimiterParams:
+        """The limiter of this configuration (checked by :class:`LimiterParams`).
+
+        V (rad/s), A (rad/s^2), J, Js, Jy (rad/s^3), P (s), H (1/s).
+        """
         return LimiterParams(V=self.V, A=self.A, J=self.J, P=self.P, H=self.H, Js=self.Js, Jy=self.Jy)
 
 
@@ -264,9 +269,11 @@ def draw_config(
     ranges: dict[str, tuple[float, float]] | None = None,
     **overrides: Any,
 ) -> ExperimentConfig:
-    """One episode of experiment ``name``: its randomised fields drawn from ``rng``
-    (when ``randomize``; ``ranges`` replaces the (low, high) of any field, see
-    :func:`check_ranges`), then ``overrides`` applied (they win)."""
+    """The configuration of one episode of experiment ``name``.
+
+    Its randomised fields drawn from ``rng`` (when ``randomize``; ``ranges`` replaces the (low, high) of any field, see
+    :func:`check_ranges`), then ``overrides`` applied (they win).
+    """
     draws: dict[str, Any] = {}
     if randomize:
         fields = drawn_fields(name)  # a new dict: the ranges of this experiment's fields replace its own
@@ -290,8 +297,10 @@ def _min_jerk(s: np.ndarray | float) -> np.ndarray | float:
 
 def rotate_z(p: np.ndarray, angles) -> np.ndarray:
     """Point p (m, (3,)) turned about the base z axis by each of ``angles`` (rad); (n, 3).
+
     Scalar math per angle, as the hand's path has always been computed (numpy's vectorised
-    cos/sin may differ in the last bit, and contact amplifies such differences)."""
+    cos/sin may differ in the last bit, and contact amplifies such differences).
+    """
     out = np.empty((len(angles), 3))
     for i, angle in enumerate(angles):
         c, s = math.cos(angle), math.sin(angle)
@@ -306,8 +315,9 @@ def _one_phase(name: str, ticks: int) -> np.ndarray:
 
 
 class Task:
-    """What an experiment asks, tick by tick (T = ``dt`` s): one subclass per task, as in
-    dm_control's suite (:data:`TASKS`; :func:`make_task` picks the class of ``cfg.name``).
+    """What an experiment asks, tick by tick (T = ``dt`` s).
+
+    One subclass per task, as in dm_control's suite (:data:`TASKS`; :func:`make_task` picks the class of ``cfg.name``).
 
     A task owns its phases, its desired position p_d, its world events (the hand's stiffness and
     target), the hand's path, the world set up before tick 0, and how a run's ticks get their
@@ -347,8 +357,10 @@ class Task:
         return _one_phase(self.phase, self.ticks).copy(), (0,)
 
     def pd(self, k0: int, n: int) -> np.ndarray:
-        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c): for ticks
-        inside the episode, rows of the episode's p_d (computed on first use; do not write them)."""
+        """Desired positions of the controlled joints for ticks k0..k0+n-1, rad, (n, n_c).
+
+        For ticks inside the episode, rows of the episode's p_d (computed on first use; do not write them).
+        """
         if k0 >= 0 and k0 + n <= self.ticks:
             if self._pd_all is None:
                 self._pd_all = np.ascontiguousarray(self._pd_rows(0, self.ticks))
@@ -372,12 +384,16 @@ class Task:
 
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
         """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) where the hand stays put.
-        A segment never crosses an event."""
+
+        A segment never crosses an event.
+        """
         return np.zeros((0, 3))
 
     def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
-        """Write the phase labels (``phase``) of ticks k0..k0+done-1 that depend on the run
-        (``contact`` of each tick); the scripted ones are already there."""
+        """Write the phase labels (``phase``) of ticks k0..k0+done-1 that depend on the run.
+
+        They depend on ``contact`` of each tick; the scripted ones are already there.
+        """
 
 
 class HandGuideTask(Task):
@@ -395,6 +411,14 @@ class HandGuideTask(Task):
         return names, tuple(changes)
 
     def apply_event(self, k: int, plant) -> None:
+        """Set the hand for the phase that starts at tick k.
+
+        "rest": no force, the target at the ee; "A": the hand arrives at the ee (the start of its
+        path) and pushes through a relaxed spring (``push_stiffness`` N/m, ``push_damping`` N s/m);
+        "B": it grips the ee where it is with the stiffer spring (``grasp_stiffness`` N/m,
+        ``grasp_damping`` N s/m), pre-stretched so that its force stays continuous; "release": it
+        lets go (zero force).
+        """
         cfg, phase = self.cfg, self.phase_names[k]
         if phase == "rest":
             plant.set_hand_stiffness(0.0, 0.0)
@@ -412,6 +436,11 @@ class HandGuideTask(Task):
             plant.set_hand_stiffness(0.0, 0.0)
 
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) outside Period A.
+
+        In Period A the hand turns ``push_angle`` rad about the base z axis from where it met the
+        ee, along a minimum-jerk profile of ``push_time`` s from ``t_push`` (s); otherwise it stays put.
+        """
         cfg = self.cfg
         if n and self.phase_names[k0] == "A":
             t = np.arange(k0, k0 + n) * self.dt
@@ -436,8 +465,10 @@ class PoleContactTask(Task):
         return pd[:, None]
 
     def prepare_world(self, plant, q0: np.ndarray) -> None:
-        """The pole's stiffness, and the pole placed where the tool touches it at joint 0 =
-        pd0 - ``contact_offset`` (rad)."""
+        """Set the pole's stiffness and place the pole for the first contact.
+
+        The pole is placed where the tool touches it at joint 0 = pd0 - ``contact_offset`` (rad).
+        """
         cfg = self.cfg
         plant.set_pole_stiffness_scale(cfg.pole_stiffness_scale)
         q_contact = np.array(q0, dtype=float)
@@ -445,7 +476,7 @@ class PoleContactTask(Task):
         place_pole_for_contact(plant, q_contact)
 
     def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
-        """ "approach" (the task's label) until the first contact, "contact" from it on."""
+        """Label the ticks "approach" (the task's label) until the first contact, "contact" from it on."""
         if not done:
             return
         if self._touched:
@@ -462,12 +493,24 @@ class CircleTask(Task):
     name, scene, has_hand, phase = "exp3", "hand", True, "circle"
 
     def apply_event(self, k: int, plant) -> None:
+        """Grasp the tool (the task's one event, at tick 0).
+
+        The hand's spring (``hand_stiffness`` N/m, ``hand_damping`` N s/m) takes hold at the ee's
+        position, the circle's start, and the grip springs (``grip_stiffness`` N/m,
+        ``grip_damping`` N s/m) hold the tool's orientation.
+        """
         cfg = self.cfg
         self._origin = plant.ee_position()
         plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
         plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
 
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
+        """Hand positions (m, world) for ticks k0..k0+n-1 along the circle, (n, 3).
+
+        A horizontal circle of ``circle_radius`` m through the start position (its centre
+        ``circle_radius`` m from it along -x), one turn per ``circle_period`` s; the angular speed
+        (rad/s) ramps up linearly over the first ``circle_ramp`` s.
+        """
         cfg = self.cfg
         t = np.arange(k0, k0 + n) * self.dt
         omega = 2.0 * math.pi / cfg.circle_period
@@ -507,8 +550,10 @@ def _ee_at(plant, q: np.ndarray) -> np.ndarray:
 
 
 def place_pole_for_contact(plant, q_contact: np.ndarray) -> np.ndarray:
-    """Put the pole where the tool touches it when joint 0 reaches q_contact[0]
-    moving in the negative direction; returns the pole foot position (m)."""
+    """Put the pole where the tool touches it when joint 0 reaches q_contact[0] (rad).
+
+    Joint 0 moves in the negative direction. Returns the pole foot position (m).
+    """
     import mujoco
 
     ee = _ee_at(plant, q_contact)

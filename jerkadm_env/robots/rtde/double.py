@@ -164,8 +164,11 @@ class SimRobot:
 
     # ------------------------------------------------------------ faults and records
     def inject(self, call: str, at_cycle: int, fault: BaseException | Callable[[np.ndarray], Any]) -> None:
-        """From cycle ``at_cycle`` on, ``call`` raises ``fault`` (an exception)
-        or returns ``fault(value)`` (a callable) instead of its value."""
+        """Inject a fault into ``call`` from cycle ``at_cycle`` on.
+
+        From then on ``call`` raises ``fault`` (an exception) or returns ``fault(value)`` (a callable)
+        instead of its value.
+        """
         self._faults.setdefault(call, []).append((int(at_cycle), fault))
 
     def record(self, name: str, value=None):

@@ -190,6 +190,10 @@ class MonotonicClock:
     now = staticmethod(_time.perf_counter)
 
     def sleep_until(self, t: float) -> None:
+        """Return at time ``t`` (s, ``perf_counter``) or at once if it has passed.
+
+        Sleeps until ``SPIN_MARGIN`` s before ``t``, then spins (busy-waits) the rest.
+        """
         rest = t - _time.perf_counter()
         if rest > SPIN_MARGIN:
             _time.sleep(rest - SPIN_MARGIN)
@@ -204,9 +208,11 @@ class VirtualClock:
         self.t = float(start)
 
     def now(self) -> float:
+        """The virtual time, s."""
         return self.t
 
     def sleep_until(self, t: float) -> None:
+        """Move the virtual time on to ``t`` (s); a time that has passed leaves it where it is."""
         self.t = max(self.t, float(t))
 
     def advance(self, dt: float) -> None:
@@ -320,7 +326,9 @@ class RTDEPlant:
         self._tick_start = self.clock.now()
 
     def advance(self) -> Status:
-        """End this cycle: note its compute time, run the work queued by :meth:`between`, kick the
+        """End this cycle and start the next.
+
+        Note its compute time, run the work queued by :meth:`between`, kick the
         watchdog, ``waitPeriod``; start the next cycle.
 
         The tick's compute time runs from the cycle's start to this call (its
@@ -372,23 +380,30 @@ class RTDEPlant:
         return Status.OK
 
     def between(self, *pieces: Callable[[], None]) -> None:
-        """Queue work for the cycles' slack: each :meth:`advance` runs the next piece after its tick's
+        """Queue work for the cycles' slack.
+
+        Each :meth:`advance` runs the next piece after its tick's
         speedJ and before ``waitPeriod`` (one piece a cycle, in order). An exception a piece raises
-        is kept in ``between_error`` (KeyboardInterrupt goes through)."""
+        is kept in ``between_error`` (KeyboardInterrupt goes through).
+        """
         self._between.extend(pieces)
 
     def reset_timing(self) -> None:
-        """Forget the compute and busy times so far (the overruns, the streak and the lateness stay: a late
-        pre-flight still counts towards the bound)."""
+        """Forget the compute and busy times so far.
+
+        The overruns, the streak and the lateness stay: a late pre-flight still counts towards the bound.
+        """
         self.compute_times.clear()
         self.busy_times.clear()
 
     # ------------------------------------------------------------ commands
     def speedJ(self, qd, acceleration: float = 0.5, time: float = 0.0) -> bool:
-        """Send joint velocities qd (rad/s) with acceleration (rad/s^2); ``time``
-        0 sends one control period (as ur_rtde's examples do). False, and
+        """Send joint velocities qd (rad/s) with acceleration (rad/s^2).
+
+        ``time`` (s) 0 sends one control period (as ur_rtde's examples do). False, and
         nothing sent, once stopped, when the robot reports a stop (:meth:`robot_fault`, read before the
-        send) or when the guard stops the robot. A speedJ the robot refuses stops it (SPEEDJ_REFUSED)."""
+        send) or when the guard stops the robot. A speedJ the robot refuses stops it (SPEEDJ_REFUSED).
+        """
         if self._stopped:
             return False
         self.begin()
@@ -408,8 +423,11 @@ class RTDEPlant:
 
     # ------------------------------------------------------------ what the robot says
     def robot_state(self) -> dict[str, Any]:
-        """What the robot reports now (ur_rtde 1.6 names): connection of both interfaces, emergency and
-        protective stop, safety mode, robot mode, program running, speed slider (fraction), timestamp (s)."""
+        """What the robot reports now (ur_rtde 1.6 names).
+
+        Connection of both interfaces, emergency and protective stop, safety mode, robot mode, program
+        running, speed slider (fraction), timestamp (s).
+        """
         r, c = self._receive, self._control
         return {
             "connected": bool(c.isConnected()) and bool(r.isConnected()),

@@ -30,9 +30,11 @@ __all__ = ["plant_schedule", "plant_advance"]
 
 
 def _load_mj_step():
-    """``mj_step(const mjModel*, mjData*)`` of the libmujoco the bindings loaded, as an
-    external symbol: compiled code calls it by name (so it can be cached) after the
-    library's symbols are made visible to numba's linker."""
+    """``mj_step(const mjModel*, mjData*)`` of the libmujoco the bindings loaded, as an external symbol.
+
+    Compiled code calls it by name (so it can be cached) after the
+    library's symbols are made visible to numba's linker.
+    """
     import llvmlite.binding
 
     here = os.path.dirname(mujoco.__file__)
@@ -98,8 +100,10 @@ STOP_TORQUE = 2
 
 @numba.njit(nogil=True, cache=True)
 def plant_schedule(istate, fstate, icfg, line_due, line_vr, v, step):
-    """One internal-controller tick for the current period's command v (rad/s)
-    with |dv_r| <= step (A* T, rad/s): URPlant._schedule."""
+    """One internal-controller tick for the current period's command v (rad/s).
+
+    With |dv_r| <= step (A* T, rad/s): URPlant._schedule.
+    """
     cap = line_due.shape[0]
     tick = istate[I_TICK]
     if istate[I_SCHED_TICK] == tick:

@@ -101,9 +101,10 @@ SERVO_BANDWIDTH = 2.0 * math.pi * SERVO_BANDWIDTH_HZ
 
 
 def servo_gains(bandwidth_hz: float, inertia=SERVO_NOMINAL_INERTIA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Servo gains (kp Nm/rad, kv Nm s/rad, ki Nm/(rad s)), each (6,), that put the three
-    closed-loop poles of each joint at -2 pi ``bandwidth_hz`` rad/s for the joint inertia
-    ``inertia`` (kg m^2): J s^3 + kv s^2 + kp s + ki = J (s + w)^3.
+    """Servo gains (kp Nm/rad, kv Nm s/rad, ki Nm/(rad s)), each (6,), for a given bandwidth (Hz).
+
+    The gains put the three closed-loop poles of each joint at -2 pi ``bandwidth_hz`` rad/s for the
+    joint inertia ``inertia`` (kg m^2): J s^3 + kv s^2 + kp s + ki = J (s + w)^3.
 
     Raises:
         ValueError: a bandwidth that is not finite and > 0 Hz.
@@ -158,8 +159,10 @@ POLE_TEST_POSE = np.array([-2.67, -1.2, 1.2, -1.5708, -1.5708, 0.0])
 
 @functools.cache
 def _compiled_scene(path: str) -> mujoco.MjModel:
-    """The scene's model as compiled from its MJCF, once per process; plants take copies
-    (they edit gains, friction and contact parameters in their own)."""
+    """The scene's model as compiled from its MJCF, once per process.
+
+    Plants take copies (they edit gains, friction and contact parameters in their own).
+    """
     return mujoco.MjModel.from_xml_path(path)
 
 
@@ -373,8 +376,10 @@ class URPlant:
 
     # ------------------------------------------------------------ the drive train
     def set_servo(self, kp, kv, ki) -> None:
-        """The servo's gains: kp (Nm/rad), kv (Nm s/rad), ki (Nm/(rad s)), each a scalar or (6,),
-        finite and >= 0. Takes effect at once (the integrators keep their state)."""
+        """Set the servo's gains: kp (Nm/rad), kv (Nm s/rad), ki (Nm/(rad s)).
+
+        Each a scalar or (6,), finite and >= 0. Takes effect at once (the integrators keep their state).
+        """
         kp, kv, ki = (_per_joint(g, name) for g, name in ((kp, "servo_kp"), (kv, "servo_kv"), (ki, "servo_ki")))
         if np.any(kp < 0) or np.any(kv < 0) or np.any(ki < 0):
             raise ValueError("servo gains must be >= 0")
@@ -387,13 +392,18 @@ class URPlant:
         self._ki_T[:] = ki * self.control_period  # in place: the kernels hold this array
 
     def set_servo_bandwidth(self, bandwidth_hz: float) -> None:
-        """Gains that put each joint's three closed-loop poles at -2 pi ``bandwidth_hz`` rad/s for
-        the nominal inertia (:func:`servo_gains`); 25 Hz (``SERVO_BANDWIDTH_HZ``) is the default design."""
+        """Set the servo's gains from a closed-loop bandwidth ``bandwidth_hz`` (Hz).
+
+        Gains that put each joint's three closed-loop poles at -2 pi ``bandwidth_hz`` rad/s for
+        the nominal inertia (:func:`servo_gains`); 25 Hz (``SERVO_BANDWIDTH_HZ``) is the default design.
+        """
         self.set_servo(*servo_gains(bandwidth_hz))
 
     def set_friction(self, coulomb_scale: float = 1.0, viscous_scale: float = 1.0) -> None:
-        """Joint friction as the constructed plant's times these factors (>= 0): Coulomb
-        (``frictionloss``, Nm; the model's ``UR3E_COULOMB_FRICTION``) and viscous (``damping``, Nm s/rad)."""
+        """Joint friction as the constructed plant's times these factors (>= 0).
+
+        Coulomb (``frictionloss``, Nm; the model's ``UR3E_COULOMB_FRICTION``) and viscous (``damping``, Nm s/rad).
+        """
         for name, scale in (("coulomb_scale", coulomb_scale), ("viscous_scale", viscous_scale)):
             if not (math.isfinite(scale) and scale >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {scale!r}")
@@ -434,8 +444,10 @@ class URPlant:
         return chain
 
     def restore_world(self) -> None:
-        """Put the world (hand springs, pole position and contact) back as compiled, so that
-        a plant can serve another episode as if it were new (after :meth:`reset`)."""
+        """Put the world (hand springs, pole position and contact) back as compiled.
+
+        Then a plant can serve another episode as if it were new (after :meth:`reset`).
+        """
         for name, value in self._world_defaults.items():
             getattr(self.model, name)[:] = value
 
@@ -503,8 +515,10 @@ class URPlant:
         return True
 
     def speedStop(self, a: float = DEFAULT_SPEEDSTOP_DECELERATION) -> None:
-        """Decelerate to rest at ``a`` (rad/s^2), as ur_rtde ``speedStop``
-        (through the same deadtime as speedJ)."""
+        """Decelerate to rest at ``a`` (rad/s^2), as ur_rtde ``speedStop``.
+
+        Through the same deadtime as speedJ.
+        """
         self.speedJ(np.zeros(N_JOINTS), a)
 
     def getActualQ(self) -> np.ndarray:
@@ -545,8 +559,10 @@ class URPlant:
         return Status(code)
 
     def kernel_arrays(self) -> tuple:
-        """The arguments of :func:`jerkadm_env.robots.sim.kernels.plant_advance`, in order:
-        model and data addresses, the bookkeeping arrays and views of MjData."""
+        """The arguments of :func:`jerkadm_env.robots.sim.kernels.plant_advance`, in order.
+
+        Model and data addresses, the bookkeeping arrays and views of MjData.
+        """
         d = self.data
         return (
             self.model._address,
@@ -608,8 +624,10 @@ class URPlant:
         return self._qvel.copy()
 
     def motor_torques(self) -> np.ndarray:
-        """Motor torques tau_motor (Nm), after the torque-limit clamp, gravity
-        feedforward included, shape (6,)."""
+        """Motor torques tau_motor (Nm), shape (6,).
+
+        After the torque-limit clamp, gravity feedforward included.
+        """
         return self._tau.copy()
 
     def servo_demand(self) -> np.ndarray:
@@ -688,8 +706,10 @@ class URPlant:
         return [i for i in range(d.ncon) if {int(contact.geom1[i]), int(contact.geom2[i])} == pair]
 
     def gravity_torque(self, q) -> np.ndarray:
-        """Motor torque (Nm) that holds the arm still at ``q`` (rad) against
-        gravity, from the model; computed on a scratch MjData."""
+        """Motor torque (Nm) that holds the arm still at ``q`` (rad) against gravity.
+
+        From the model; computed on a scratch MjData.
+        """
         q = np.asarray(q, dtype=float)
         if q.shape != (N_JOINTS,):
             raise ValueError(f"q must have shape ({N_JOINTS},)")
@@ -717,9 +737,11 @@ class URPlant:
         mujoco.mj_forward(self.model, self.data)
 
     def set_pole_stiffness_scale(self, scale: float) -> None:
-        """Scale the tool-pole contact stiffness (the scene's 5e4 N/m) by ``scale`` > 0,
-        keeping its damping ratio: direct solref (-k, -b), K in N/m is proportional
-        to k and b ~ sqrt(k). Relative to the scene as compiled."""
+        """Scale the tool-pole contact stiffness (the scene's 5e4 N/m) by ``scale`` > 0.
+
+        Keeps its damping ratio: direct solref (-k, -b), K in N/m is proportional
+        to k and b ~ sqrt(k). Relative to the scene as compiled.
+        """
         if not (math.isfinite(scale) and scale > 0):
             raise ValueError(f"pole_stiffness_scale must be positive, got {scale!r}")
         pid = self._find(mujoco.mjtObj.mjOBJ_PAIR, POLE_PAIR)
@@ -745,8 +767,10 @@ class URPlant:
         self.data.mocap_pos[self._hand_mocap] = xyz
 
     def set_hand_stiffness(self, k: float, d: float) -> None:
-        """Hand spring stiffness k (N/m) and damping d (N s/m), both >= 0;
-        (0, 0) releases the hand (zero force)."""
+        """Set the hand spring's stiffness k (N/m) and damping d (N s/m), both >= 0.
+
+        (0, 0) releases the hand (zero force).
+        """
         if self._hand_tendon < 0:
             raise RuntimeError("set_hand_stiffness needs the hand scene")
         if not (math.isfinite(k) and math.isfinite(d) and k >= 0 and d >= 0):
@@ -755,10 +779,12 @@ class URPlant:
         self.model.tendon_damping[self._hand_tendon] = d
 
     def set_grip_stiffness(self, k: float, d: float) -> None:
-        """Stiffness k (N/m) and damping d (N s/m) of the two grip springs that
-        let the hand hold the tool's orientation (hand scene); each adds about
+        """Set the stiffness k (N/m) and damping d (N s/m) of the two grip springs.
+
+        They let the hand hold the tool's orientation (hand scene); each adds about
         k (0.2 m)^2 Nm/rad of rotational stiffness (and k N/m of translational
-        stiffness). (0, 0): a point contact."""
+        stiffness). (0, 0): a point contact.
+        """
         if self._grip_tendons.size == 0:
             raise RuntimeError("set_grip_stiffness needs the hand scene")
         if not (math.isfinite(k) and math.isfinite(d) and k >= 0 and d >= 0):
