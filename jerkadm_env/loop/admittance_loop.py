@@ -27,6 +27,7 @@ import numpy as np
 from ..control.admittance import JerkLimitedAdmittance
 from ..control.status import Status
 from ..robots.sensing import ForceEstimator
+from ..robots.ur3e import N_JOINTS
 
 __all__ = ["URInterface", "AdmittanceLoop", "LoopLog", "SPEEDJ_ACCELERATION", "Status"]
 
@@ -144,7 +145,7 @@ class AdmittanceLoop:
         estimator: ForceEstimator,
         joints: tuple[int, ...] | list[int] | np.ndarray,
         *,
-        n_joints: int = 6,
+        n_joints: int = N_JOINTS,
         speedj_acceleration: float = SPEEDJ_ACCELERATION,
     ) -> None:
         self.joints = np.asarray(joints, dtype=np.intp)

@@ -28,6 +28,7 @@ from ..robots.sim.kernels import (
     plant_advance,
     plant_schedule,
 )
+from ..robots.ur3e import N_JOINTS
 
 __all__ = ["run_window", "N_WCFG"]
 # =============================================================================
@@ -121,11 +122,11 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
     tendon = wcfg[W_HAND_TENDON]
     contact_sensor = wcfg[W_CONTACT_SENSOR]
     moving_hand = hand_target.shape[0] > 0
-    q_s = np.empty(6)
-    current = np.empty(6)
-    grav = np.empty(6)
+    q_s = np.empty(N_JOINTS)
+    current = np.empty(N_JOINTS)
+    grav = np.empty(N_JOINTS)
     f_c = np.empty(n_c)
-    command = np.zeros(6)
+    command = np.zeros(N_JOINTS)
     for k in range(n_ticks):
         if k == switch_tick:
             width = new_rows.shape[1]  # n_c, or 1 for one setting of every joint
@@ -154,7 +155,7 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
             log_contact[k] = sensordata[contact_sensor] > 0.0
         # --- read the robot: getActualQ, getActualCurrent
         finite = True
-        for j in range(6):
+        for j in range(N_JOINTS):
             q_s[j] = qpos[j]
             current[j] = tau_view[j] / kt[j]
             if not (np.isfinite(q_s[j]) and np.isfinite(current[j])):
@@ -163,7 +164,7 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
             return k, ST_NONFINITE_READING
         # --- the force estimate (34): f = dzn(f_g(q_s) - k_c (c + noise))
         gravity_torque(q_s, g_dh, g_mass, g_com, g_vec, grav)
-        for j in range(6):
+        for j in range(N_JOINTS):
             tau_m = kt[j] * (current[j] + noise[k, j])
             log_tau[k, j] = tau_m
             raw = grav[j] * gscale[j]
@@ -192,7 +193,7 @@ def run_window(n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step
         # getTargetQd before the command, as the reference reads it
         head = istate[I_HEAD]
         pending = istate[I_COUNT] > 0 and line_due[head] <= istate[I_SUBSTEP]
-        for j in range(6):
+        for j in range(N_JOINTS):
             log_q[k, j] = q_s[j]
             log_qd[k, j] = qvel[j]
             log_target_qd[k, j] = line_vr[head, j] if pending else fstate[F_VR, j]

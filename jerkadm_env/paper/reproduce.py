@@ -25,6 +25,7 @@ import numpy as np
 from ..control.admittance import Variant
 from ..metrics import CHATTER_CUTOFF_HZ, band_rms, contact_losses
 from ..robots.sim.plant import CONTROL_PERIOD, DEFAULT_DEADTIME, URPlant
+from ..robots.ur3e import N_JOINTS
 from ..tasks.experiment import HOME_POSE, Trace, run_experiment
 
 __all__ = ["reproduce", "measure_fig6", "experiment_metrics", "MUCH_LESS_RATIO"]
@@ -63,7 +64,7 @@ def measure_fig6(deadtime: float = DEFAULT_DEADTIME) -> dict[str, Any]:
         plant.reset(np.asarray(HOME_POSE))
         n = int(round(duration / T))
         rec = {k: np.zeros(n) for k in ("t", "v", "v_r", "v_s")}
-        cmd = np.zeros(6)
+        cmd = np.zeros(N_JOINTS)
         for k in range(n):
             t = k * T
             cmd[FIG6_JOINT] = v_of_t(t)

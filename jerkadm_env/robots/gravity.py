@@ -25,12 +25,12 @@ import numba
 import numpy as np
 
 from .kinematics import UR3E_DH_A, UR3E_DH_ALPHA, UR3E_DH_D, UR3E_LINK_COMS, UR3E_LINK_MASSES
+from .ur3e import N_JOINTS
 
 __all__ = ["GravityModel", "STANDARD_GRAVITY", "gravity_torque"]
 
 #: Standard gravity (m/s^2), MuJoCo's default.
 STANDARD_GRAVITY = 9.81
-N_JOINTS = 6
 
 
 @numba.njit(nogil=True, cache=True)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-N_JOINTS = 6
+from .ur3e import N_JOINTS
 
 #: DH link offsets d_i (m), i = 1..6.
 UR3E_DH_D = np.array([0.15185, 0.0, 0.0, 0.13105, 0.08535, 0.0921])

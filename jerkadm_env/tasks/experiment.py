@@ -44,6 +44,7 @@ from ..loop.admittance_loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, 
 from ..robots.gravity import GravityModel
 from ..robots.sensing import ForceEstimator
 from ..robots.sim.plant import SERVO_BANDWIDTH_HZ, URPlant
+from ..robots.ur3e import N_JOINTS
 from .task import (  # noqa: F401  (re-exported: the experiments' public names)
     EXP1_DEADZONE,
     EXP2_CONTACT_OFFSET,
@@ -187,7 +188,7 @@ class Experiment:
         self.plant = plant
         self.T = plant.control_period
         self.task: Task = make_task(cfg, self.T)
-        deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (6,))
+        deadzone = np.broadcast_to(np.asarray(cfg.deadzone, dtype=float), (N_JOINTS,))
         self.estimator = ForceEstimator(
             plant.torque_constants,
             deadzone,
@@ -212,7 +213,7 @@ class Experiment:
         plant.reset(q0)
         self.loop.reset(pd0=self.task.pd_at(0))
         self._next_event = 0
-        self._accel_step = np.full(6, cfg.speedj_acceleration * self.T)
+        self._accel_step = np.full(N_JOINTS, cfg.speedj_acceleration * self.T)
         m = plant.model
         self._wcfg = np.array(
             [

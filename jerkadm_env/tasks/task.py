@@ -36,7 +36,7 @@ from ..control.params import (
 )
 from ..loop.admittance_loop import SPEEDJ_ACCELERATION
 from ..robots.sim.plant import SERVO_BANDWIDTH_HZ
-from ..robots.ur3e import DEFAULT_DEADTIME
+from ..robots.ur3e import DEFAULT_DEADTIME, N_JOINTS
 
 __all__ = [
     "EXPERIMENTS",
@@ -161,7 +161,7 @@ _DEFAULTS: dict[str, dict[str, Any]] = {
         q0=(EXP2_PD0,) + HOME_POSE[1:],
         deadzone=EXP2_DEADZONE,
     ),
-    "exp3": dict(duration=9.0, joints=tuple(range(6)), q0=HOME_POSE, deadzone=EXP3_DEADZONE, K=0.0),
+    "exp3": dict(duration=9.0, joints=tuple(range(N_JOINTS)), q0=HOME_POSE, deadzone=EXP3_DEADZONE, K=0.0),
 }
 
 

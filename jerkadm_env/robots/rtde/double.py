@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from ..sensing import ForceEstimator
+from ..ur3e import N_JOINTS
 from .plant import Clock, VirtualClock
 
 __all__ = ["SimRobot", "ROBOT_FAULTS"]
@@ -109,12 +110,12 @@ class SimRobot:
         self._noise = ForceEstimator(
             self.plant.torque_constants,
             0.0,
-            lambda q: np.zeros(6),
+            lambda q: np.zeros(N_JOINTS),
             current_noise_std=current_noise_std,
             rng=np.random.default_rng(seed),
         )
         self._noise_k = -1
-        self._noise_row = np.zeros(6)
+        self._noise_row = np.zeros(N_JOINTS)
         self._faults: dict[str, list[tuple[int, Any]]] = {}
         self.connected = False
         self.script_running = False
@@ -131,8 +132,8 @@ class SimRobot:
         self.freedrive = 0
         self.payload_mass = float(payload_mass)
         self.payload_cog = np.asarray(payload_cog, dtype=np.float64)
-        self.tcp_offset = np.zeros(6)
-        self.joint_limits = np.broadcast_to(np.asarray(joint_limits, dtype=np.float64), (6,)).copy()
+        self.tcp_offset = np.zeros(N_JOINTS)
+        self.joint_limits = np.broadcast_to(np.asarray(joint_limits, dtype=np.float64), (N_JOINTS,)).copy()
         self.reconnects = 0
         self.timestamp = 0.0  # s, the robot's time since its controller started
         self._stale_until = -1

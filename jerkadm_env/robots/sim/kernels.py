@@ -16,6 +16,7 @@ import mujoco
 import numba
 
 from ...control.status import Status
+from ..ur3e import N_JOINTS
 
 __all__ = ["plant_schedule", "plant_advance"]
 
@@ -109,12 +110,12 @@ def plant_schedule(istate, fstate, icfg, line_due, line_vr, v, step):
     if istate[I_SCHED_TICK] == tick:
         # a second command in the same period replaces the first
         istate[I_COUNT] -= 1
-        for j in range(6):
+        for j in range(N_JOINTS):
             fstate[F_SCHED_VR, j] = fstate[F_SCHED_PREV, j]
     slot = (istate[I_HEAD] + istate[I_COUNT]) % cap
     delay = 0 if istate[I_STOPPED] else icfg[IC_DEADTIME]
     line_due[slot] = tick * icfg[IC_NSUB] + delay
-    for j in range(6):
+    for j in range(N_JOINTS):
         base = fstate[F_SCHED_VR, j]
         dv = min(v[j] - base, step[j])
         dv = max(dv, -step[j])
@@ -166,10 +167,10 @@ def plant_advance(
         while now < due:
             _mj_step(m_ptr, d_ptr)
             now += 1
-        for j in range(6):
+        for j in range(N_JOINTS):
             vr = line_vr[head, j]
             ctrl[j] = vr  # servo_p_j*: q_ref integrates v_r
-            ctrl[6 + j] = vr  # servo_v_j*: the velocity reference
+            ctrl[N_JOINTS + j] = vr  # servo_v_j*: the velocity reference
             fstate[F_VR, j] = vr
         istate[I_HEAD] = (head + 1) % cap
         istate[I_COUNT] -= 1
@@ -185,7 +186,7 @@ def plant_advance(
         return ST_DIVERGED
     if istate[I_STOPPED]:
         return ST_OK
-    for j in range(6):
+    for j in range(N_JOINTS):
         ctrl[12 + j] += (qref[j] - qpos[j]) * ki_t[j]  # the ki term, once per period
     flagged = False
     for i in range(12):
@@ -215,7 +216,7 @@ def _check_limits(
     istate, fstate, pcfg, line_due, qpos, qvel, qref, ctrl, sensordata, limits, actuator_force, gravcomp, time_now
 ):
     """The slow path of the limit check: speed limits, overload timers, protective stops."""
-    for j in range(6):
+    for j in range(N_JOINTS):
         if abs(sensordata[j]) > limits[j]:
             fstate[F_STOP, 0] = abs(sensordata[j])
             fstate[F_STOP, 1] = limits[j]
@@ -223,8 +224,8 @@ def _check_limits(
             return ST_PROTECTIVE_STOP
     any_sat = False
     first_over = -1
-    for j in range(6):
-        if abs(sensordata[6 + j]) > limits[6 + j]:
+    for j in range(N_JOINTS):
+        if abs(sensordata[N_JOINTS + j]) > limits[N_JOINTS + j]:
             fstate[F_OVERLOAD, j] += pcfg[P_T]
             any_sat = True
         else:
@@ -234,9 +235,9 @@ def _check_limits(
     istate[I_OVERLOADING] = 1 if any_sat else 0
     if first_over >= 0:
         j = first_over
-        demand = actuator_force[j] + actuator_force[6 + j] + actuator_force[12 + j] + gravcomp[j]
+        demand = actuator_force[j] + actuator_force[N_JOINTS + j] + actuator_force[2 * N_JOINTS + j] + gravcomp[j]
         fstate[F_STOP, 0] = demand
-        fstate[F_STOP, 1] = limits[6 + j]
+        fstate[F_STOP, 1] = limits[N_JOINTS + j]
         fstate[F_STOP, 2] = fstate[F_OVERLOAD, j]
         _protective_stop(istate, fstate, pcfg, qpos, qvel, qref, ctrl, STOP_TORQUE, j, time_now)
         return ST_PROTECTIVE_STOP
@@ -253,13 +254,13 @@ def _protective_stop(istate, fstate, pcfg, qpos, qvel, qref, ctrl, kind, joint, 
     istate[I_OVERLOADING] = 0
     istate[I_COUNT] = 0
     istate[I_SCHED_TICK] = istate[I_TICK] - 1
-    for j in range(6):
+    for j in range(N_JOINTS):
         fstate[F_OVERLOAD, j] = 0.0
         qref[j] = qpos[j]  # hold where the robot is
         ctrl[12 + j] = 0.0  # drop the wound-up integral
         vr = qvel[j]  # brake from the actual motion
         ctrl[j] = vr
-        ctrl[6 + j] = vr
+        ctrl[N_JOINTS + j] = vr
         fstate[F_VR, j] = vr
         fstate[F_SCHED_VR, j] = vr
         fstate[F_SCHED_PREV, j] = vr
