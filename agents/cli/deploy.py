@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from ..deploy.config import (
 from ..deploy.logs import format_timing, plot_log, timing_summary, write_log
 from ..deploy.run import EXIT_REFUSED, StopSignals, run_deploy
 from ..deploy.tuner import make_tuner, start_tuner
+
+if TYPE_CHECKING:
+    from jerkadm_env.control.params import Variant
 
 __all__ = [
     "SIM_HOST",
@@ -220,7 +224,8 @@ def _config_from_args(args, joints: tuple) -> DeployConfig:
         torque_limits=tuple(np.broadcast_to(torque, (6,)).tolist()),
         overrun_streak=args.overrun_streak,
         payload_mass=args.payload_mass,
-        payload_com=floats(args.payload_com, "--payload-com", (3,)),
+        # floats() checked the count: three numbers
+        payload_com=cast("tuple[float, float, float]", floats(args.payload_com, "--payload-com", (3,))),
         gravity_scale=args.gravity_scale,
         preflight_ticks=args.preflight_ticks,
         controller_backend=args.controller,
@@ -237,7 +242,7 @@ def sim_robot(cfg: DeployConfig, variant: str, *, clock, seed: int = 0, plant_co
     plant = dict(plant_config or {})
     overrides = {**plant.get("overrides", {}), **({"deadtime": plant["deadtime"]} if "deadtime" in plant else {})}
     exp_cfg = experiment_config(SIM_EXPERIMENT, duration=cfg.duration, **overrides)
-    exp = Experiment(exp_cfg, variant, seed=seed, compiled=False)
+    exp = Experiment(exp_cfg, cast("Variant", variant), seed=seed, compiled=False)  # it takes a name too (a StrEnum)
     return SimRobot(
         exp,
         clock=clock,

@@ -54,6 +54,7 @@ COMMANDS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``jerkadm`` argument parser, with every command."""
     parser = CliParser(
         prog="jerkadm",
         description="Jerk-limited admittance control on a simulated UR3e.",

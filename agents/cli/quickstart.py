@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import time
+from typing import Any
 
 #: The shipped PoleContact tuner and its BestFixed (``scripts/ship_results.py ship``).
 SHIPPED_MODEL_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "pole")
@@ -27,7 +28,7 @@ SHIPPED = "shipped tuner"
 SHORT = "short run"
 
 #: The built-in default (also in configs/ppo_pole_fast.yaml): 16 robots in the native vector env.
-QUICKSTART_CONFIG = dict(
+QUICKSTART_CONFIG: dict[str, Any] = dict(
     algo="ppo",
     env_id="jerkadm/PoleContact-v0",
     n_envs=16,
@@ -127,7 +128,7 @@ def quickstart(
     short_paired = [r for r in paired_differences(short + table1) if r["policy"] == SHORT]
     print(f"      trained in {t_train:.0f} s -> {run_dir}")
     print(paired_table(short_paired))
-    summary = {
+    summary: dict[str, Any] = {
         "env_id": env_id,
         "shipped_model": os.path.relpath(models),
         "eval_episodes": episodes,

@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(sub) -> None:
+    """Add the ``reproduce`` command to the ``jerkadm`` subparsers ``sub``."""
     p = sub.add_parser("reproduce", help="reproduce Fig. 6 and Experiments I-III; writes PNGs and claims.json")
     p.add_argument("--out", default="out/reproduce", help="output directory (default: out/reproduce)")
     p.add_argument("--seed", type=int, default=0, help="seed of the current noise (default 0)")
@@ -18,6 +19,10 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``jerkadm reproduce``: Fig. 6 and Experiments I-III into ``args.out``; returns 0.
+
+    With ``args.plant_config``, the experiments run on that plant config (from ``jerkadm identify``).
+    """
     from jerkadm_env.paper.reproduce import reproduce
 
     plant = None

@@ -8,6 +8,7 @@ from ..common.errors import check_storage, positive_int
 
 
 def add_parser(sub) -> None:
+    """Add the ``tune-fixed`` command to the ``jerkadm`` subparsers ``sub``."""
     from ..search import best_fixed as baselines
 
     p = sub.add_parser("tune-fixed", help="search the best fixed limiter parameters with Optuna")
@@ -53,6 +54,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``jerkadm tune-fixed``: the BestFixed search with Optuna; prints its result as JSON and returns 0."""
     import json
 
     from ..search.best_fixed import tune_fixed

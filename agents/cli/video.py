@@ -6,6 +6,7 @@ import argparse
 
 
 def add_parser(sub) -> None:
+    """Add the ``video`` command to the ``jerkadm`` subparsers ``sub``."""
     p = sub.add_parser(
         "video", help="render one episode offscreen to an mp4, with the live limiter parameters and f_hat_c beside it"
     )
@@ -22,6 +23,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``jerkadm video``: render one episode offscreen to ``args.out``, say what was written; returns 0."""
     from ..evaluation.video import ensure_offscreen_backend
 
     ensure_offscreen_backend()  # before anything imports MuJoCo

@@ -36,11 +36,12 @@ class CliParser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are :class:`UsageError` (one line, exit 2), not a usage dump."""
 
     def error(self, message: str) -> NoReturn:
+        """Raise :class:`UsageError` with ``message`` and where to find help (instead of exiting with usage)."""
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
 def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+    """An argparse type: an integer >= 1."""
     try:
         value = int(text)
     except ValueError:

@@ -172,6 +172,7 @@ _FLAGS = {"torque_limits": "--torque-limit", "controller_backend": "--controller
 
 
 def flag_of(name: str) -> str:
+    """The command-line flag of the DeployConfig field ``name`` (e.g. ``payload_com``: ``--payload-com``)."""
     return _FLAGS.get(name, "--" + name.replace("_", "-"))
 
 

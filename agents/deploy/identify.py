@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import gc
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -60,6 +60,9 @@ from ..training.plant_config import (  # noqa: F401  (re-exported: identify's pl
 )
 from .config import DEFAULT_TORQUE_LIMITS, REST_SPEED
 from .safety import SafetyEnvelope, joint_window
+
+if TYPE_CHECKING:
+    from jerkadm_env.control.params import Variant
 
 __all__ = [
     "identify",
@@ -161,11 +164,11 @@ def _deadtime(session: _Session, joint: int) -> list[float]:
     for _ in range(STEP_REPEATS):
         cmd = np.zeros(6)
         session.hold(STEP_LEAD, STEP_ACCELERATION)
-        v_r = []
+        speeds: list[float] = []
         for k in range(hold + look):
             cmd[joint] = STEP_SPEED if k < hold else 0.0
-            v_r.append(session.cycle(cmd, STEP_ACCELERATION)[2][joint])
-        v_r = np.asarray(v_r)
+            speeds.append(session.cycle(cmd, STEP_ACCELERATION)[2][joint])
+        v_r = np.asarray(speeds)
         moved = np.flatnonzero(np.abs(v_r - v_r[0]) > MOVED_SPEED)
         out.append(float(moved[0] * T) if len(moved) else math.nan)
         session.hold(MAX_DEADTIME + lead * T, STEP_ACCELERATION)
@@ -218,10 +221,12 @@ def _dynamics(session: _Session, joint: int, start: np.ndarray) -> dict[str, Any
 
 
 def with_dynamics(doc: dict[str, Any], dynamics: dict[str, Any]) -> dict[str, Any]:
-    """The plant config ``doc`` with the servo bandwidth and friction of ``dynamics`` (:func:`_dynamics`),
-    as ExperimentConfig overrides (servo_bandwidth Hz; coulomb_scale, viscous_scale: the measured friction
-    over the model's, ``UR3E_COULOMB_FRICTION`` Nm and ``UR3E_VISCOUS_FRICTION`` Nm s/rad, of that joint), and
-    ``uncertainty``: one standard error of each identified value, in its units."""
+    """The plant config ``doc`` with the servo bandwidth and friction of ``dynamics`` (:func:`_dynamics`).
+
+    Both go in as ExperimentConfig overrides (servo_bandwidth Hz; coulomb_scale, viscous_scale: the measured
+    friction over the model's, ``UR3E_COULOMB_FRICTION`` Nm and ``UR3E_VISCOUS_FRICTION`` Nm s/rad, of that
+    joint), and ``uncertainty``: one standard error of each identified value, in its units.
+    """
     from jerkadm_env.robots.sim import plant as robot
 
     servo, friction = dynamics["servo"], dynamics["friction"]
@@ -285,7 +290,7 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
         _, rest_current = session.hold(REST_SECONDS)
         noise = _noise(rest_current)
         deadtimes = _deadtime(session, joint)
-        gravity = _gravity(session, start)
+        gravity_fit = _gravity(session, start)
         dynamics = _dynamics(session, joint, start)
     except KeyboardInterrupt:
         plant.stop(Status.SAFETY_STOP, "interrupted (Ctrl-C)")
@@ -299,22 +304,24 @@ def identify(plant: RTDEPlant, joint: int = 0, gravity: GravityModel | None = No
         "version": PLANT_CONFIG_VERSION,
         "env_kwargs": {
             "deadtime": round(deadtime / DEADTIME_STEP) * DEADTIME_STEP,
-            "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity["scale"]},
+            "overrides": {"current_noise_std": float(np.median(noise)), "gravity_scale": gravity_fit["scale"]},
         },
         "measured": {
             "control_period_s": plant.control_period,
             "deadtime_s": deadtimes,
             "deadtime_joint": joint,
             "current_noise_std_A": noise.tolist(),
-            "gravity": gravity,
+            "gravity": gravity_fit,
         },
     }
     return with_dynamics(doc, dynamics)
 
 
 def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None, **robot: float) -> RTDEPlant:
-    """An RTDEPlant over the simulated UR3e (Exp I's pose, nobody touching it) with this deadtime and noise;
-    ``robot``: more ExperimentConfig fields of the robot (servo_bandwidth Hz, coulomb_scale, viscous_scale ...)."""
+    """An RTDEPlant over the simulated UR3e (Exp I's pose, nobody touching it) with this deadtime and noise.
+
+    ``robot``: more ExperimentConfig fields of the robot (servo_bandwidth Hz, coulomb_scale, viscous_scale ...).
+    """
     from jerkadm_env.robots.rtde.double import SimRobot
     from jerkadm_env.robots.rtde.plant import VirtualClock
     from jerkadm_env.tasks.experiment import Experiment, experiment_config
@@ -329,10 +336,10 @@ def sim_plant(deadtime: float, noise: float, seed: int = 0, clock=None, **robot:
             t_release=math.inf,
             **robot,
         ),
-        "proposed",
+        cast("Variant", "proposed"),  # Experiment takes a variant's name too (Variant is a StrEnum)
         seed=seed,
         compiled=False,
     )
     clock = clock or VirtualClock()
-    robot = SimRobot(exp, clock=clock, current_noise_std=noise, seed=seed)
-    return RTDEPlant("sim", control_factory=robot.control, receive_factory=robot.receive, clock=clock)
+    sim = SimRobot(exp, clock=clock, current_noise_std=noise, seed=seed)
+    return RTDEPlant("sim", control_factory=sim.control, receive_factory=sim.receive, clock=clock)

@@ -105,9 +105,12 @@ def _record(session, joint: int, speeds: np.ndarray, acceleration: float) -> dic
 def servo_regressors(
     q: np.ndarray, qd: np.ndarray, v_r: np.ndarray, T: float, lag: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """e_v (rad/s), e_p (rad) and integral(e_p) (rad s) of one joint when the current read at sample k
-    is the torque the servo applied ``lag`` s (0 <= lag <= T) before it, under the v_r of the period
-    before (samples every ``T`` s of q rad, qd rad/s, v_r rad/s; v_r[k] in force from sample k on)."""
+    """The servo law's regressors of one joint: e_v (rad/s), e_p (rad) and integral(e_p) (rad s).
+
+    They hold when the current read at sample k is the torque the servo applied ``lag`` s (0 <= lag <= T)
+    before it, under the v_r of the period before (samples every ``T`` s of q rad, qd rad/s, v_r rad/s;
+    v_r[k] in force from sample k on).
+    """
     v_prev = np.concatenate([[v_r[0]], v_r[:-1]])
     q_ref = q[0] + T * np.concatenate([[0.0], np.cumsum(v_r[:-1])]) - lag * v_prev
 
@@ -122,9 +125,10 @@ def servo_regressors(
 def fit_servo_bandwidth(
     u: np.ndarray, q: np.ndarray, qd: np.ndarray, v_r: np.ndarray, inertia: float, T: float
 ) -> dict[str, float]:
-    """The bandwidth f (Hz) of the servo law u = J (3w e_v + 3w^2 e_p + w^3 integral) + u_0 + u_1 t,
-    w = 2 pi f, fitted to the torques ``u`` (Nm) of one joint's record (q rad, qd rad/s, v_r rad/s, every
-    ``T`` s), with the reading's lag (s, on a grid of LAG_STEPS in [0, T]) fitted too.
+    """The bandwidth f (Hz) of the servo law u = J (3w e_v + 3w^2 e_p + w^3 integral) + u_0 + u_1 t.
+
+    Here w = 2 pi f, fitted to the torques ``u`` (Nm) of one joint's record (q rad, qd rad/s, v_r rad/s,
+    every ``T`` s), with the reading's lag (s, on a grid of LAG_STEPS in [0, T]) fitted too.
 
     ``inertia``: J, kg m^2. Returns {"bandwidth_hz", "std_error_hz" (from the residuals, the lag held),
     "lag_s", "residual_rms_Nm"}.
@@ -213,8 +217,9 @@ def measure_servo(session, joint: int) -> dict[str, Any]:
 
 # ------------------------------------------------------------------ friction
 def fit_friction(speeds, torques, torque_std_errors) -> dict[str, float]:
-    """Weighted least squares tau = F_c sign(v) + b v + tau_0 over moves at ``speeds`` (rad/s) holding
-    mean ``torques`` (Nm) with standard errors ``torque_std_errors`` (Nm).
+    """Weighted least squares tau = F_c sign(v) + b v + tau_0 over moves at ``speeds`` (rad/s).
+
+    The moves hold mean ``torques`` (Nm) with standard errors ``torque_std_errors`` (Nm).
 
     Returns F_c (Nm), b (Nm s/rad), tau_0 (Nm) and the standard errors of F_c and b: from the weights,
     scaled up by the residuals where they scatter more than the weights say (the Birge ratio).

@@ -1,4 +1,5 @@
 """What a deployment leaves behind: the ``.npz`` log, its figure and the cycles' timing report.
+
 Units: rad, rad/s, Nm, s; timings in ms.
 """
 
@@ -7,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -24,9 +25,12 @@ TIMING_PERCENTILES = (50, 99)
 
 
 def timing_summary(result: DeployResult) -> dict[str, float]:
-    """Tick compute time (cycle start to speedJ sent and advance), cycle busy time (to waitPeriod), and in the
+    """The run's timing: each tick's compute and each cycle's busy time, the tuner's timings, the overruns.
+
+    Tick compute time (cycle start to speedJ sent and advance), cycle busy time (to waitPeriod), and in the
     tuner's process the policy's inference, the observation and each decision's latency (each ms: p50, p99,
-    max), and the overruns (busy > T)."""
+    max), and the overruns (busy > T).
+    """
     out: dict[str, float] = {
         "ticks": float(len(result.compute_s)),
         "overruns": float(result.overruns),
@@ -65,8 +69,11 @@ def format_timing(summary: dict[str, float]) -> str:
 
 
 def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[str, Any] | None = None) -> str:
-    """Write the run's log (``.npz``): the robot-measurable Trace fields, per-window policy records, timing,
-    status and reason; returns the path. ``contact`` and ``phase`` are simulation-only and not in it."""
+    """Write the run's log (``.npz``); returns the path.
+
+    The log holds the robot-measurable Trace fields, per-window policy records, timing, status and reason.
+    ``contact`` and ``phase`` are simulation-only and not in it.
+    """
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     tuner = result.tuner
     lims = tuner.limiters[: len(tuner.applied_at)]  # the decisions that came into force
@@ -88,12 +95,12 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
     np.savez(
         path,
         t=np.arange(result.ticks) * result.dt,
-        **result.arrays,
+        **cast("dict[str, Any]", result.arrays),  # numpy's stub: a **dict[str, ndarray] could fill allow_pickle
         compute_s=result.compute_s,
         busy_s=result.busy_s,
         window_t=np.array(tuner.applied_at, dtype=np.float64) * result.dt,
         window_applied_tick=np.array(tuner.applied_at, dtype=np.int64),
-        **{f"window_{k}": v for k, v in windows.items()},
+        **cast("dict[str, Any]", {f"window_{k}": v for k, v in windows.items()}),  # numpy's stub, as above
         actions=np.array(tuner.actions),
         observations=np.array(tuner.observations),
         inference_s=np.array(tuner.inference_s),
@@ -108,8 +115,11 @@ def write_log(path: str, result: DeployResult, cfg: DeployConfig, extra: dict[st
 
 
 def plot_log(path: str, result: DeployResult, title: str = "jerkadm deploy") -> str:
-    """A figure like the paper's Figs. 8-10: q and p_d, f_hat_c and f, a, j of the controlled joints,
-    and the limiter parameters the policy chose; returns the path."""
+    """Draw a figure like the paper's Figs. 8-10; returns the path.
+
+    It shows q and p_d, f_hat_c and f, a, j of the controlled joints, and the limiter parameters the
+    policy chose.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -1,5 +1,7 @@
-"""The deployment's run loop (:func:`run_deploy`): the jerk-limited admittance controller on a UR e-series
-arm, tuned by a policy. The command line over it is :mod:`agents.cli.deploy` (``jerkadm deploy``).
+"""The deployment's run loop (:func:`run_deploy`).
+
+The jerk-limited admittance controller on a UR e-series arm, tuned by a policy. The command line
+over it is :mod:`agents.cli.deploy` (``jerkadm deploy``).
 
 The same loop as the simulation: :class:`jerkadm_env.loop.admittance_loop.AdmittanceLoop`
 ticks over :class:`jerkadm_env.robots.rtde.plant.RTDEPlant` at the RTDE rate (500 Hz);
@@ -90,8 +92,11 @@ STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
 class StopSignals:
-    """While entered, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` once; any later one is only
-    counted, so that the stop (speedStop, stopScript, disconnect) and the log always finish."""
+    """While entered, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` once.
+
+    Any later one is only counted, so that the stop (speedStop, stopScript, disconnect) and the log
+    always finish.
+    """
 
     def __init__(self) -> None:
         self.first: str | None = None
@@ -147,8 +152,11 @@ class DeployResult:
 
 
 def exit_code_of(status: Status) -> int:
-    """The exit code of a run that ended with ``status``: 0 for OK, EXIT_STOPPED for the safety envelope,
-    EXIT_STOP_BASE + the status's number for every other stop (each stop its own code)."""
+    """The exit code of a run that ended with ``status``.
+
+    0 for OK, EXIT_STOPPED for the safety envelope, EXIT_STOP_BASE + the status's number for every
+    other stop (each stop its own code).
+    """
     if status is Status.OK:
         return 0
     if status is Status.SAFETY_STOP:

@@ -1,5 +1,7 @@
-"""The deployment's own safety: the envelope checked before every speedJ (:class:`SafetyEnvelope`)
-and the pre-flight at rest (:func:`preflight`). Units: rad, rad/s, Nm, kg, m, s.
+"""The deployment's own safety.
+
+The envelope checked before every speedJ (:class:`SafetyEnvelope`) and the pre-flight at rest
+(:func:`preflight`). Units: rad, rad/s, Nm, kg, m, s.
 """
 
 from __future__ import annotations
@@ -81,8 +83,9 @@ def joint_window(center, halfwidth: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> tuple[dict[str, Any], str | None]:
-    """What the robot says, then readings at rest over ``cfg.preflight_ticks`` cycles (nothing is sent); the
-    verdict.
+    """Pre-flight at rest: what the robot says, then readings over ``cfg.preflight_ticks`` cycles; the verdict.
+
+    Nothing is sent to the robot.
 
     Refuses (returns a reason with the numbers; ``report["refusal_status"]`` names the robot's own stop when
     there is one) unless: connected; no emergency or protective stop; safety mode NORMAL, robot mode
@@ -130,7 +133,9 @@ def preflight(plant: RTDEPlant, cfg: DeployConfig, envelope: SafetyEnvelope) -> 
     qs, qds, taus = [], [], []
     for i in range(cfg.preflight_ticks):
         q, qd, c = plant.getActualQ(), plant.getActualQd(), plant.getActualCurrent()
-        qs.append(q), qds.append(qd), taus.append(envelope.torque_estimate(q, c))
+        qs.append(q)
+        qds.append(qd)
+        taus.append(envelope.torque_estimate(q, c))
         if i + 1 < cfg.preflight_ticks:
             if plant.advance() != Status.OK:
                 report["refusal_status"] = plant.status

@@ -1,6 +1,7 @@
-"""The policy in the loop (:class:`Tuner`), made from a run or a parameter file (:func:`make_tuner`),
-started in its own process over the shared log (:func:`start_tuner`), and the warm-up of the 500 Hz
-thread's compiled paths (:func:`warm_up`). Units: rad, rad/s, Nm, s.
+"""The policy in the loop (:class:`Tuner`) and the warm-up of the 500 Hz thread's compiled paths.
+
+The tuner is made from a run or a parameter file (:func:`make_tuner`) and started in its own process
+over the shared log (:func:`start_tuner`); the warm-up is :func:`warm_up`. Units: rad, rad/s, Nm, s.
 """
 
 from __future__ import annotations
@@ -74,8 +75,10 @@ class Tuner:
         return obs
 
     def act(self, obs: np.ndarray):
-        """The policy's limiter for an observation; None for the linear variant (whose limiter the env
-        leaves alone too)."""
+        """The policy's limiter for an observation.
+
+        None for the linear variant (whose limiter the env leaves alone too).
+        """
         t0 = time.perf_counter()
         action, _ = self.policy.predict(obs, deterministic=True)
         self.inference_s.append(time.perf_counter() - t0)
@@ -92,10 +95,13 @@ class Tuner:
 
 
 def warm_up(estimator: ForceEstimator, cfg: DeployConfig, tuner: Tuner, T: float) -> None:
-    """Call every compiled path of the 500 Hz thread once (the gravity model, the force estimate, the controller
-    step and its bounds) so that none of them compiles or loads its cache inside a cycle; then collect and
-    ``gc.freeze()`` what is alive, so that the collector has less to walk during the run. The tuner's
-    process warms up its own paths (window features, the policy's predict) before its first decision."""
+    """Call every compiled path of the 500 Hz thread once; then collect and ``gc.freeze()`` what is alive.
+
+    The paths: the gravity model, the force estimate, the controller step and its bounds, so that none of
+    them compiles or loads its cache inside a cycle. Collecting and freezing leaves the collector less to
+    walk during the run. The tuner's process warms up its own paths (window features, the policy's
+    predict) before its first decision.
+    """
     joints = np.asarray(cfg.joints, dtype=np.intp)
     q = np.zeros(6)
     estimator.estimate(np.zeros(6), q)
@@ -119,6 +125,11 @@ class StartedTuner:
 
 
 def new_log(ticks: int, n_c: int) -> dict[str, np.ndarray]:
+    """The run's log: zeroed shared arrays of the loop's ``LOG_FIELDS`` (in their units) for ``ticks`` ticks.
+
+    Each is (ticks, n_c) for a field of the ``n_c`` controlled joints, (ticks, 6) for one of all six joints;
+    ``bound`` is int8, the others float64.
+    """
     from .tuner_process import shared_log
 
     return shared_log(

@@ -244,8 +244,11 @@ class TunerProcess:
         return d
 
     def send(self, window: int, start: int, length: int, change: int) -> None:
-        """Window ``window`` (ticks ``start`` .. ``start + length`` of the log) is complete; ``change``: the tick
-        of this window at which the previous decision came into force, or -1 when it did not."""
+        """Tell the tuner's process that window ``window`` is complete.
+
+        The window is ticks ``start`` .. ``start + length`` of the log; ``change``: the tick of this window at
+        which the previous decision came into force, or -1 when it did not.
+        """
         self._conn.send(("window", int(window), int(start), int(length), int(change), time.perf_counter()))
 
     def stall(self, seconds: float = FOREVER) -> None:
@@ -253,8 +256,9 @@ class TunerProcess:
         self._conn.send(("stall", float(seconds)))
 
     def take(self, window: int) -> Decision | None:
-        """The decision for ``window`` if it has arrived (waiting at most ``wait_s``), else None; decisions for
-        earlier windows that arrive now are late and dropped.
+        """The decision for ``window`` if it has arrived (waiting at most ``wait_s``), else None.
+
+        Decisions for earlier windows that arrive now are late and dropped.
 
         Raises:
             TunerDied: the process ended or its policy raised.
@@ -273,8 +277,10 @@ class TunerProcess:
         return None
 
     def first_decision(self) -> Decision:
-        """The decision made before the run (no window yet; its window is -1), in force from tick
-        ``decision_delay`` of window 0."""
+        """The decision made before the run (no window yet; its window is -1).
+
+        It is in force from tick ``decision_delay`` of window 0.
+        """
         return self._read_limiter(self.first)
 
     def close(self) -> None:

@@ -40,7 +40,7 @@ import csv
 import dataclasses
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -52,6 +52,9 @@ from jerkadm_env.metrics import contact_losses
 from jerkadm_env.tasks.task import TASKS
 
 from ..training.runs import ObservationLayoutError, TrainedPolicy, load_run, load_shipped  # noqa: F401  (re-exported)
+
+if TYPE_CHECKING:
+    from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
 
 __all__ = [
     "TrainedPolicy",
@@ -96,7 +99,7 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
     while True:
         action, _ = policy.predict(obs, deterministic=True)
         obs, r, term, trunc, info = env.step(action)
-        ret += r
+        ret += cast(float, r)  # Env.step declares the reward SupportsFloat; the tuning env's is a float
         vib -= info["reward_vibration"]
         resp -= info["reward_responsiveness"]
         vib_tau += info["vib_tau_Nm"]
@@ -105,7 +108,7 @@ def run_episode(policy, env_id: str, seed: int, *, env_kwargs: dict | None = Non
         if term or trunc:
             status = Status(info["status"])
             break
-    trace = env.unwrapped.episode_trace()
+    trace = cast("JerkAdmittanceTuningEnv", env.unwrapped).episode_trace()  # the jerkadm envs all are
     env.close()
     values = {
         "return": ret,
@@ -193,9 +196,11 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def paired_differences(episodes: Sequence[Episode], metric: str = "return") -> list[dict[str, Any]]:
-    """For each env and each pair of policies: the mean per-seed difference of
-    ``metric`` (first minus second, on the same seeds), its 95% bootstrap
-    interval and on how many seeds the first was higher."""
+    """For each env and each pair of policies: the mean per-seed difference of ``metric``.
+
+    The difference is first minus second, on the same seeds; with it, its 95% bootstrap
+    interval and on how many seeds the first was higher.
+    """
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     rows = []
     for env_id in dict.fromkeys(e.env_id for e in episodes):
@@ -268,9 +273,9 @@ def write_outputs(episodes: Sequence[Episode], out_dir: str) -> list[dict[str, A
             w.writerow([e.policy, e.env_id, e.seed, *[e.values[m] for m in METRICS], e.values["steps"]])
     rows = summarize(episodes)
     with open(os.path.join(out_dir, "summary.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+        dw = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        dw.writeheader()
+        dw.writerows(rows)
     with open(os.path.join(out_dir, "summary.md"), "w") as fh:
         fh.write(markdown_table(rows))
     with open(os.path.join(out_dir, "paired.md"), "w") as fh:
@@ -361,6 +366,7 @@ def _merge_kwargs(common: dict | None, extra: dict) -> dict:
     """``common`` env kwargs with ``extra`` on top; their ``overrides`` dicts are merged, not replaced."""
     out = {**(common or {}), **extra}
     if "overrides" in (common or {}) and "overrides" in extra:
+        assert common is not None  # it holds "overrides"
         out["overrides"] = {**common["overrides"], **extra["overrides"]}
     return out
 
@@ -373,8 +379,9 @@ def evaluate_suite(
     env_kwargs: dict | None = None,
     verbose: bool = True,
 ) -> list[Episode]:
-    """Every policy under every condition of ``SUITES[suite]``; each episode's ``env_id`` becomes
-    ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
+    """Every policy under every condition of ``SUITES[suite]``.
+
+    Each episode's ``env_id`` becomes ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
 
     Raises:
         ValueError: an unknown suite (the message lists the known ones).
@@ -391,8 +398,10 @@ def evaluate_suite(
 
 
 def suite_table(episodes: Sequence[Episode], tuner: str | None = None) -> str:
-    """Per condition and policy: return, protective stops (count of episodes); and, with ``tuner``, its
-    paired difference of return to each other policy."""
+    """Per condition and policy: return, protective stops (count of episodes).
+
+    With ``tuner``, also its paired difference of return to each other policy.
+    """
     rows = summarize(episodes)
     out = "| condition | policy | return [95%] | stopped episodes | tuner − policy, return [95%] |\n|---|---|---|---|---|\n"
     paired = {(r["env"], r["versus"]): r for r in paired_differences(episodes) if r["policy"] == tuner}
@@ -425,13 +434,16 @@ def evaluate_front(
     env_kwargs: dict | None = None,
     verbose: bool = True,
 ) -> list[Episode]:
-    """The tuners at each ``preference`` w (their label gets `` w=<w>``), the BestFixed searched at w
-    (``best_fixed[w]``, if any) and the w-free fixed points (Table 1, cN: their costs do not depend on w)."""
+    """The tuners at each ``preference`` w, the BestFixed searched at w and the w-free fixed points.
+
+    A tuner's label gets `` w=<w>``; the BestFixed at w is ``best_fixed[w]``, if any; the fixed points
+    are Table 1 and cN (their costs do not depend on w).
+    """
     from jerkadm_env.envs.tuning_env import check_preference
 
     episodes: list[Episode] = []
     for w in weights:
-        w = check_preference(float(w))
+        w = cast(float, check_preference(float(w)))  # a float in, a float out
         kwargs = {**(env_kwargs or {}), "preference": w}
         pols = list(tuners) + ([best_fixed[w]] if w in best_fixed else [])
         for e in evaluate(pols, [env_id], seeds, env_kwargs=kwargs, verbose=verbose):
@@ -445,8 +457,10 @@ def evaluate_front(
 
 
 def plot_front(rows: Sequence[dict[str, Any]], path: str) -> None:
-    """Vibration cost against responsiveness cost (mean and 95% interval): one line per family of
-    ``<name> w=<w>`` policies, the others as points."""
+    """Plot vibration cost against responsiveness cost (mean and 95% interval).
+
+    One line per family of ``<name> w=<w>`` policies, the others as points.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -538,7 +552,7 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError(str(exc)) from exc
     if args.preference is not None:
         return _main_front(args, runs, common)
-    policies = list(runs)
+    policies: list[Any] = list(runs)  # TrainedPolicy and FixedPolicy ones, used alike (predict, env_kwargs)
     policies += [BestFixed.load(f) for f in args.best_fixed]
     if not args.no_baselines:
         policies += [make() for make in BASELINES.values()]
@@ -613,7 +627,7 @@ def _main_front(args, runs: Sequence[TrainedPolicy], common: dict | None) -> int
     from .policies import BestFixed, SimpleJerk, Table1
 
     try:
-        weights = [check_preference(w) for w in args.preference]
+        weights = [cast(float, check_preference(w)) for w in args.preference]  # argparse's floats: floats back
     except ValueError as exc:
         raise UsageError(f"--preference: {exc}") from exc
     best: dict[float, Any] = {}

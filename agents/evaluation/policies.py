@@ -69,7 +69,7 @@ def action_codec(per_joint: bool) -> ActionCodec:
 
 
 def Table1(per_joint: bool = False) -> FixedPolicy:
-    """cP with the paper's Table 1 parameters."""
+    """The paper's cP with its Table 1 parameters."""
     return FixedPolicy.from_limiter(LimiterParams.table1(), per_joint, name="Table1")
 
 
@@ -91,6 +91,7 @@ class BestFixed(FixedPolicy):
 
     @classmethod
     def load(cls, path: str) -> BestFixed:
+        """The BestFixed of a :func:`tune_fixed` result file (JSON: its action, name and env kwargs)."""
         with open(path) as fh:
             doc = json.load(fh)
         return cls(

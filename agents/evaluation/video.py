@@ -106,6 +106,7 @@ def load_policy(policy: str | None, params: str | None):
         if os.path.isfile(os.path.join(policy, MANIFEST_NAME)):  # a shipped model: its hashes are checked first
             return load_shipped(policy)
         return load_run(policy)
+    assert params is not None  # the callers give exactly one of policy and params
     by_name = {name.lower(): make for name, make in BASELINES.items()}
     if params.lower() in by_name:
         return by_name[params.lower()]()
@@ -196,7 +197,7 @@ def record_episode(
 
 
 def _ffmpeg_writer():
-    """imageio's ffmpeg writer, or a UsageError that says what to install."""
+    """The ffmpeg writer of imageio, or a UsageError that says what to install."""
     try:
         import imageio.v2 as imageio
         import imageio_ffmpeg  # noqa: F401

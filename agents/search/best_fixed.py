@@ -12,7 +12,7 @@ import dataclasses
 import json
 import os
 import time
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -103,7 +103,8 @@ def play_batch(venv: gym.vector.VectorEnv, actions: np.ndarray, seeds: np.ndarra
     returns = np.zeros((n, episodes))
     steps = np.zeros(n, dtype=np.int64)
     for e in range(episodes):
-        venv.reset(seed=[int(s) for s in seeds[:, e]] + [int(seeds[0, e])] * (num_envs - n))
+        # VectorEnv.reset declares seed: int | None; its sub-classes (Sync, Async, the native one) take a list
+        cast(Any, venv).reset(seed=[int(s) for s in seeds[:, e]] + [int(seeds[0, e])] * (num_envs - n))
         live = np.zeros(num_envs, dtype=bool)
         live[:n] = True
         while live.any():
@@ -133,9 +134,11 @@ def action_space_of(env_id: str, env_kwargs: dict[str, Any]) -> dict:
 
 
 def _sampler_seed(seed: int, worker: int, storage: str | None) -> int:
-    """TPE's seed for a worker: seed + worker on this machine's storages (reproducible with one
-    worker); mixed with host and pid on a server, where workers on other machines use the same
-    worker numbers."""
+    """TPE's seed for a worker.
+
+    seed + worker on this machine's storages (reproducible with one worker); mixed with host and
+    pid on a server, where workers on other machines use the same worker numbers.
+    """
     if storage is None or storage.startswith("sqlite"):
         return seed + worker
     import socket
@@ -262,6 +265,7 @@ def _run_workers(spec: SearchSpec, n_workers: int) -> list[int]:
         with sigint_ignored():
             for p in procs:
                 if p.is_alive():
+                    assert p.pid is not None  # started above: it has a pid
                     os.kill(p.pid, signal.SIGINT)  # a terminal's Ctrl-C reached them already; a second one is ignored
             deadline = time.monotonic() + INTERRUPT_GRACE
             for p in procs:
@@ -271,7 +275,7 @@ def _run_workers(spec: SearchSpec, n_workers: int) -> list[int]:
                     p.join()
             _fail_trials_of(spec, {worker_id(p.pid) for p in procs})
         raise
-    return [p.exitcode for p in procs]
+    return cast("list[int]", [p.exitcode for p in procs])  # all joined (no timeout): each has its exit code
 
 
 def _fail_trials_of(spec: SearchSpec, workers: set[str]) -> None:
@@ -410,6 +414,7 @@ def tune_fixed(
         best_trial = study.best_trial
     finally:
         _MEMORY_STUDIES.pop(study_name, None)
+    assert best_trial.value is not None  # the best trial is a COMPLETE one: it has a value
     best = np.array([best_trial.params[k] for k in space], dtype=np.float32)
     lim = action_codec(bool(env_kwargs.get("per_joint", False))).to_params(best)
     result = {

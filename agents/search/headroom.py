@@ -89,6 +89,7 @@ def oracle_search(
         if own:
             venv.close()
     best = study.best_trial
+    assert best.value is not None  # the best trial is a COMPLETE one: it has a value
     return {
         "return": float(best.value),
         "action": [float(best.params[k]) for k in names],

@@ -85,6 +85,7 @@ def open_storage(url: str | None, heartbeat_interval: int = HEARTBEAT_INTERVAL, 
             f"need heartbeat_interval >= 1 s and grace_period > heartbeat_interval, "
             f"got {heartbeat_interval} and {grace_period}"
         )
+    engine_kwargs: dict[str, Any]
     if url.startswith("sqlite"):
         engine_kwargs = {"connect_args": {"timeout": SQLITE_TIMEOUT}}
     else:
@@ -133,6 +134,7 @@ def shown_url(url: str | None) -> str | None:
 
 
 def storage_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions of a storage that does not answer (Optuna's and SQLAlchemy's), the ones retried."""
     import optuna
     import sqlalchemy.exc
 
@@ -232,6 +234,7 @@ class TrialBook:
 
     # ------------------------------------------------------------- the study
     def trials(self, states=None) -> list:
+        """The study's trials in ``states`` (default: all), not copied; retried while the storage does not answer."""
         return self._call(lambda: self.study.get_trials(deepcopy=False, states=states), "reading the trials")
 
     def used_steps(self) -> int:
@@ -384,12 +387,14 @@ class TrialBook:
                 )
 
     def close(self) -> None:
+        """Stop the heartbeat thread and wait for it to end."""
         self._stop.set()
         if self._beater is not None:
             self._beater.join()
 
 
 def warn(msg: str) -> None:
+    """Print ``msg`` on stderr, prefixed ``jerkadm:``."""
     import sys
 
     print(f"jerkadm: {msg}", file=sys.stderr, flush=True)
@@ -403,8 +408,11 @@ def worker_id(pid: int | None = None) -> str:
 
 
 def quiet_optuna() -> None:
-    """Optuna's notes on what this search does on purpose: heartbeats outside Study.optimize,
-    fail_stale_trials (experimental), and the INFO line per trial."""
+    """Silence Optuna's notes on what this search does on purpose.
+
+    Those are: heartbeats outside Study.optimize, fail_stale_trials (experimental), and the INFO
+    line per trial.
+    """
     import warnings
 
     import optuna
@@ -432,8 +440,10 @@ def sigint_ignored():
 
 @contextlib.contextmanager
 def sigint_deferred():
-    """Hold a Ctrl-C that arrives inside the block until its end (main thread only), so that a
-    trial created in the storage is always one this worker knows it holds."""
+    """Hold a Ctrl-C that arrives inside the block until its end (main thread only).
+
+    That way a trial created in the storage is always one this worker knows it holds.
+    """
     import signal
     import threading
 

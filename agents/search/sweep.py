@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Any
+from typing import Any, cast
 
 from .storage import (
     GRACE_PERIOD,
@@ -169,7 +169,7 @@ def sweep(
         book.close()
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     return {
-        "seeds": {int(t.params["seed"]): float(t.value) for t in done},
+        "seeds": {int(t.params["seed"]): float(cast(float, t.value)) for t in done},  # COMPLETE trials have values
         "trained": trained,
         "study_name": study_name,
         "storage": shown_url(storage),
@@ -177,6 +177,10 @@ def sweep(
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``jerkadm sweep``: train one config for many seeds, shared through an Optuna storage; returns 0.
+
+    Without ``--storage`` the storage is an SQLite file in the runs directory; the result is printed as JSON.
+    """
     import argparse
     import json
 

@@ -11,10 +11,14 @@ from __future__ import annotations
 import os
 import pickle
 from collections.abc import Mapping
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from .integrity import MANIFEST_NAME, IntegrityError, read_manifest, verified_reader
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 __all__ = ["ObservationLayoutError", "TrainedPolicy", "load_run", "load_shipped"]
 
@@ -81,6 +85,7 @@ class TrainedPolicy:
             )
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        """SB3's ``predict`` on ``observation``, normalised by the run's VecNormalize (if any); (action, state)."""
         obs = np.asarray(observation, dtype=np.float32)
         if self.obs_normalizer is not None:
             obs = self.obs_normalizer.normalize_obs(obs)
@@ -113,7 +118,7 @@ def load_run(
     read = verified_reader(run_dir, sha256)
     cfg = yaml.safe_load(read(RUN_CONFIG))
     algo = algorithm_class(cfg["algo"])
-    model = algo.load(io.BytesIO(read(model_file)), device="cpu")
+    model = cast("type[BaseAlgorithm]", algo).load(io.BytesIO(read(model_file)), device="cpu")  # PPO or SAC
     normalizer = None
     if os.path.exists(os.path.join(run_dir, RUN_VECNORMALIZE)):
         normalizer = pickle.loads(read(RUN_VECNORMALIZE))

@@ -16,7 +16,7 @@ EvalCallback work as with SB3's own vector envs.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -41,8 +41,14 @@ class SB3VecEnv(VecEnv):
         self._obs: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
+        """Reset every sub-env and return the observations.
+
+        The seeds are those of ``seed()``, the options those of ``set_options()`` (the first sub-env's, for
+        all); both are used once (cleared after this reset).
+        """
         seeds = [None if s is None else int(s) for s in self._seeds]
-        obs, _ = self.venv.reset(
+        # VectorEnv.reset declares seed: int | None; its sub-classes (Sync, Async, the native one) take a list
+        obs, _ = cast(Any, self.venv).reset(
             seed=seeds if any(s is not None for s in seeds) else None, options=self._options[0] or None
         )
         self._reset_seeds()
@@ -51,9 +57,17 @@ class SB3VecEnv(VecEnv):
         return obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Keep the (N, action_dim) actions for :meth:`step_wait`."""
         self._actions = np.asarray(actions)
 
     def step_wait(self):
+        """Step every sub-env with the kept actions; a sub-env whose episode ended is reset at once.
+
+        Returns:
+            (obs, rewards, dones, infos): the observations (a reset sub-env's first one), float32 rewards,
+            terminated or truncated, and one info dict per sub-env (``terminal_observation`` and
+            ``TimeLimit.truncated`` where its episode ended).
+        """
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         infos = self._split_infos(info)
         done = terminated | truncated
@@ -67,8 +81,10 @@ class SB3VecEnv(VecEnv):
         return obs.copy(), rewards.astype(np.float32), done, infos
 
     def _split_infos(self, info: dict[str, Any]) -> list[dict[str, Any]]:
-        """Gymnasium's vector info (each key an array of N, with its ``_key`` mask) as N dicts, numpy
-        scalars as Python ones; a sub-env's dict holds the keys its mask marks, in the info's order."""
+        """Gymnasium's vector info (each key an array of N, with its ``_key`` mask) as N dicts.
+
+        Numpy scalars become Python ones; a sub-env's dict holds the keys its mask marks, in the info's order.
+        """
         keys = [key for key in info if not key.startswith("_")]
         columns = [_python_items(info[key]) for key in keys]
         masks = [info.get("_" + key) for key in keys]
@@ -81,6 +97,7 @@ class SB3VecEnv(VecEnv):
         return out
 
     def close(self) -> None:
+        """Close the wrapped vector env."""
         self.venv.close()
 
     def _indices(self, indices) -> list[int]:
@@ -91,23 +108,29 @@ class SB3VecEnv(VecEnv):
         return list(indices)
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        values = self.venv.get_attr(attr_name)
+        """The attribute ``attr_name`` of the sub-envs at ``indices`` (default: all)."""
+        values = cast(Any, self.venv).get_attr(attr_name)  # VectorEnv declares none; its sub-classes have one
         return [values[i] for i in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        current = list(self.venv.get_attr(attr_name))
+        """Set the attribute ``attr_name`` to ``value`` on the sub-envs at ``indices`` (default: all)."""
+        venv = cast(Any, self.venv)  # VectorEnv declares no get_attr/set_attr; its sub-classes have them
+        current = list(venv.get_attr(attr_name))
         for i in self._indices(indices):
             current[i] = value
-        self.venv.set_attr(attr_name, current)
+        venv.set_attr(attr_name, current)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        subs = self.venv.unwrapped.envs  # the sub-envs themselves
+        """Call ``method_name`` of the sub-envs at ``indices`` (default: all); return what each returns."""
+        subs = cast(Any, self.venv.unwrapped).envs  # the sub-envs themselves (VectorEnv declares no envs)
         return [getattr(subs[i], method_name)(*method_args, **method_kwargs) for i in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        """Whether the sub-envs at ``indices`` are wrapped in ``wrapper_class``: False for each."""
         return [False for _ in self._indices(indices)]
 
     def get_images(self):
+        """The sub-envs' frames (the wrapped env's ``render()``), as a list."""
         return list(self.venv.render())
 
 
@@ -116,7 +139,8 @@ def _python_items(values) -> list[Any]:
 
     A 1-D numeric array converts in one ``tolist()`` call (the same Python values as ``.item()`` of
     each entry, without N numpy scalars made first); an object array or a sequence entry by entry;
-    the rows of a 2-D array stay arrays."""
+    the rows of a 2-D array stay arrays.
+    """
     if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
         return values.tolist()
     return [value.item() if isinstance(value, np.generic) else value for value in values]

@@ -50,7 +50,7 @@ import contextlib
 import dataclasses
 import os
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import yaml
 
@@ -70,12 +70,19 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     run_obs_layout,
 )
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
 __all__ = ["TrainConfig", "load_config", "train", "resume", "make_env_fn", "write_checkpoint", "latest_checkpoint"]
 
 
 def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=None, monitor: bool = True):
-    """A thunk for SB3 vector envs: an env seeded with seed + rank, Monitor-wrapped unless ``monitor``
-    is False (a VecMonitor over the vector env records the episodes instead)."""
+    """A thunk for SB3 vector envs: an env seeded with seed + rank.
+
+    It is Monitor-wrapped unless ``monitor`` is False (a VecMonitor over the vector env records the
+    episodes instead).
+    """
 
     def _thunk():
         import gymnasium as gym
@@ -101,7 +108,9 @@ def make_env_fn(env_id: str, env_kwargs: dict, seed: int, rank: int, eval_seeds=
 
 def make_train_env(cfg: TrainConfig, seed: int | None = None):
     """The training VecEnv: the native batched env in this process (default), or one process per env.
-    Sub-env i is seeded with seed + i either way (default seed: cfg.seed)."""
+
+    Sub-env i is seeded with seed + i either way (default seed: cfg.seed).
+    """
     seed = cfg.seed if seed is None else seed
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -128,7 +137,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
     from jerkadm_env.envs import VALIDATION_SEEDS
 
@@ -158,7 +167,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     env_seed = cfg.seed + cfg.n_envs * resumes
     venv = make_train_env(cfg, env_seed)
     native = cfg.vec_env == "native"
-    eval_env = DummyVecEnv(
+    eval_env: VecEnv = DummyVecEnv(
         [make_env_fn(cfg.env_id, cfg.env_kwargs, cfg.seed, 0, eval_seeds=VALIDATION_SEEDS, monitor=not native)]
     )
     if native:  # the same wrapper stack as the training env, for VecNormalize's sync
@@ -173,11 +182,11 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     algo_cls = algorithm_class(cfg.algo)
     tb_dir = os.path.join(run_dir, "tensorboard")
     if ckpt:
-        model = algo_cls.load(
+        model = cast("type[BaseAlgorithm]", algo_cls).load(  # PPO or SAC
             os.path.join(ckpt, RUN_MODEL), env=venv, device="cpu", tensorboard_log=tb_dir, verbose=verbose
         )
-        if os.path.exists(os.path.join(ckpt, REPLAY_BUFFER)):
-            model.load_replay_buffer(os.path.join(ckpt, REPLAY_BUFFER))
+        if os.path.exists(os.path.join(ckpt, REPLAY_BUFFER)):  # written only for an off-policy model (SAC)
+            cast("OffPolicyAlgorithm", model).load_replay_buffer(os.path.join(ckpt, REPLAY_BUFFER))
     else:
         model = algo_cls(
             cfg.policy,
@@ -190,6 +199,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             **_algo_kwargs(cfg),
         )
         if init is not None:
+            assert cfg.init_from is not None  # init is loaded only from a cfg.init_from
             start_from(model, venv, init, cfg.init_from)
     eval_cb = None
     if cfg.eval_freq:
@@ -260,8 +270,10 @@ def _algo_kwargs(cfg: TrainConfig) -> dict:
 
 
 def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
-    """Continue the run in ``run_dir`` from its last checkpoint (its own config.yaml; ``overrides``
-    such as ``total_timesteps`` replace keys)."""
+    """Continue the run in ``run_dir`` from its last checkpoint.
+
+    The run keeps its own config.yaml; ``overrides`` such as ``total_timesteps`` replace keys.
+    """
     path = os.path.join(run_dir, RUN_CONFIG)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{run_dir}: not a run directory (no config.yaml)")
@@ -274,8 +286,10 @@ def resume(run_dir: str, verbose: int = 1, **overrides: Any) -> str:
 
 # ------------------------------------------------------------------ starting from a trained tuner
 def _init_record(directory: str) -> tuple[dict, dict[str, str] | None]:
-    """The config.yaml of ``directory`` and its SHA-256 record (None: a run without SHA256SUMS),
-    the config checked against the record before anything is unpickled."""
+    """The config.yaml of ``directory`` and its SHA-256 record (None: a run without SHA256SUMS).
+
+    The config is checked against the record before anything is unpickled.
+    """
     from ..common.errors import UsageError
     from .integrity import MANIFEST_NAME, read_manifest, verified_reader
     from .validate import check_run_dir
@@ -290,8 +304,10 @@ def _init_record(directory: str) -> tuple[dict, dict[str, str] | None]:
 
 
 def check_init_from(cfg: TrainConfig) -> None:
-    """Refuse, by name, a ``cfg.init_from`` whose algo, observation layout or decision delay differ
-    from ``cfg``'s, or whose VecNormalize statistics ``cfg.normalize`` cannot take; nothing is unpickled.
+    """Refuse, by name, a ``cfg.init_from`` that ``cfg`` cannot start from; nothing is unpickled.
+
+    Refused: one whose algo, observation layout or decision delay differ from ``cfg``'s, or whose
+    VecNormalize statistics ``cfg.normalize`` cannot take.
 
     Raises:
         UsageError: naming what differs, with both values.
@@ -327,8 +343,11 @@ def check_init_from(cfg: TrainConfig) -> None:
 
 
 def load_init(cfg: TrainConfig):
-    """The trained tuner of ``cfg.init_from`` (:class:`agents.training.runs.TrainedPolicy`), once :func:`check_init_from`
-    passes: through :func:`agents.training.runs.load_shipped` where it has a SHA256SUMS, else as a run you trust."""
+    """The trained tuner of ``cfg.init_from`` (:class:`agents.training.runs.TrainedPolicy`).
+
+    Loaded once :func:`check_init_from` passes: through :func:`agents.training.runs.load_shipped` where it
+    has a SHA256SUMS, else as a run you trust.
+    """
     from .runs import load_run, load_shipped
 
     check_init_from(cfg)
@@ -338,8 +357,10 @@ def load_init(cfg: TrainConfig):
 
 
 def start_from(model, venv, init, where: str) -> None:
-    """Give ``model`` the weights of ``init`` (a TrainedPolicy) and ``venv`` (a VecNormalize, if normalising)
-    its observation and return statistics."""
+    """Give ``model`` the weights of ``init`` (a TrainedPolicy), and ``venv`` its statistics.
+
+    ``venv`` (a VecNormalize, if normalising) gets the observation and return statistics of ``init``.
+    """
     import copy
 
     from stable_baselines3.common.vec_env import VecNormalize
@@ -359,8 +380,11 @@ def start_from(model, venv, init, where: str) -> None:
 
 
 def with_plant_config(cfg: TrainConfig, path: str) -> TrainConfig:
-    """``cfg`` with its env's draws centred on the plant config at ``path`` (:func:`agents.training.plant_config.plant_randomization`),
-    merged into ``env_kwargs`` (the plant config's ranges and values win), and the plant config recorded."""
+    """``cfg`` with its env's draws centred on the plant config at ``path``, and the plant config recorded.
+
+    The draws (:func:`agents.training.plant_config.plant_randomization`) are merged into ``env_kwargs``
+    (the plant config's ranges and values win).
+    """
     from .integrity import file_sha256
     from .plant_config import load_plant_config, plant_randomization
 
@@ -494,14 +518,15 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
     class Checkpointer(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.last_saved = None
-            self.rollout_start = None
+            self.last_saved: int | None = None
+            self.rollout_start: int | None = None
 
         def _on_training_start(self) -> None:
             self.last_saved = self.rollout_start = self.model.num_timesteps
 
         def _on_rollout_start(self) -> None:
             self.rollout_start = self.model.num_timesteps
+            assert self.last_saved is not None  # set in _on_training_start, which SB3 calls first
             if freq and self.model.num_timesteps - self.last_saved >= freq:
                 self.save(self.model)
 
@@ -510,7 +535,7 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
 
         def save(self, model) -> str:
             self.last_saved = model.num_timesteps
-            state = {"num_timesteps": int(model.num_timesteps), "resumes": resumes}
+            state: dict[str, Any] = {"num_timesteps": int(model.num_timesteps), "resumes": resumes}
             if eval_cb is not None:
                 state.update(
                     best_mean_reward=float(eval_cb.best_mean_reward), last_mean_reward=float(eval_cb.last_mean_reward)
@@ -518,8 +543,11 @@ def _checkpoint_callback(run_dir: str, freq: int, eval_cb, resumes: int):
             return write_checkpoint(run_dir, model, state, _eval_history(eval_cb))
 
         def save_interrupted(self, model) -> str:
-            """On Ctrl-C: an on-policy algorithm drops its unfinished rollout (count back to its start;
-            gradient steps already taken on it, if the Ctrl-C came during its update, stay in the weights)."""
+            """On Ctrl-C: checkpoint ``model``; an on-policy algorithm drops its unfinished rollout.
+
+            Its count goes back to the rollout's start; gradient steps already taken on it, if the Ctrl-C
+            came during its update, stay in the weights.
+            """
             from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
             if isinstance(model, OnPolicyAlgorithm) and self.rollout_start is not None:

@@ -11,10 +11,13 @@ from __future__ import annotations
 import inspect
 import json
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..common.errors import UsageError
 from .config import RUN_CONFIG, RUN_MODEL
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 __all__ = ["check_env_config", "check_algo_kwargs", "checked_train_config", "check_run_dir", "check_file", "json_dict"]
 
@@ -71,7 +74,7 @@ def _check_keywords(spec, kwargs: dict[str, Any]) -> None:
         raise UsageError(f"{spec.id} takes no env kwarg(s) {unknown}; valid: {sorted(params)}")
 
 
-def check_algo_kwargs(algo_cls: type, algo_kwargs: dict[str, Any]) -> None:
+def check_algo_kwargs(algo_cls: type[BaseAlgorithm], algo_kwargs: dict[str, Any]) -> None:
     """Check that every key of ``algo_kwargs`` is a keyword of ``algo_cls`` (an SB3 algorithm).
 
     Raises:
