@@ -62,7 +62,8 @@ def _rows(episodes) -> list[dict]:
     return [{"policy": e.policy, "env": e.env_id, "seed": e.seed, "return": e.values["return"]} for e in episodes]
 
 
-def _compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
+def compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
+    """Evaluate ``policies`` on the seeds: the summary, the tuner's paired differences, every episode's return."""
     from agents.evaluation.evaluate import evaluate, paired_differences, summarize
 
     episodes = evaluate(policies, env_ids, seeds, env_kwargs=env_kwargs, verbose=False)
@@ -107,10 +108,10 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
         row: dict = {"seed": seed, "run_dir": run_dir, "eval": {}}
         for env_id in searched:
             own = [fixed[env_id]] if env_id in fixed else []
-            row["eval"][env_id] = _compare([tuner, *own, *baselines], [env_id], seeds)
+            row["eval"][env_id] = compare([tuner, *own, *baselines], [env_id], seeds)
         if task == "pole":
             env_id = spec["env"]
-            row["nominal"] = _compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
+            row["nominal"] = compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
             if seed == SHIPPED_SEED and ood:
                 eps = evaluate_suite([tuner, fixed[env_id], *baselines], "ood", seeds, verbose=False)
                 row["ood"] = {

@@ -20,6 +20,7 @@ import numpy as np
 from jerkadm_env.control.params import CONTROL_FREQUENCY
 from jerkadm_env.robots.rtde.double import ROBOT_FAULTS
 from jerkadm_env.robots.rtde.plant import DEFAULT_MAX_LATENESS, DEFAULT_OVERRUN_STREAK, MonotonicClock, RTDEPlant
+from jerkadm_env.robots.ur3e import N_JOINTS
 from jerkadm_env.tasks.task import EXP1_DEADZONE
 
 from ..common.parsing import floats
@@ -207,11 +208,13 @@ def config_from_args(args) -> DeployConfig:
 
 def _config_from_args(args, joints: tuple) -> DeployConfig:
     """The DeployConfig of parsed arguments; ValueError (from DeployConfig) for a bad value."""
-    deadzone = floats(args.deadzone, "--deadzone", (1, 6))
+    deadzone = floats(args.deadzone, "--deadzone", (1, N_JOINTS))
     pd = floats(args.pd, "--pd", (len(joints),)) if args.pd is not None else None
-    center = floats(args.window_center, "--window-center", (6,)) if args.window_center is not None else None
+    center = floats(args.window_center, "--window-center", (N_JOINTS,)) if args.window_center is not None else None
     torque = (
-        floats(args.torque_limit, "--torque-limit", (1, 6)) if args.torque_limit is not None else DEFAULT_TORQUE_LIMITS
+        floats(args.torque_limit, "--torque-limit", (1, N_JOINTS))
+        if args.torque_limit is not None
+        else DEFAULT_TORQUE_LIMITS
     )
     return DeployConfig(
         joints=joints,
@@ -221,7 +224,7 @@ def _config_from_args(args, joints: tuple) -> DeployConfig:
         window_center=center,
         window_halfwidth=args.window_halfwidth,
         speed_limit=args.speed_limit,
-        torque_limits=tuple(np.broadcast_to(torque, (6,)).tolist()),
+        torque_limits=tuple(np.broadcast_to(torque, (N_JOINTS,)).tolist()),
         overrun_streak=args.overrun_streak,
         payload_mass=args.payload_mass,
         # floats() checked the count: three numbers

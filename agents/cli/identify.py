@@ -14,6 +14,7 @@ from typing import Any
 from jerkadm_env.control.params import CONTROL_FREQUENCY
 from jerkadm_env.robots.gravity import GravityModel
 from jerkadm_env.robots.rtde.plant import RTDEPlant
+from jerkadm_env.robots.ur3e import N_JOINTS
 
 from ..common.parsing import floats
 from ..deploy.identify import IdentifyError, identify, sim_plant
@@ -106,8 +107,8 @@ def run(args) -> int:
     from ..common.errors import UsageError
     from ..deploy.run import EXIT_STOPPED
 
-    if not 0 <= args.joint < 6:
-        raise UsageError(f"--joint must be 0..5, got {args.joint}")
+    if not 0 <= args.joint < N_JOINTS:
+        raise UsageError(f"--joint must be 0..{N_JOINTS - 1}, got {args.joint}")
 
     try:
         gravity = GravityModel(args.payload_mass, floats(args.payload_com, "--payload-com", (3,)))

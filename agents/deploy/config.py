@@ -14,6 +14,7 @@ import numpy as np
 from jerkadm_env.loop.admittance_loop import SPEEDJ_ACCELERATION
 from jerkadm_env.robots.rtde.plant import DEFAULT_MAX_LATENESS, DEFAULT_OVERRUN_STREAK
 from jerkadm_env.robots.sim.plant import UR3E_TORQUE_CONSTANTS, UR3E_TORQUE_LIMITS
+from jerkadm_env.robots.ur3e import N_JOINTS
 from jerkadm_env.tasks.task import EXP1_DEADZONE
 
 __all__ = [
@@ -129,7 +130,7 @@ class DeployConfig:
             ValueError: naming the field, its flag and the value.
         """
         joints = tuple(self.joints)
-        if not joints or len(set(joints)) != len(joints) or not all(_is_whole(j) and 0 <= j < 6 for j in joints):
+        if not joints or len(set(joints)) != len(joints) or not all(_is_whole(j) and 0 <= j < N_JOINTS for j in joints):
             raise ValueError(f"--joints takes distinct joints 0..5 (joints), got {self.joints!r}")
         for name in ("duration", "window_halfwidth", "speed_limit", "max_lateness", "speedj_acceleration"):
             value = getattr(self, name)
@@ -145,14 +146,14 @@ class DeployConfig:
             raise ValueError(f"--payload-mass must be >= 0 kg (payload_mass), got {self.payload_mass!r}")
         if not (_is_number(self.gravity_scale) and math.isfinite(self.gravity_scale) and self.gravity_scale > 0):
             raise ValueError(f"--gravity-scale must be positive (gravity_scale), got {self.gravity_scale!r}")
-        _check_values("deadzone", self.deadzone, (1, 6), low=0.0)
+        _check_values("deadzone", self.deadzone, (1, N_JOINTS), low=0.0)
         _check_values("payload_com", self.payload_com, (3,))
-        _check_values("torque_limits", self.torque_limits, (6,), low=0.0, strict=True)
-        _check_values("torque_constants", self.torque_constants, (6,), low=0.0, strict=True)
+        _check_values("torque_limits", self.torque_limits, (N_JOINTS,), low=0.0, strict=True)
+        _check_values("torque_constants", self.torque_constants, (N_JOINTS,), low=0.0, strict=True)
         if self.pd is not None:
             _check_values("pd", self.pd, (len(joints),))
         if self.window_center is not None:
-            _check_values("window_center", self.window_center, (6,))
+            _check_values("window_center", self.window_center, (N_JOINTS,))
         if self.controller_backend not in CONTROLLER_BACKENDS:
             raise ValueError(
                 f"--controller must be one of {CONTROLLER_BACKENDS} (controller_backend), got {self.controller_backend!r}"
@@ -160,7 +161,7 @@ class DeployConfig:
 
     def per_joint(self, value) -> np.ndarray:
         """A scalar or (6,) value as a float array (6,)."""
-        return np.broadcast_to(np.asarray(value, dtype=np.float64), (6,)).copy()
+        return np.broadcast_to(np.asarray(value, dtype=np.float64), (N_JOINTS,)).copy()
 
 
 #: The controller kernels a deployment may use (``DeployConfig.controller_backend``).

@@ -46,6 +46,7 @@ from jerkadm_env.robots.gravity import GravityModel
 from jerkadm_env.robots.rtde.plant import RTDEPlant
 from jerkadm_env.robots.sensing import ForceEstimator
 from jerkadm_env.robots.sim.plant import UR3E_TORQUE_CONSTANTS
+from jerkadm_env.robots.ur3e import N_JOINTS
 from jerkadm_env.tasks.task import DEADTIME_STEP
 
 from ..training.plant_config import (  # noqa: F401  (re-exported: identify's plant config)
@@ -117,7 +118,7 @@ class _Session:
         self.T = plant.control_period
         est = ForceEstimator(UR3E_TORQUE_CONSTANTS, 0.0, gravity)
         lo, hi = joint_window(start, window)
-        self.envelope = SafetyEnvelope(tuple(range(6)), lo, hi, IDENTIFY_SPEED_LIMIT, DEFAULT_TORQUE_LIMITS, est)
+        self.envelope = SafetyEnvelope(tuple(range(N_JOINTS)), lo, hi, IDENTIFY_SPEED_LIMIT, DEFAULT_TORQUE_LIMITS, est)
         plant.guard = self.envelope.check
         self.gravity = est.gravity
         self.k_c = est.torque_constants
@@ -133,7 +134,7 @@ class _Session:
     def hold(self, seconds: float, acceleration: float = MOVE_ACCELERATION) -> tuple[np.ndarray, np.ndarray]:
         """Command zero speed (A* ``acceleration``) for ``seconds``; the readings (n, 6) of q (rad) and current (A)."""
         n = int(round(seconds / self.T))
-        zero = np.zeros(6)
+        zero = np.zeros(N_JOINTS)
         rows = [self.cycle(zero, acceleration) for _ in range(n)]
         return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
@@ -162,7 +163,7 @@ def _deadtime(session: _Session, joint: int) -> list[float]:
     T, out = session.T, []
     lead, hold, look = (int(round(x / T)) for x in (STEP_LEAD, STEP_HOLD, MAX_DEADTIME))
     for _ in range(STEP_REPEATS):
-        cmd = np.zeros(6)
+        cmd = np.zeros(N_JOINTS)
         session.hold(STEP_LEAD, STEP_ACCELERATION)
         speeds: list[float] = []
         for k in range(hold + look):

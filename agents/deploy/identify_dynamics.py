@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from jerkadm_env.robots.sim.plant import SERVO_NOMINAL_INERTIA
+from jerkadm_env.robots.ur3e import N_JOINTS
 
 __all__ = ["measure_servo", "measure_friction", "fit_servo_bandwidth", "fit_friction", "servo_regressors"]
 
@@ -90,7 +91,7 @@ def _torque(session, q: np.ndarray, current: np.ndarray, joint: int) -> np.ndarr
 
 def _record(session, joint: int, speeds: np.ndarray, acceleration: float) -> dict[str, np.ndarray]:
     """Command ``speeds[k]`` (rad/s) on ``joint`` cycle by cycle; the readings at each cycle's start."""
-    cmd = np.zeros(6)
+    cmd = np.zeros(N_JOINTS)
     rows: dict[str, list[np.ndarray]] = {"q": [], "qd": [], "current": [], "v_r": []}
     for speed in speeds:
         cmd[joint] = speed

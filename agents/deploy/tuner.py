@@ -18,6 +18,7 @@ from jerkadm_env.envs.measure import window_features
 from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
 from jerkadm_env.loop.admittance_loop import LOG_FIELDS, LoopLog
 from jerkadm_env.robots.sensing import ForceEstimator
+from jerkadm_env.robots.ur3e import N_JOINTS
 
 from ..training.config import TORCH_THREADS
 from .config import WARM_UP_STEPS, DeployConfig
@@ -103,8 +104,8 @@ def warm_up(estimator: ForceEstimator, cfg: DeployConfig, tuner: Tuner, T: float
     predict) before its first decision.
     """
     joints = np.asarray(cfg.joints, dtype=np.intp)
-    q = np.zeros(6)
-    estimator.estimate(np.zeros(6), q)
+    q = np.zeros(N_JOINTS)
+    estimator.estimate(np.zeros(N_JOINTS), q)
     estimator.gravity(q)
     ctrl = JerkLimitedAdmittance(
         tuner.admittance, tuner.limiter0, T, n_dof=len(joints), variant=tuner.variant, backend=cfg.controller_backend
@@ -134,7 +135,7 @@ def new_log(ticks: int, n_c: int) -> dict[str, np.ndarray]:
 
     return shared_log(
         {
-            name: ((ticks, n_c if axis == "c" else 6), np.int8 if name == "bound" else np.float64)
+            name: ((ticks, n_c if axis == "c" else N_JOINTS), np.int8 if name == "bound" else np.float64)
             for name, axis in LOG_FIELDS.items()
         }
     )

@@ -1,0 +1,103 @@
+"""The training budget study: the same PoleContact config trained longer, against the same baselines.
+
+    python scripts/budget_study.py --run 400k=DIR --run 800k=DIR --out results/budget_pole.json
+
+Each run is one training seed of ``configs/shipped_pole.yaml`` saved at a given number of env steps
+(a run directory, or a checkpoint of one beside its run's ``config.yaml``). Each is evaluated on the
+20 EVAL seeds (never trained on) against the shipped BestFixed (``models/pole``: searched with
+400,000 env steps), Table 1, cN and plain admittance, randomised and on the paper's nominal setting,
+paired by seed with 95 % bootstrap intervals (the protocol of ``scripts/ship_results.py``). The JSON
+holds the command, the commit, the load average and every episode's return. Long runs are not tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from ship_results import TUNER, compare  # noqa: E402  (a sibling script)
+
+#: The shipped PoleContact BestFixed: the constant the tuner must beat.
+BEST_FIXED = os.path.join("models", "pole", "best_fixed_PoleContact-v0.json")
+ENV_ID = "jerkadm/PoleContact-v0"
+#: What a run directory needs to load (a checkpoint has the last two; its run has the config).
+RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
+
+
+def as_run_dir(path: str, work: str) -> str:
+    """``path`` itself when it is a run directory; a checkpoint joined with its run's config otherwise."""
+    if os.path.exists(os.path.join(path, "config.yaml")):
+        return path
+    config = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(path))), "config.yaml")
+    if not os.path.exists(config):
+        raise SystemExit(f"{path}: neither a run directory nor a checkpoint beside its run's config.yaml")
+    out = os.path.join(work, os.path.basename(os.path.normpath(path)))
+    os.makedirs(out)
+    for name, src in zip(RUN_FILES, (config, *(os.path.join(path, n) for n in RUN_FILES[1:])), strict=True):
+        shutil.copy2(src, os.path.join(out, name))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Evaluate each ``--run LABEL=DIR`` and write the JSON."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--run", action="append", required=True, help="LABEL=DIR (a run directory or a checkpoint)")
+    p.add_argument("--best-fixed", default=BEST_FIXED)
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--out", default=os.path.join("results", "budget_pole.json"))
+    args = p.parse_args(argv)
+
+    from agents.common.provenance import git_commit
+    from agents.evaluation.evaluate import load_run
+    from agents.evaluation.policies import BASELINES, BestFixed
+    from jerkadm_env.envs import EVAL_SEEDS
+
+    seeds = list(EVAL_SEEDS[: args.episodes])
+    fixed = BestFixed.load(args.best_fixed)
+    baselines = [make() for make in BASELINES.values()]
+    doc: dict = {
+        "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
+        "commit": git_commit(),
+        "best_fixed": args.best_fixed,
+        "eval_seeds": seeds,
+        "load_at_start": os.getloadavg(),
+        "runs": [],
+    }
+    with tempfile.TemporaryDirectory() as work:
+        for spec in args.run:
+            label, _, path = spec.partition("=")
+            t0 = time.time()
+            tuner = load_run(as_run_dir(path, work), name=TUNER)
+            row = {
+                "label": label,
+                "path": path,
+                "randomised": compare([tuner, fixed, *baselines], [ENV_ID], seeds),
+                "nominal": compare([tuner, fixed, *baselines], [ENV_ID], seeds, {"randomize": False}),
+                "seconds": round(time.time() - t0, 1),
+            }
+            doc["runs"].append(row)
+            for setting in ("randomised", "nominal"):
+                for r in row[setting]["paired"]:
+                    print(
+                        f"{label} {setting}: tuner - {r['versus']} {r['mean_difference']:+.2f} "
+                        f"[{r['lo']:+.2f}, {r['hi']:+.2f}] ({r['higher_on']}/{r['seeds']})",
+                        flush=True,
+                    )
+    doc["load_at_end"] = os.getloadavg()
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
