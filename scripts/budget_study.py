@@ -1,6 +1,7 @@
 """The training budget study: the same PoleContact config trained longer, against the same baselines.
 
     python scripts/budget_study.py --run 400k=DIR --run 800k=DIR --out results/budget_pole.json
+    python scripts/budget_study.py --table results/budget_pole.json   # the markdown table, with the oracle
 
 Each run is one training seed of ``configs/shipped_pole.yaml`` saved at a given number of env steps
 (a run directory, or a checkpoint of one beside its run's ``config.yaml``). Each is evaluated on the
@@ -28,6 +29,8 @@ from ship_results import TUNER, compare  # noqa: E402  (a sibling script)
 #: The shipped PoleContact BestFixed: the constant the tuner must beat.
 BEST_FIXED = os.path.join("models", "pole", "best_fixed_PoleContact-v0.json")
 ENV_ID = "jerkadm/PoleContact-v0"
+#: The per-episode hindsight oracle of the same EVAL seeds (``jerkadm headroom``): no constant beats it.
+HEADROOM = os.path.join("results", "shipped_headroom_pole", "headroom.json")
 #: What a run directory needs to load (a checkpoint has the last two; its run has the config).
 RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 
@@ -46,14 +49,55 @@ def as_run_dir(path: str, work: str) -> str:
     return out
 
 
+def table(path: str, headroom: str = HEADROOM) -> str:
+    """Markdown: per run, the tuner's paired differences and how it stands against the per-episode oracle."""
+    import numpy as np
+
+    with open(path) as fh:
+        doc = json.load(fh)
+    with open(headroom) as fh:
+        oracle = {r["seed"]: r["oracle"] for r in json.load(fh)["per_seed"]}
+    lines = [
+        "| run | setting | tuner − | mean difference of return [95 %] | higher on |",
+        "|---|---|---|---|---|",
+    ]
+    notes = []
+    for run in doc["runs"]:
+        for setting in ("randomised", "nominal"):
+            for r in run[setting]["paired"]:
+                if r["versus"] in ("BestFixed", "Table1"):
+                    lines.append(
+                        f"| {run['label']} | {setting} | {r['versus']} | {r['mean_difference']:+.2f} "
+                        f"[{r['lo']:+.2f}, {r['hi']:+.2f}] | {r['higher_on']}/{r['seeds']} |"
+                    )
+        eps = run["randomised"]["episodes"]
+        tuner = {e["seed"]: e["return"] for e in eps if e["policy"] == TUNER}
+        fixed = {e["seed"]: e["return"] for e in eps if e["policy"] == "BestFixed"}
+        seeds = [s for s in tuner if s in oracle]
+        d = np.array([tuner[s] - oracle[s] for s in seeds])
+        gap = np.array([oracle[s] - fixed[s] for s in seeds])
+        notes.append(
+            f"{run['label']}: tuner − oracle {d.mean():+.2f} on average, >= 0 on {int((d >= 0).sum())}/{len(seeds)} "
+            f"seeds (lowest {d.min():+.2f}); oracle − BestFixed {gap.mean():+.2f} on average (largest {gap.max():+.2f})"
+        )
+    return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Evaluate each ``--run LABEL=DIR`` and write the JSON."""
+    """Evaluate each ``--run LABEL=DIR`` and write the JSON (or print the table of one)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--run", action="append", required=True, help="LABEL=DIR (a run directory or a checkpoint)")
+    p.add_argument("--table", metavar="JSON", help="print the markdown table of a written study and stop")
+    p.add_argument("--headroom", default=HEADROOM, help="the oracle's headroom.json for --table")
+    p.add_argument("--run", action="append", help="LABEL=DIR (a run directory or a checkpoint)")
     p.add_argument("--best-fixed", default=BEST_FIXED)
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--out", default=os.path.join("results", "budget_pole.json"))
     args = p.parse_args(argv)
+    if args.table:
+        print(table(args.table, args.headroom), end="")
+        return 0
+    if not args.run:
+        p.error("give --run LABEL=DIR (one or more), or --table JSON")
 
     from agents.common.provenance import git_commit
     from agents.evaluation.evaluate import load_run
