@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.run:
         p.error("give --run LABEL=DIR (one or more), or --table JSON")
 
-    from agents.common.provenance import git_commit
+    from agents.common.provenance import environment, git_commit
     from agents.evaluation.evaluate import load_run
     from agents.evaluation.policies import BASELINES, BestFixed
     from jerkadm_env.envs import EVAL_SEEDS
@@ -113,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         "best_fixed": args.best_fixed,
         "eval_seeds": seeds,
         "load_at_start": os.getloadavg(),
+        "environment": environment(),
         "runs": [],
     }
     with tempfile.TemporaryDirectory() as work:

@@ -75,6 +75,7 @@ def compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
 
 
 def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dict:
+    from agents.common.provenance import environment
     from agents.evaluation.evaluate import evaluate_suite, load_run, paired_differences, suite_table, summarize
     from agents.evaluation.policies import BASELINES, BestFixed
     from jerkadm_env.envs import EVAL_SEEDS
@@ -94,6 +95,7 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
         "commit": _git("rev-parse", "HEAD"),
         "eval_seeds": seeds,
         "load_at_start": os.getloadavg(),
+        "environment": environment(),
         "best_fixed": {env: _read_json(path) for env, path in searched.items() if env not in missing},
         "best_fixed_missing": missing,
         "seeds": [],

@@ -20,6 +20,8 @@ import shutil
 import time
 from typing import Any
 
+from ..common.provenance import environment, git_commit
+
 #: The shipped PoleContact tuner and its BestFixed (``scripts/ship_results.py ship``).
 SHIPPED_MODEL_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "pole")
 SHIPPED_BEST_FIXED = "best_fixed_PoleContact-v0.json"
@@ -140,6 +142,9 @@ def quickstart(
             "paired": short_paired,
         },
         "seconds": {"shipped": round(t_shipped, 1), "train": round(t_train, 1), "total": round(time.time() - t_all, 1)},
+        "load_average": [round(x, 2) for x in os.getloadavg()],
+        "commit": git_commit(),
+        "environment": environment(),  # the numbers are bit-identical only on the same CPU and libraries
     }
     with open(os.path.join(out_dir, "quickstart.json"), "w") as fh:
         json.dump(summary, fh, indent=2)

@@ -1,11 +1,19 @@
-"""Where a run or a result came from: the commit of the code that made it."""
+"""Where a run or a result came from: the commit of the code that made it, and the machine and libraries.
+
+An episode is a deterministic function of its seed on one machine and install. Across CPUs, torch's
+float32 kernels (the policy) and MuJoCo releases (the physics) differ in the last bits, and an episode
+with contact amplifies them, so a result records both (:func:`environment`).
+"""
 
 from __future__ import annotations
 
 import os
 import subprocess
 
-__all__ = ["git_commit"]
+__all__ = ["git_commit", "environment", "PROVENANCE_PACKAGES"]
+
+#: The libraries whose release changes the numbers of an episode or a policy's action.
+PROVENANCE_PACKAGES = ("mujoco", "numpy", "numba", "torch", "stable-baselines3", "gymnasium")
 
 #: Seconds that ``git rev-parse`` may take before the commit is reported as unknown.
 GIT_TIMEOUT_S = 10
@@ -23,3 +31,41 @@ def git_commit() -> str:
         )
     except (OSError, subprocess.TimeoutExpired):
         return "unknown"
+
+
+def _cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (Linux), or the platform's processor string."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def environment() -> dict[str, object]:
+    """The machine and library versions a result was made with.
+
+    Returns:
+        ``{"machine", "cpu", "cores", "python", "packages": {name: version or None}}``.
+    """
+    import platform
+    from importlib import metadata
+
+    packages: dict[str, str | None] = {}
+    for name in PROVENANCE_PACKAGES:
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    return {
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "packages": packages,
+    }
