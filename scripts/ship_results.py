@@ -24,7 +24,6 @@ import argparse
 import json
 import os
 import shutil
-import subprocess
 import sys
 import time
 
@@ -51,13 +50,6 @@ TASKS = {
 SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 
 
-def _git(*args: str) -> str:
-    try:
-        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
-
-
 def _rows(episodes) -> list[dict]:
     return [{"policy": e.policy, "env": e.env_id, "seed": e.seed, "return": e.values["return"]} for e in episodes]
 
@@ -75,7 +67,7 @@ def compare(policies, env_ids, seeds, env_kwargs=None) -> dict:
 
 
 def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dict:
-    from agents.common.provenance import environment
+    from agents.common.provenance import environment, git_commit
     from agents.evaluation.evaluate import evaluate_suite, load_run, paired_differences, suite_table, summarize
     from agents.evaluation.policies import BASELINES, BestFixed
     from jerkadm_env.envs import EVAL_SEEDS
@@ -92,7 +84,7 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "study": study,
         "study_commit": _read(os.path.join(study, f"{task}_s0", "git_commit.txt")),
-        "commit": _git("rev-parse", "HEAD"),
+        "commit": git_commit(),
         "eval_seeds": seeds,
         "load_at_start": os.getloadavg(),
         "environment": environment(),
