@@ -74,6 +74,24 @@ def test_saved_model_loads_and_evaluates(trained_run):
     assert np.isfinite(mean)
 
 
+def test_the_validation_best_is_a_run_that_replays_its_validation_return(trained_run):
+    """best/ holds the policy chosen on VALIDATION_SEEDS with the statistics it was chosen with."""
+    from jerkadm_env.envs import VALIDATION_SEEDS
+
+    best = os.path.join(trained_run, "best")
+    with open(os.path.join(best, "selection.json")) as fh:
+        sel = json.load(fh)
+    assert sel["validation_seeds"] == [VALIDATION_SEEDS[0]] and 0 < sel["num_timesteps"] <= 300 + 256
+    evals = np.load(os.path.join(trained_run, "evaluations.npz"))
+    assert sel["mean_validation_return"] == pytest.approx(float(np.max(evals["results"].mean(axis=1))))
+    pol = load_run(best)
+    with open(os.path.join(best, "config.yaml")) as fh:
+        env_kwargs = yaml.safe_load(fh)["env_kwargs"]
+    ep = run_episode(pol, ENV, VALIDATION_SEEDS[0], env_kwargs=env_kwargs)
+    # the evaluation's VecEnv hands rewards on as float32: equal to float32's precision
+    assert ep.values["return"] == pytest.approx(sel["mean_validation_return"], rel=1e-6)
+
+
 @pytest.mark.parametrize("name", list(BASELINES))
 def test_each_baseline_goes_through_evaluate_policy(name):
     from stable_baselines3.common.evaluation import evaluate_policy

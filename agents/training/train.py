@@ -34,7 +34,10 @@ decision delay differ from the config's is refused by name.
 Each run writes ``runs/<name>/``: ``model.zip``, ``vecnormalize.pkl`` (when
 normalising), ``config.yaml`` (the resolved config), ``git_commit.txt``,
 ``evaluations.npz`` (EvalCallback history), ``checkpoints/`` and
-``tensorboard/``.
+``tensorboard/``. With ``eval_freq``, ``best/`` holds the policy whose mean return on
+the validation episodes was the highest so far, as a run directory of its own
+(config, model, VecNormalize statistics, ``selection.json``): model selection on
+VALIDATION_SEEDS, never on the EVAL seeds.
 
     jerkadm train --resume runs/NAME [--total-timesteps N]
 
@@ -208,7 +211,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             n_eval_episodes=cfg.n_eval_episodes,
             eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
             log_path=run_dir,
-            best_model_save_path=os.path.join(run_dir, "best"),
+            callback_on_new_best=_best_saver(run_dir),
             deterministic=True,
             verbose=verbose,
         )
@@ -568,6 +571,63 @@ def _close_quietly(*venvs) -> None:
     for v in venvs:
         with contextlib.suppress(EOFError, BrokenPipeError, ConnectionResetError, OSError):
             v.close()
+
+
+#: Under a run directory: the checkpoint with the best mean return on the validation episodes,
+#: itself a run directory (config, model, VecNormalize statistics) that ``load_run`` reads.
+BEST_DIR = "best"
+#: In ``BEST_DIR``: when it was chosen, and on which validation episodes.
+BEST_SELECTION = "selection.json"
+
+
+def _best_saver(run_dir: str):
+    """A callback for EvalCallback's ``callback_on_new_best``: write ``run_dir/best/`` as a whole run.
+
+    SB3's own ``best_model_save_path`` writes the model alone; a normalised policy also needs the
+    VecNormalize statistics it was evaluated with (those of the training env at that moment, which
+    EvalCallback has just copied to its eval env). The folder is written beside and renamed into
+    place, so a kill leaves the previous best intact.
+    """
+    import json
+    import shutil
+    import tempfile
+
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+    from jerkadm_env.envs import VALIDATION_SEEDS
+
+    class BestSaver(BaseCallback):
+        def _on_step(self) -> bool:
+            parent = self.parent
+            assert isinstance(parent, EvalCallback)  # EvalCallback sets itself as parent
+            tmp = tempfile.mkdtemp(prefix=".best-", dir=run_dir)
+            self.model.save(os.path.join(tmp, RUN_MODEL))
+            vecnorm = self.model.get_vec_normalize_env()
+            if vecnorm is not None:
+                vecnorm.save(os.path.join(tmp, RUN_VECNORMALIZE))
+            shutil.copy2(os.path.join(run_dir, RUN_CONFIG), os.path.join(tmp, RUN_CONFIG))
+            with open(os.path.join(tmp, BEST_SELECTION), "w") as fh:
+                json.dump(
+                    {
+                        "num_timesteps": int(self.model.num_timesteps),
+                        "mean_validation_return": float(parent.best_mean_reward),
+                        "validation_seeds": [int(s) for s in VALIDATION_SEEDS[: parent.n_eval_episodes]],
+                    },
+                    fh,
+                    indent=1,
+                )
+            _fsync_tree(tmp)
+            final = os.path.join(run_dir, BEST_DIR)
+            old = None
+            if os.path.exists(final):
+                old = tempfile.mkdtemp(prefix=".best-old-", dir=run_dir)
+                os.rename(final, os.path.join(old, BEST_DIR))
+            os.rename(tmp, final)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+            return True
+
+    return BestSaver()
 
 
 def _seeded_eval_callback(eval_env, **kwargs):
