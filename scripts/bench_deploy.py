@@ -40,6 +40,8 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 sys.path.insert(0, HERE)
 
+from agents.common.provenance import git_commit  # noqa: E402
+
 #: Goal of the issue: p99 of a tick's compute at most this, ms, and no cycle over T after warm-up.
 TARGET_P99_MS = 0.3
 #: Env steps of the stand-in PPO run (only its network's shape matters here).
@@ -139,14 +141,6 @@ def _default_stops(busy: np.ndarray, T: float, missed: list[int]) -> dict:
     }
 
 
-def _commit() -> str:
-    out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(
-        ["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True
-    ).stdout.strip()
-    return out + ("+uncommitted" if dirty else "")
-
-
 def _uptime() -> str:
     return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
@@ -167,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
         after = _uptime()
     doc = {
         "command": " ".join(["python", "scripts/bench_deploy.py", *(argv if argv is not None else sys.argv[1:])]),
-        "commit": _commit(),
+        "commit": git_commit(mark_uncommitted=True),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
         "wall_seconds": round(time.time() - t0, 1),

@@ -34,7 +34,6 @@ import json
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -47,6 +46,8 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)  # the checkout's agents/ and jerkadm_env/, wherever this runs from
+
+from agents.common.provenance import git_commit  # noqa: E402
 
 DEFAULT_CONFIG = os.path.join("configs", "shipped_pole.yaml")
 DEFAULT_OUT = os.path.join("results", "bench_train.json")
@@ -70,24 +71,6 @@ S_DIGITS, MS_DIGITS, RATE_DIGITS = 4, 3, 1
 def load() -> list[float]:
     """The machine's load average over 1, 5 and 15 minutes."""
     return [round(x, 2) for x in os.getloadavg()]
-
-
-def commit() -> str:
-    """The checkout's commit, ``+uncommitted`` when tracked files differ from it ("unknown" outside git)."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
-    if head.returncode != 0:
-        return "unknown"
-    return head.stdout.strip() + ("+uncommitted" if dirty.stdout.strip() else "")
 
 
 def speeds(rates: list[float]) -> dict[str, Any]:
@@ -339,7 +322,7 @@ def main(argv: list[str] | None = None) -> dict:
     started = time.time()
     doc: dict[str, Any] = {
         "command": " ".join(["python", "scripts/bench_train.py", *(argv if argv is not None else sys.argv[1:])]),
-        "commit": commit(),
+        "commit": git_commit(mark_uncommitted=True),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
         "load_before": load(),

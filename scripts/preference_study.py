@@ -20,7 +20,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from tuner_study import RESULTS_DIR, git  # noqa: E402
+from tuner_study import RESULTS_DIR  # noqa: E402
+
+from agents.common.provenance import git_commit  # noqa: E402
 
 
 def table(path: str) -> str:
@@ -75,8 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = {
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "config": dataclasses.asdict(cfg),
-        "commit": git("rev-parse", "HEAD"),
-        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "commit": git_commit(mark_uncommitted=True),
         "weights": args.weights,
         "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
         "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},

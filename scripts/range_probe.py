@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from agents.common.provenance import git_commit  # noqa: E402
 
 OUT = os.path.join("results", "range_probe.json")
 EPISODES = 10
@@ -72,7 +73,7 @@ def main() -> int:
         print(f"{name}: mean return {np.mean(rows[name]):.2f}", flush=True)
     doc = {
         "command": "python scripts/range_probe.py",
-        "commit": subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip(),
+        "commit": git_commit(mark_uncommitted=True),
         "load_average": os.getloadavg(),
         "seeds": list(EVAL_SEEDS[:EPISODES]),
         "widened_ranges": WIDE,

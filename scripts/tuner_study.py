@@ -18,23 +18,17 @@ import argparse
 import dataclasses
 import json
 import os
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from agents.common.provenance import git_commit  # noqa: E402
+
 #: Where the study's JSON goes.
 RESULTS_DIR = "results"
 #: The tuner's label in the evaluation.
 TUNER = "PPO tuner"
-
-
-def git(*args: str) -> str:
-    try:
-        return subprocess.run(["git", *args], capture_output=True, text=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.TimeoutExpired):
-        return "unknown"
 
 
 def run_study(args: argparse.Namespace) -> dict:
@@ -51,8 +45,7 @@ def run_study(args: argparse.Namespace) -> dict:
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "config_file": args.config,
         "config": dataclasses.asdict(base),
-        "commit": git("rev-parse", "HEAD"),
-        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "commit": git_commit(mark_uncommitted=True),
         "best_fixed": {
             "budget_steps": base.total_timesteps,
             "episodes_per_trial": args.bf_episodes_per_trial,

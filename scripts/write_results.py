@@ -17,19 +17,15 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, ROOT)
+
+from agents.common.provenance import git_commit  # noqa: E402
+
 RESULTS = os.path.join(ROOT, "results")
 BENCHES = {
     "bench_controller": [sys.executable, os.path.join(HERE, "bench_controller.py")],
     "bench_vec": [sys.executable, os.path.join(HERE, "bench_vec.py")],
 }
-
-
-def _commit() -> str:
-    out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
-    dirty = subprocess.run(
-        ["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True
-    ).stdout.strip()
-    return out.stdout.strip() + ("+uncommitted" if dirty else "")
 
 
 def bench(names: list[str] | None = None) -> None:
@@ -42,7 +38,7 @@ def bench(names: list[str] | None = None) -> None:
         out = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=ROOT).stdout
         doc = {
             "command": " ".join(["python", os.path.relpath(cmd[1], ROOT)] + cmd[2:]),
-            "commit": _commit(),
+            "commit": git_commit(mark_uncommitted=True),
             "date": time.strftime("%Y-%m-%d %H:%M:%S"),
             "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
             "wall_seconds": round(time.time() - t0, 1),

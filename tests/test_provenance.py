@@ -31,3 +31,32 @@ def test_git_commit_is_the_checkouts_head():
     assert re.fullmatch(r"[0-9a-f]{40}", commit)
     if expected is not None:  # a packed ref has no file of its own
         assert commit == expected
+
+
+def test_a_change_to_tracked_files_marks_the_commit_and_an_untracked_file_does_not(tmp_path):
+    """The provenance module, copied into a repository of its own, reports that repository's state."""
+    import importlib.util
+    import shutil
+    import subprocess
+
+    import agents.common.provenance as provenance
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    module = tmp_path / "provenance.py"
+    shutil.copy(provenance.__file__, module)
+    git("add", "provenance.py")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "start")
+    spec = importlib.util.spec_from_file_location("provenance_copy", module)
+    assert spec is not None and spec.loader is not None
+    copy = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(copy)
+    clean = copy.git_commit(mark_uncommitted=True)
+    assert re.fullmatch(r"[0-9a-f]{40}", clean) and clean != git_commit()
+    (tmp_path / "notes.txt").write_text("untracked\n")
+    assert copy.git_commit(mark_uncommitted=True) == clean
+    module.write_text(module.read_text() + "\n# changed\n")
+    assert copy.git_commit(mark_uncommitted=True) == clean + "+uncommitted"
+    assert copy.git_commit() == clean

@@ -19,18 +19,32 @@ PROVENANCE_PACKAGES = ("mujoco", "numpy", "numba", "torch", "stable-baselines3",
 GIT_TIMEOUT_S = 10
 
 
-def git_commit() -> str:
-    """The checkout's HEAD commit (40 hex digits), or ``"unknown"`` outside a git checkout."""
+#: What :func:`git_commit` appends when tracked files differ from the commit.
+UNCOMMITTED_MARK = "+uncommitted"
+
+
+def _git(*args: str) -> str | None:
+    """``git ARGS`` in this checkout: its stdout, or None when git fails or is not there."""
+    here = os.path.dirname(os.path.abspath(__file__))
     try:
-        here = os.path.dirname(os.path.abspath(__file__))
-        return (
-            subprocess.run(
-                ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=GIT_TIMEOUT_S
-            ).stdout.strip()
-            or "unknown"
-        )
+        out = subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, timeout=GIT_TIMEOUT_S)
     except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def git_commit(mark_uncommitted: bool = False) -> str:
+    """The checkout's HEAD commit (40 hex digits), or ``"unknown"`` outside a git checkout.
+
+    With ``mark_uncommitted``, ``"+uncommitted"`` follows when tracked files differ from it (the
+    result was made by code that no commit holds).
+    """
+    head = _git("rev-parse", "HEAD")
+    if not head:
         return "unknown"
+    if mark_uncommitted and _git("status", "--porcelain", "--untracked-files=no"):
+        return head + UNCOMMITTED_MARK
+    return head
 
 
 def _cpu_model() -> str:
