@@ -230,6 +230,7 @@ class Experiment:
         self._counters = np.zeros(2, dtype=np.int64)  # run_window's empty-L_k count and switch flag
         self._kargs: tuple | None = None  # run_window's arguments that last the episode
         self._log_buffer: dict[str, np.ndarray] | None = None  # the log arrays run(reuse_log=True) rewrites
+        self._log_views: tuple | None = None  # (log, its KERNEL_LOG_FIELDS arrays): run_window's log argument
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
@@ -376,12 +377,18 @@ class Experiment:
         t = plant.hand_tendon_id
         if t >= 0:
             self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
-        rows = slice(row, row + m)
-        logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (
-            self.contact[k : k + m],
-            self.hand_force[k : k + m],
-            log["bound"][rows],
-        )
+        if row == 0 and m == len(log["q"]):  # the whole log (a window without events): its arrays as they are
+            views = self._log_views
+            if views is None or views[0] is not log:
+                views = self._log_views = (log, tuple(log[name] for name in KERNEL_LOG_FIELDS))
+            logs = views[1] + (self.contact[k : k + m], self.hand_force[k : k + m], log["bound"])
+        else:
+            rows = slice(row, row + m)
+            logs = tuple(log[name][rows] for name in KERNEL_LOG_FIELDS) + (
+                self.contact[k : k + m],
+                self.hand_force[k : k + m],
+                log["bound"][rows],
+            )
         counters = self._counters
         counters[:] = 0
         kplant, khand, kest, kctrl = self._kernel_args()
