@@ -6,8 +6,10 @@ then runs every robot's whole window of control ticks and its measurement as
 compiled calls (:func:`jerkadm_env.loop.window.run_window` and
 :func:`jerkadm_env.envs.measure.measure_window`, which hold no GIL) on
 ``num_threads`` threads, each thread taking its share of the robots through
-the whole env step, and joins once per env step; then it builds the N
-observations and rewards. Transitions equal those of N single envs seeded alike.
+the whole env step (autoreset, decoding, window, measurement, observation and
+reward), so one robot's Python runs beside another's compiled window; the
+threads join once per env step. Transitions equal those of N single envs seeded
+alike, whatever the threads' order.
 
 Autoreset follows Gymnasium >= 1.1's default, NEXT_STEP: the step after a
 sub-env's episode ended resets it (reward 0, not terminated, not
@@ -138,14 +140,33 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict] = [{}] * self.num_envs
-        stepping = [i for i in range(self.num_envs) if not self._autoreset[i]]
-        for i in np.flatnonzero(self._autoreset):
-            obs[i], infos[i] = self.envs[i].reset()
-        for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
-            self.envs[i].begin_step(actions[i], decided)
-        logs = self._run_windows(stepping)
-        for i, result in self._measure(stepping, logs).items():
-            obs[i], rewards[i], terminated[i], truncated[i], infos[i] = result
+        autoreset = self._autoreset
+
+        def run(chunk: list[int]) -> None:
+            """The chunk's robots through the whole step, each writing its own rows.
+
+            Each robot's Python (reset, begin_step, finish_window) runs on the thread beside the
+            other threads' compiled windows, which hold no GIL; the robots share no state.
+            """
+            stepping = []
+            for i in chunk:
+                if autoreset[i]:
+                    obs[i], infos[i] = self.envs[i].reset()
+                else:
+                    stepping.append(i)
+            for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
+                env = self.envs[i]
+                env.begin_step(actions[i], decided)
+                log = env.run_window()
+                obs[i], rewards[i], terminated[i], truncated[i], infos[i] = env.finish_window(
+                    log, env.measure_window(log)
+                )
+
+        if self._pool is None:
+            run(list(range(self.num_envs)))
+        else:
+            for _ in self._pool.map(run, self._chunks):  # re-raises a thread's exception here
+                pass
         self._autoreset = terminated | truncated
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
@@ -153,7 +174,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
     def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any, Any]]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
 
-        The same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`.
+        The same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`
+        (row by row, whatever the robots decoded beside it).
         """
         if not indices:
             return []
@@ -168,32 +190,6 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             return [(u[b], None, None) for b in range(len(envs))]
         decoded = decode_batch([e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs])
         return [(u[b], lim, rows) for b, (lim, rows) in enumerate(decoded)]
-
-    def _run_windows(self, indices: list[int]) -> dict[int, Any]:
-        """Each listed robot's window and its measurement (both compiled, without the GIL).
-
-        The threads split the robots, not the ticks. Returns (log, measured) per robot.
-        """
-        chosen = set(indices)
-
-        def run(chunk: list[int]) -> dict[int, Any]:
-            out = {}
-            for i in chunk:
-                if i in chosen:
-                    log = self.envs[i].run_window()
-                    out[i] = (log, self.envs[i].measure_window(log))
-            return out
-
-        if self._pool is None:
-            return run(indices)
-        logs: dict[int, Any] = {}
-        for part in self._pool.map(run, self._chunks):
-            logs.update(part)
-        return logs
-
-    def _measure(self, indices: list[int], logs: dict[int, Any]) -> dict[int, tuple]:
-        """Each robot's step result from its measured window."""
-        return {i: self.envs[i].finish_window(*logs[i]) for i in indices}
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
