@@ -14,7 +14,8 @@ seed, with 95 % bootstrap intervals (``agents.evaluation.evaluate``):
 - Mixed-v0 (the general tuner), per training seed: on HandGuide, PoleContact and Circle6D against
   each task's own BestFixed (each searched with 400,000 env steps) and Table 1.
 
-The shipped model is training seed 0, chosen before any result was seen (not the best of three).
+The shipped model is training seed 0, chosen before any result was seen (not the best of three):
+its ``best/``, the policy it chose on the VALIDATION_SEEDS during training, where it has one.
 Each JSON holds the command, the commit, the load average, and every episode's return.
 """
 
@@ -48,6 +49,16 @@ TASKS = {
 }
 #: What travels with a shipped model: the run's files and its BestFixed result(s).
 SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
+#: Beside them, from a run that chose its policy on the validation episodes: when and on which.
+SELECTION_FILE = "selection.json"
+
+
+def tuner_dir(run_dir: str) -> str:
+    """The run's policy: its ``best/`` (chosen on the VALIDATION_SEEDS during training) when it has one."""
+    from agents.training.train import BEST_DIR
+
+    best = os.path.join(run_dir, BEST_DIR)
+    return best if os.path.exists(os.path.join(best, "model.zip")) else run_dir
 
 
 def _rows(episodes) -> list[dict]:
@@ -98,8 +109,11 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
             print(f"{task} seed {seed}: not trained yet ({run_dir})", flush=True)
             continue
         t0 = time.time()
-        tuner = load_run(run_dir, name=TUNER)
-        row: dict = {"seed": seed, "run_dir": run_dir, "eval": {}}
+        chosen = tuner_dir(run_dir)
+        tuner = load_run(chosen, name=TUNER)
+        row: dict = {"seed": seed, "run_dir": chosen, "eval": {}}
+        if chosen != run_dir:
+            row["selection"] = _read_json(os.path.join(chosen, SELECTION_FILE))
         for env_id in searched:
             own = [fixed[env_id]] if env_id in fixed else []
             row["eval"][env_id] = compare([tuner, *own, *baselines], [env_id], seeds)
@@ -149,13 +163,16 @@ def ship(study: str, tasks: list[str] | None = None) -> None:
     for task, spec in TASKS.items():
         if tasks and task not in tasks:
             continue
-        src = os.path.join(study, f"{task}_s{SHIPPED_SEED}")
-        if not os.path.exists(os.path.join(src, "model.zip")):
-            print(f"not shipped: {src} has no model.zip yet")
+        run_dir = os.path.join(study, f"{task}_s{SHIPPED_SEED}")
+        if not os.path.exists(os.path.join(run_dir, "model.zip")):
+            print(f"not shipped: {run_dir} has no model.zip yet")
             continue
+        src = tuner_dir(run_dir)
         dst = os.path.join(MODELS_DIR, task)
-        os.makedirs(dst, exist_ok=True)
-        for name in SHIPPED_RUN_FILES:
+        if os.path.exists(dst):
+            shutil.rmtree(dst)  # nothing of an older model stays beside the new one
+        os.makedirs(dst)
+        for name in SHIPPED_RUN_FILES + ((SELECTION_FILE,) if src != run_dir else ()):
             shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
         for env_id, bf in spec["best_fixed"].items():
             found = os.path.join(study, f"{bf}.json")
@@ -164,7 +181,7 @@ def ship(study: str, tasks: list[str] | None = None) -> None:
                 continue
             shutil.copy2(found, os.path.join(dst, f"best_fixed_{env_id.split('/')[-1]}.json"))
         with open(os.path.join(dst, "git_commit.txt"), "w") as fh:
-            fh.write(_read(os.path.join(src, "git_commit.txt")) + "\n")
+            fh.write(_read(os.path.join(run_dir, "git_commit.txt")) + "\n")
         write_manifest(dst, [n for n in os.listdir(dst) if n != MANIFEST_NAME])  # every file, the BestFixed results too
         print(f"shipped {src} -> {dst}")
 
