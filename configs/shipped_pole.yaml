@@ -1,8 +1,6 @@
 # The shipped pole tuner (models/pole/): PPO on Experiment II's randomised family (the pole), 16 robots in
 # the native vector env, 400,000 env steps, with the robot's unknowns drawn (servo, friction,
 # armature, gravity error, payload) and decisions applied 20 ms into each window (the defaults).
-# Every 20,000 env steps the policy plays the 20 VALIDATION_SEEDS episodes (never the EVAL seeds); the best so far
-# is kept in runs/NAME/best/, and that is the model shipped (model selection on validation episodes).
 # Retrain one: jerkadm train --config configs/shipped_pole.yaml --seed S
 algo: ppo
 env_id: jerkadm/PoleContact-v0
@@ -21,7 +19,7 @@ algo_kwargs:
   learning_rate: 0.0003
   ent_coef: 0.0
 normalize: true
-eval_freq: 20000
-n_eval_episodes: 20
+eval_freq: 0
+n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false

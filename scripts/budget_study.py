@@ -2,6 +2,10 @@
 
     python scripts/budget_study.py --run 400k=DIR --run 800k=DIR --out results/budget_pole.json
     python scripts/budget_study.py --table results/budget_pole.json   # the markdown table, with the oracle
+    python scripts/budget_study.py --run s0=runs/sel/sel_s0/best ... --out results/selection_pole.json
+
+The last form evaluates the policies a run chose on the VALIDATION_SEEDS during training
+(``runs/NAME/best/``, ``eval_freq`` of the config); their ``selection.json`` goes into the JSON.
 
 Each run is one training seed of ``configs/shipped_pole.yaml`` saved at a given number of env steps
 (a run directory, or a checkpoint of one beside its run's ``config.yaml``). Each is evaluated on the
@@ -128,6 +132,10 @@ def main(argv: list[str] | None = None) -> int:
                 "nominal": compare([tuner, fixed, *baselines], [ENV_ID], seeds, {"randomize": False}),
                 "seconds": round(time.time() - t0, 1),
             }
+            selection = os.path.join(path, "selection.json")
+            if os.path.exists(selection):
+                with open(selection) as fh:
+                    row["selection"] = json.load(fh)
             doc["runs"].append(row)
             for setting in ("randomised", "nominal"):
                 for r in row[setting]["paired"]:
