@@ -224,3 +224,47 @@ def test_the_default_decision_delay_fits_a_short_window():
     """The default is 10 ticks; a window of 2 ticks applies its decision at its last tick instead of refusing."""
     assert gym.make("jerkadm/PoleContact-v0").unwrapped.decision_delay == 10
     assert gym.make("jerkadm/PoleContact-v0", ticks_per_step=2).unwrapped.decision_delay == 1
+
+
+def test_observe_plant_appends_noisy_estimates_and_leaves_the_episode_as_it_is():
+    """The identified servo bandwidth and friction, as observed: near the drawn values, the same episode."""
+    from jerkadm_env.envs.tuning_env import PLANT_ESTIMATE_SIGMA, PLANT_OBSERVATION
+
+    plain = gym.make("jerkadm/PoleContact-v0").unwrapped
+    aware = gym.make("jerkadm/PoleContact-v0", observe_plant=True).unwrapped
+    n = len(PLANT_OBSERVATION)
+    assert aware.observation_space.shape[0] == plain.observation_space.shape[0] + n
+    assert aware.obs_layout["plant"] == list(PLANT_OBSERVATION) and "plant" not in plain.obs_layout
+    errors = {name: [] for name in PLANT_OBSERVATION}
+    rng = np.random.default_rng(3)
+    for seed in range(40):
+        o_plain, _ = plain.reset(seed=seed)
+        o_aware, _ = aware.reset(seed=seed)
+        np.testing.assert_array_equal(o_aware[:-n], o_plain)
+        cfg = aware.experiment.cfg
+        true = {"servo_bandwidth": math.log(cfg.servo_bandwidth / 25.0), "coulomb_scale": math.log(cfg.coulomb_scale)}
+        for i, name in enumerate(PLANT_OBSERVATION):
+            errors[name].append(float(o_aware[-n + i]) - true[name])
+        if seed < 3:  # the rest of the episode too: the same rewards, the estimates held
+            for _ in range(5):
+                a = rng.uniform(-1, 1, 5)
+                s_plain, s_aware = plain.step(a), aware.step(a)
+                np.testing.assert_array_equal(s_aware[0][:-n], s_plain[0])
+                np.testing.assert_array_equal(s_aware[0][-n:], o_aware[-n:])
+                assert s_aware[1] == s_plain[1]
+    for name, err in errors.items():  # the estimates' error: unbiased, of the configured spread
+        sigma = PLANT_ESTIMATE_SIGMA[name]
+        assert abs(np.mean(err)) < 3 * sigma / math.sqrt(len(err)), name
+        assert 0.6 * sigma < np.std(err) < 1.5 * sigma, name
+    again = gym.make("jerkadm/PoleContact-v0", observe_plant=True).unwrapped
+    np.testing.assert_array_equal(again.reset(seed=7)[0], aware.reset(seed=7)[0])  # seeded
+
+
+def test_observe_plant_is_refused_with_a_preference_and_by_deploy():
+    from agents.deploy.tuner import Tuner
+
+    with pytest.raises(ValueError, match="observe_plant"):
+        gym.make("jerkadm/PoleContact-v0", observe_plant=True, preference=0.5)
+    env = gym.make("jerkadm/PoleContact-v0", observe_plant=True).unwrapped
+    with pytest.raises(ValueError, match="deploy does not feed them"):
+        Tuner(None, env, [0])

@@ -39,6 +39,11 @@ class Tuner:
     """
 
     def __init__(self, policy, env, joints) -> None:
+        if getattr(env, "observe_plant", False):
+            raise ValueError(
+                "this policy observes the plant's identified servo bandwidth and friction (observe_plant); "
+                "deploy does not feed them to a tuner yet: deploy a policy trained without observe_plant"
+            )
         self.policy = policy
         self.codec = env.codec
         self.per_joint = env.per_joint

@@ -96,6 +96,7 @@ def run_obs_layout(env_kwargs: dict | None) -> dict:
         bool(kw.get("per_joint", False)),
         kw.get("preference"),
         kw.get("decision_delay", default_decision_delay(kw.get("ticks_per_step", DEFAULT_TICKS_PER_STEP))),
+        bool(kw.get("observe_plant", False)),
     )
 
 

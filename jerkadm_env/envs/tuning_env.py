@@ -102,6 +102,19 @@ DEFAULT_REWARD_VIBRATION_CUTOFF_HZ = 2.0  # Hz, the reward's band (the metrics' 
 DEFAULT_VIBRATION_CUTOFF_HZ = DEFAULT_REWARD_VIBRATION_CUTOFF_HZ
 #: ``preference="random"``: w drawn uniformly from [0, 1] at every reset.
 PREFERENCE_RANDOM = "random"
+
+#: With ``observe_plant``: the robot's values that ``jerkadm identify`` estimates, appended to the
+#: observation as log(estimate / reference): the servo's bandwidth (Hz, against the model's 25 Hz)
+#: and the Coulomb friction scale (x the model's).
+PLANT_OBSERVATION = ("servo_bandwidth", "coulomb_scale")
+#: The reference each entry is taken against (Hz, 1).
+PLANT_REFERENCE = {"servo_bandwidth": 25.0, "coulomb_scale": 1.0}
+#: The relative error of each estimate (the standard deviation of log(estimate / true)): of the
+#: order of identify's standard errors on the simulated robot (tests/test_identify.py recovers both
+#: within 15 %), so the policy learns to trust them as far as a real identification deserves.
+PLANT_ESTIMATE_SIGMA = {"servo_bandwidth": 0.1, "coulomb_scale": 0.2}
+#: Mixed into the episode's seed for the estimates' own generator (the episode's draws stay as they are).
+PLANT_ESTIMATE_STREAM = 0x504C414E
 #: Version of the observation layout (the table in the class docstring). Runs record it with
 #: their observation size (:func:`observation_layout`); loading a run of another layout raises.
 #: 1: 13 features x 6 joints, the joint mask, the parameters, then w when ``preference`` is set.
@@ -130,21 +143,29 @@ def check_preference(preference: Any) -> float | str | None:
 
 
 def observation_layout(
-    per_joint: bool = False, preference: Any = None, decision_delay: int = DEFAULT_DECISION_DELAY
+    per_joint: bool = False,
+    preference: Any = None,
+    decision_delay: int = DEFAULT_DECISION_DELAY,
+    observe_plant: bool = False,
 ) -> dict[str, Any]:
     """What a run records about the observation it was trained on and the decision contract.
 
     The layout version, the size, whether w (``preference``) is its last entry, and the tick of each
-    window at which a decision takes effect (``decision_delay``).
+    window at which a decision takes effect (``decision_delay``); with ``observe_plant``, also
+    ``"plant"``: the names of the plant estimates at its end (:data:`PLANT_OBSERVATION`).
     """
     groups = N_JOINTS if per_joint else 1
     with_w = check_preference(preference) is not None
-    return {
+    layout: dict[str, Any] = {
         "version": OBS_LAYOUT_VERSION,
         "size": N_JOINTS * N_FEATURES + N_JOINTS + 5 * groups + int(with_w),
         "preference": with_w,
         "decision_delay": int(decision_delay),
     }
+    if observe_plant:
+        layout["plant"] = list(PLANT_OBSERVATION)
+        layout["size"] += len(PLANT_OBSERVATION)
+    return layout
 
 
 def window_inputs(log, joints: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -350,6 +371,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         decision_delay: ticks into each window at which the step's parameters take
             effect, 0 <= decision_delay < ticks_per_step (default: ``DEFAULT_DECISION_DELAY``,
             or the window's last tick for a shorter window).
+        observe_plant: append to the observation what ``jerkadm identify`` estimates of the
+            robot (:data:`PLANT_OBSERVATION`: log of the servo bandwidth over 25 Hz and of the
+            Coulomb friction scale), each with an identification's error
+            (:data:`PLANT_ESTIMATE_SIGMA`, drawn per episode from a generator of its own, so the
+            episode itself is the one without it). Not with ``preference``; deploy does not feed
+            these yet.
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
         compiled: run the control windows compiled (default) or, False, through the
             reference tick over the plant protocol (the path a robot deployment takes).
@@ -379,6 +406,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         deadtime: float | None = None,
         randomization: dict[str, Any] | None = None,
         decision_delay: int | None = None,
+        observe_plant: bool = False,
         record_trace: bool = False,
         compiled: bool = True,
         render_mode: str | None = None,
@@ -405,6 +433,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
                 f"got {decision_delay!r}"
             )
         self.decision_delay = int(decision_delay)
+        self.observe_plant = bool(observe_plant)
+        if self.observe_plant and preference is not None:
+            raise ValueError(
+                "observe_plant does not go with a preference yet (w must stay the observation's last entry)"
+            )
+        self._plant_obs = np.zeros(len(PLANT_OBSERVATION))
         self.randomization = check_ranges(randomization)
         self.scenario = scenario
         self.ticks_per_step = int(ticks_per_step)
@@ -436,7 +470,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
         groups = N_JOINTS if self.per_joint else 1
         self.action_space = spaces.Box(-1.0, 1.0, (5 * groups,), dtype=np.float32)
-        self.obs_layout = observation_layout(self.per_joint, self.preference, self.decision_delay)
+        self.obs_layout = observation_layout(self.per_joint, self.preference, self.decision_delay, self.observe_plant)
         obs_dim = self.obs_layout["size"]
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (obs_dim,), dtype=np.float32)
 
@@ -530,6 +564,15 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._V, self._A = float(cfg.V), float(cfg.A)
 
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
+        if self.observe_plant:  # the estimates from a generator of their own: the episode is the same without them
+            rng = np.random.default_rng([int(seed), PLANT_ESTIMATE_STREAM])
+            self._plant_obs = np.array(
+                [
+                    math.log(getattr(cfg, name) / PLANT_REFERENCE[name])
+                    + PLANT_ESTIMATE_SIGMA[name] * rng.standard_normal()
+                    for name in PLANT_OBSERVATION
+                ]
+            )
         previous = self._exp.plant if self._exp is not None else None
         self._exp = Experiment(cfg, self.variant, seed=seed, plant=previous, compiled=self.compiled)
         # rates, derived once per episode from the plant: T, the env step and the episode length
@@ -728,9 +771,18 @@ class JerkAdmittanceTuningEnv(gym.Env):
         """
         obs = np.empty(self.obs_layout["size"], dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
+        n_plant = len(PLANT_OBSERVATION) if self.observe_plant else 0
         observation_into(
-            self._feats if feats is None else feats, feats is not None, self._joints, self._u, w, OBS_CLIP, obs
+            self._feats if feats is None else feats,
+            feats is not None,
+            self._joints,
+            self._u,
+            w,
+            OBS_CLIP,
+            obs[: obs.shape[0] - n_plant],
         )
+        if n_plant:
+            obs[-n_plant:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
         return obs
 
     def _info(
