@@ -260,11 +260,25 @@ def test_observe_plant_appends_noisy_estimates_and_leaves_the_episode_as_it_is()
     np.testing.assert_array_equal(again.reset(seed=7)[0], aware.reset(seed=7)[0])  # seeded
 
 
-def test_observe_plant_is_refused_with_a_preference_and_by_deploy():
+def test_observe_plant_is_refused_with_a_preference_and_deploy_feeds_the_identified_values():
+    """deploy's tuner sees the plant config's values where the env saw its estimates of the same plant."""
     from agents.deploy.tuner import Tuner
+    from jerkadm_env.envs.tuning_env import PLANT_ESTIMATE_SIGMA, PLANT_OBSERVATION
 
     with pytest.raises(ValueError, match="observe_plant"):
         gym.make("jerkadm/PoleContact-v0", observe_plant=True, preference=0.5)
-    env = gym.make("jerkadm/PoleContact-v0", observe_plant=True).unwrapped
-    with pytest.raises(ValueError, match="deploy does not feed them"):
+    identified = {"servo_bandwidth": 18.0, "coulomb_scale": 1.4}
+    env = gym.make("jerkadm/PoleContact-v0", observe_plant=True, randomize=False, overrides=identified).unwrapped
+    with pytest.raises(ValueError, match="--plant-config"):
         Tuner(None, env, [0])
+    with pytest.raises(ValueError, match="servo_bandwidth"):
+        Tuner(None, env, [0], {"coulomb_scale": 1.0})
+    tuner = Tuner(None, env, [0], identified)
+    seen = tuner.observe(None, env.control_period)
+    n = len(PLANT_OBSERVATION)
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        assert seen.shape == obs.shape and seen.dtype == obs.dtype
+        np.testing.assert_array_equal(seen[:-n], obs[:-n])
+        for i, name in enumerate(PLANT_OBSERVATION):  # the env's estimate: the same value, with its error
+            assert abs(float(obs[-n + i]) - float(seen[-n + i])) < 4 * PLANT_ESTIMATE_SIGMA[name], name

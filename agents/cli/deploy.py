@@ -184,7 +184,8 @@ def add_parser(sub) -> None:
         "--plant-config",
         default=None,
         help="a plant config from jerkadm identify: its gravity_scale enters the "
-        "force estimate; with --sim its deadtime and current noise make the simulated robot",
+        "force estimate; a tuner trained with observe_plant sees its servo bandwidth and friction; "
+        "with --sim its deadtime and current noise make the simulated robot",
     )
     p.add_argument("--seed", type=int, default=0, help="--sim: seed of the current noise (default 0)")
     p.set_defaults(func=run)
@@ -281,7 +282,10 @@ def run(args, clock=None, decision_wait: float | None = None) -> int:
         scale = plant_config.get("overrides", {}).get("gravity_scale")
         if scale is not None and args.gravity_scale == 1.0:  # the flag, when given, wins
             cfg = dataclasses.replace(cfg, gravity_scale=float(scale))
-    tuner = make_tuner(args.policy, args.params, cfg.joints)  # before connecting: the watchdog starts with pacing
+    try:  # before connecting: the watchdog starts with pacing
+        tuner = make_tuner(args.policy, args.params, cfg.joints, (plant_config or {}).get("overrides"))
+    except ValueError as exc:  # a plant-aware tuner without its plant config, or a config without its values
+        raise UsageError(str(exc)) from exc
     if abs(1.0 / args.frequency - tuner.control_period) > PERIOD_TOLERANCE * tuner.control_period:
         raise UsageError(
             f"--frequency {args.frequency:g} Hz: the policy runs at T = {tuner.control_period * MS:g} ms "

@@ -15,7 +15,13 @@ import numpy as np
 
 from jerkadm_env.control.admittance import JerkLimitedAdmittance
 from jerkadm_env.envs.measure import window_features
-from jerkadm_env.envs.tuning_env import limiter_from_u, next_u, observation_vector, window_inputs
+from jerkadm_env.envs.tuning_env import (
+    limiter_from_u,
+    next_u,
+    observation_vector,
+    plant_observation,
+    window_inputs,
+)
 from jerkadm_env.loop.admittance_loop import LOG_FIELDS, LoopLog
 from jerkadm_env.robots.sensing import ForceEstimator
 from jerkadm_env.robots.ur3e import N_JOINTS
@@ -38,12 +44,16 @@ class Tuner:
         joints: the deployment's controlled joints.
     """
 
-    def __init__(self, policy, env, joints) -> None:
+    def __init__(self, policy, env, joints, plant: dict[str, float] | None = None) -> None:
+        # a plant-aware tuner (observe_plant) sees the robot's identified values, as in training
+        self.plant_obs: np.ndarray | None = None
         if getattr(env, "observe_plant", False):
-            raise ValueError(
-                "this policy observes the plant's identified servo bandwidth and friction (observe_plant); "
-                "deploy does not feed them to a tuner yet: deploy a policy trained without observe_plant"
-            )
+            if plant is None:
+                raise ValueError(
+                    "this policy observes the robot's identified servo bandwidth and Coulomb friction "
+                    "(observe_plant): give the plant config of jerkadm identify with --plant-config"
+                )
+            self.plant_obs = plant_observation(plant).astype(np.float32)
         self.policy = policy
         self.codec = env.codec
         self.per_joint = env.per_joint
@@ -77,6 +87,8 @@ class Tuner:
             arrays = window_inputs(window, self.joints)
             feats = window_features(*(x[None] for x in arrays), V=self.V, A=self.A, dt=dt)[0]
         obs = observation_vector(feats, self.joints, self.u, self.preference)
+        if self.plant_obs is not None:
+            obs = np.concatenate([obs, self.plant_obs])
         self.observe_s.append(time.perf_counter() - t0)
         return obs
 
@@ -164,8 +176,12 @@ def start_tuner(cfg: DeployConfig, tuner: Tuner, decision_wait: float) -> Starte
 DEFAULT_ENV_ID = "jerkadm/PoleContact-v0"
 
 
-def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
-    """The tuner of ``--policy`` or ``--params``, with the env its policy was made for."""
+def make_tuner(policy_dir: str | None, params: str | None, joints, plant: dict[str, float] | None = None) -> Tuner:
+    """The tuner of ``--policy`` or ``--params``, with the env its policy was made for.
+
+    ``plant``: the robot's identified values (a plant config's overrides), for a policy trained
+    with ``observe_plant``.
+    """
     import gymnasium as gym
     import torch
 
@@ -178,7 +194,7 @@ def make_tuner(policy_dir: str | None, params: str | None, joints) -> Tuner:
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))
     print(f"deploy: the policy was trained on {trained_on(env.unwrapped)}", flush=True)
-    return Tuner(policy, env.unwrapped, joints)
+    return Tuner(policy, env.unwrapped, joints, plant)
 
 
 def trained_on(env) -> str:

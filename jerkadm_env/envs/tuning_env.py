@@ -115,6 +115,25 @@ PLANT_REFERENCE = {"servo_bandwidth": 25.0, "coulomb_scale": 1.0}
 PLANT_ESTIMATE_SIGMA = {"servo_bandwidth": 0.1, "coulomb_scale": 0.2}
 #: Mixed into the episode's seed for the estimates' own generator (the episode's draws stay as they are).
 PLANT_ESTIMATE_STREAM = 0x504C414E
+
+
+def plant_observation(values: dict[str, float]) -> np.ndarray:
+    """The observation's plant entries of estimated ``values`` ({name: value} of :data:`PLANT_OBSERVATION`).
+
+    log(value / :data:`PLANT_REFERENCE`), clipped to +-OBS_CLIP; what ``observe_plant`` appends.
+
+    Raises:
+        ValueError: a value missing, or not finite and > 0.
+    """
+    out = np.empty(len(PLANT_OBSERVATION))
+    for i, name in enumerate(PLANT_OBSERVATION):
+        v = values.get(name)
+        if v is None or not (math.isfinite(float(v)) and float(v) > 0.0):
+            raise ValueError(f"the plant observation needs {name} finite and > 0, got {v!r}")
+        out[i] = math.log(float(v) / PLANT_REFERENCE[name])
+    return np.clip(out, -OBS_CLIP, OBS_CLIP)
+
+
 #: Version of the observation layout (the table in the class docstring). Runs record it with
 #: their observation size (:func:`observation_layout`); loading a run of another layout raises.
 #: 1: 13 features x 6 joints, the joint mask, the parameters, then w when ``preference`` is set.
