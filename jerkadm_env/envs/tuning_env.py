@@ -394,8 +394,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             robot (:data:`PLANT_OBSERVATION`: log of the servo bandwidth over 25 Hz and of the
             Coulomb friction scale), each with an identification's error
             (:data:`PLANT_ESTIMATE_SIGMA`, drawn per episode from a generator of its own, so the
-            episode itself is the one without it). Not with ``preference``; deploy does not feed
-            these yet.
+            episode itself is the one without it). Not with ``preference``; ``jerkadm deploy
+            --plant-config`` feeds the identified values (:func:`plant_observation`).
         record_trace: keep the episode's per-tick log for :meth:`episode_trace`.
         compiled: run the control windows compiled (default) or, False, through the
             reference tick over the plant protocol (the path a robot deployment takes).
@@ -585,13 +585,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _start(self, cfg: ExperimentConfig, seed: int) -> None:
         if self.observe_plant:  # the estimates from a generator of their own: the episode is the same without them
             rng = np.random.default_rng([int(seed), PLANT_ESTIMATE_STREAM])
-            self._plant_obs = np.array(
-                [
-                    math.log(getattr(cfg, name) / PLANT_REFERENCE[name])
-                    + PLANT_ESTIMATE_SIGMA[name] * rng.standard_normal()
-                    for name in PLANT_OBSERVATION
-                ]
-            )
+            true = plant_observation({name: getattr(cfg, name) for name in PLANT_OBSERVATION})
+            sigma = np.array([PLANT_ESTIMATE_SIGMA[name] for name in PLANT_OBSERVATION])
+            self._plant_obs = true + sigma * rng.standard_normal(len(PLANT_OBSERVATION))
         previous = self._exp.plant if self._exp is not None else None
         self._exp = Experiment(cfg, self.variant, seed=seed, plant=previous, compiled=self.compiled)
         # rates, derived once per episode from the plant: T, the env step and the episode length
