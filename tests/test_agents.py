@@ -232,3 +232,58 @@ def test_native_training_wraps_each_env_in_one_monitor_only(tmp_path):
         warnings.simplefilter("always")
         train(cfg, verbose=0)
     assert not [w for w in caught if "Monitor" in str(w.message)], [str(w.message) for w in caught]
+
+
+SHIPPED_BEST_FIXED = os.path.join(os.path.dirname(__file__), "..", "models", "pole", "best_fixed_PoleContact-v0.json")
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_policy_started_at_best_fixed_acts_as_best_fixed(algo):
+    """init_action: the new policy's mean is BestFixed's action, so its first episode is BestFixed's."""
+    from agents.training.config import algorithm_class
+    from agents.training.train import read_init_action, start_at_action
+    from jerkadm_env.envs import VALIDATION_SEEDS
+
+    cfg = load_config(None, env_id=ENV, algo=algo, init_action=SHIPPED_BEST_FIXED)
+    action = read_init_action(cfg)
+    env = gym.make(ENV)
+    model = algorithm_class(algo)("MlpPolicy", env, seed=0, device="cpu")
+    start_at_action(model, action)
+    # exact where the hidden layers are zero (zero input, zero biases), near it everywhere else
+    zero, _ = model.predict(np.zeros(env.observation_space.shape, np.float32), deterministic=True)
+    np.testing.assert_allclose(zero, action, atol=2e-4)
+    best = BestFixed.load(SHIPPED_BEST_FIXED)
+    returns = {}
+    for name, policy in (("started", model), ("BestFixed", best)):
+        obs, _ = env.reset(seed=VALIDATION_SEEDS[0])
+        total, done, worst = 0.0, False, 0.0
+        while not done:
+            act, _ = policy.predict(obs, deterministic=True)
+            worst = max(worst, float(np.max(np.abs(np.asarray(act) - action))))
+            obs, reward, terminated, truncated, _ = env.step(act)
+            total += float(reward)
+            done = terminated or truncated
+        returns[name] = (total, worst)
+    assert returns["started"][1] < 0.05  # within 0.05 of BestFixed's action at every step
+    assert abs(returns["started"][0] - returns["BestFixed"][0]) < 0.05 * abs(returns["BestFixed"][0])
+
+
+def test_init_action_is_refused_by_name_when_it_cannot_apply(tmp_path):
+    from agents.common.errors import UsageError
+    from agents.training.train import read_init_action, start_at_action
+
+    with pytest.raises(UsageError, match="env_id"):
+        read_init_action(load_config(None, env_id="jerkadm/HandGuide-v0", init_action=SHIPPED_BEST_FIXED))
+    with pytest.raises(UsageError, match="env_kwargs"):
+        read_init_action(load_config(None, env_id=ENV, env_kwargs={"per_joint": True}, init_action=SHIPPED_BEST_FIXED))
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"env_id": ENV, "action": [0.0, float("nan"), 0.0, 0.0, 0.0]}))
+    with pytest.raises(UsageError, match=r"\[-1, 1\]"):
+        read_init_action(load_config(None, env_id=ENV, init_action=str(bad)))
+    with pytest.raises(ValueError, match="exclude"):
+        load_config(None, init_action=SHIPPED_BEST_FIXED, init_from="models/pole")
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", gym.make(ENV, per_joint=True), device="cpu")
+    with pytest.raises(UsageError, match="5 numbers for an action space of 30"):
+        start_at_action(model, read_init_action(load_config(None, env_id=ENV, init_action=SHIPPED_BEST_FIXED)))

@@ -50,6 +50,7 @@ class TrainConfig:
     name: str | None = None
     init_from: str | None = None  # a run or shipped model (models/<name>) whose weights the run starts from
     plant_config: dict | None = None  # the plant config (jerkadm identify) whose draws env_kwargs holds, as read
+    init_action: str | None = None  # a BestFixed JSON (tune-fixed) whose action the new policy's mean starts at
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -62,6 +63,8 @@ class TrainConfig:
         for key in ("eval_freq", "checkpoint_freq"):
             if int(getattr(self, key)) < 0:
                 raise ValueError(f"{key} must be >= 0, got {getattr(self, key)!r}")
+        if self.init_action is not None and self.init_from is not None:
+            raise ValueError("init_action and init_from exclude each other: init_from brings its own weights")
         from jerkadm_env.envs import TRAIN_SEED_LIMIT
 
         if not 0 <= self.seed < TRAIN_SEED_LIMIT - 10_000:

@@ -22,6 +22,7 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     progress_bar: true
     runs_dir: runs
     init_from: null             # models/<name> or runs/NAME: fine-tune its weights (and VecNormalize statistics)
+    init_action: null           # a BestFixed JSON (jerkadm tune-fixed): the new policy's mean action starts there
 
 ``jerkadm train --plant-config plant.json`` (from ``jerkadm identify``) centres
 the env's draws on the identified robot: each value +- 2 standard errors goes
@@ -153,6 +154,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         raise FileNotFoundError(f"{run_dir}: no checkpoint to resume from ({CHECKPOINT_POINTER} missing)")
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     init = load_init(cfg) if cfg.init_from and not ckpt else None  # refused before the run directory is made
+    start_action = read_init_action(cfg) if cfg.init_action and not ckpt else None  # likewise
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(
@@ -204,6 +206,8 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         if init is not None:
             assert cfg.init_from is not None  # init is loaded only from a cfg.init_from
             start_from(model, venv, init, cfg.init_from)
+        if start_action is not None:
+            start_at_action(model, start_action)
     eval_cb = None
     if cfg.eval_freq:
         eval_cb = _seeded_eval_callback(  # EvalCallback syncs the VecNormalize statistics itself
@@ -380,6 +384,72 @@ def start_from(model, venv, init, where: str) -> None:
     if isinstance(venv, VecNormalize) and init.obs_normalizer is not None:
         venv.obs_rms = copy.deepcopy(init.obs_normalizer.obs_rms)
         venv.ret_rms = copy.deepcopy(init.obs_normalizer.ret_rms)
+
+
+#: The weight scale of the layer that outputs the mean action, once it starts at an action:
+#: SB3's own orthogonal gain for PPO's ``action_net``, so the mean stays near the action at first.
+INIT_ACTION_GAIN = 0.01
+#: How close to +-1 a SAC mean may start (its tanh squashing reaches +-1 only at infinity).
+SAC_ACTION_EDGE = 1.0 - 1e-4
+
+
+def read_init_action(cfg: TrainConfig) -> list[float]:
+    """The action of the BestFixed JSON ``cfg.init_action`` (``jerkadm tune-fixed``), checked.
+
+    Raises:
+        UsageError: the file cannot be read, was searched on another env or env_kwargs, or its action
+            is not finite numbers in [-1, 1].
+    """
+    import json
+    import math
+
+    from ..common.errors import UsageError
+
+    assert cfg.init_action is not None
+    where = f"init_action {cfg.init_action}"
+    try:
+        with open(cfg.init_action) as fh:
+            doc = json.load(fh)
+        action = [float(x) for x in doc["action"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"{where}: not a BestFixed JSON with an action ({exc})") from None
+    searched = {"env_id": doc.get("env_id", cfg.env_id), "env_kwargs": doc.get("env_kwargs") or {}}
+    for key, ours in (("env_id", cfg.env_id), ("env_kwargs", cfg.env_kwargs or {})):
+        if searched[key] != ours:
+            raise UsageError(f"{where}: it was searched with {key} {searched[key]!r}, the config has {ours!r}")
+    if not action or not all(math.isfinite(a) and -1.0 <= a <= 1.0 for a in action):
+        raise UsageError(f"{where}: its action must be finite numbers in [-1, 1], got {action}")
+    return action
+
+
+def start_at_action(model, action: list[float]) -> None:
+    """Make the new policy's mean action ``action`` (in the action space's [-1, 1] units).
+
+    The output layer's bias becomes the action (SAC: its tanh pre-image) and its weights are scaled to
+    :data:`INIT_ACTION_GAIN`, so at an all-zero hidden layer the mean is exactly ``action`` and near it
+    elsewhere: training explores around a fixed setting (a residual on BestFixed) instead of the
+    middle of the ranges. Exploration noise is the policy's own (``log_std_init``).
+
+    Raises:
+        UsageError: ``action`` has another size than the action space.
+    """
+    import numpy as np
+    import torch
+
+    from ..common.errors import UsageError
+
+    size = int(np.prod(model.action_space.shape))
+    if len(action) != size:
+        raise UsageError(f"init_action: {len(action)} numbers for an action space of {size}")
+    mean = np.asarray(action, dtype=np.float64)
+    layer = getattr(model.policy, "action_net", None)
+    if layer is None:  # SAC: the actor's mean layer, squashed by tanh
+        layer = model.actor.mu
+        mean = np.arctanh(np.clip(mean, -SAC_ACTION_EDGE, SAC_ACTION_EDGE))
+    with torch.no_grad():
+        weight = layer.weight
+        weight.mul_(INIT_ACTION_GAIN / max(float(torch.linalg.matrix_norm(weight, ord=2)), INIT_ACTION_GAIN))
+        layer.bias.copy_(torch.as_tensor(mean, dtype=layer.bias.dtype))
 
 
 def with_plant_config(cfg: TrainConfig, path: str) -> TrainConfig:
