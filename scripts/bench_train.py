@@ -184,7 +184,7 @@ def build_model(cfg, torch_threads: int):
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training.config import algorithm_class
+    from agents.training.config import algorithm_class, policy_kwargs
     from agents.training.train import make_train_env
 
     torch.set_num_threads(torch_threads)
@@ -196,7 +196,7 @@ def build_model(cfg, torch_threads: int):
         venv,
         seed=cfg.seed,
         verbose=0,
-        policy_kwargs=cfg.policy_kwargs or None,
+        policy_kwargs=policy_kwargs(cfg),  # as jerkadm train builds it
         device="cpu",
         **cfg.algo_kwargs,  # PPO takes them as they are (the breakdown is of PPO)
     )

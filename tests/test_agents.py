@@ -287,3 +287,31 @@ def test_init_action_is_refused_by_name_when_it_cannot_apply(tmp_path):
     model = PPO("MlpPolicy", gym.make(ENV, per_joint=True), device="cpu")
     with pytest.raises(UsageError, match="5 numbers for an action space of 30"):
         start_at_action(model, read_init_action(load_config(None, env_id=ENV, init_action=SHIPPED_BEST_FIXED)))
+
+
+def test_the_multi_tensor_adam_default_trains_the_same_weights(tmp_path):
+    """jerkadm train's foreach Adam (faster on the CPU) gives the weights of torch's per-tensor loop, bit for bit."""
+    import torch
+
+    from agents.training.config import SB3_ON_POLICY_ADAM_EPS, policy_kwargs
+
+    base = load_config(
+        None,
+        env_id=ENV,
+        n_envs=2,
+        total_timesteps=128,
+        algo_kwargs={"n_steps": 32, "batch_size": 32, "n_epochs": 2},
+        eval_freq=0,
+        progress_bar=False,
+        runs_dir=str(tmp_path),
+    )
+    assert policy_kwargs(base)["optimizer_kwargs"] == {"eps": SB3_ON_POLICY_ADAM_EPS, "foreach": True}
+    per_tensor = {"optimizer_kwargs": {"eps": SB3_ON_POLICY_ADAM_EPS, "foreach": False}}
+    weights = {}
+    for name, kwargs in (("foreach", {}), ("per_tensor", per_tensor)):
+        cfg = load_config(None, **{**base.__dict__, "name": name, "policy_kwargs": kwargs})
+        model = load_run(train(cfg, verbose=0)).model
+        assert model.policy.optimizer.defaults["foreach"] is (name == "foreach")
+        weights[name] = torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+    assert torch.equal(weights["foreach"], weights["per_tensor"])
+    assert not torch.equal(weights["foreach"], torch.zeros_like(weights["foreach"]))

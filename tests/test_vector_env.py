@@ -26,18 +26,22 @@ def _play_both(kwargs, seeds, steps, actions):
         obs, rew, term, trunc, info = vec.step(a)
         for i, env in enumerate(singles):
             if done[i]:  # NEXT_STEP: this step resets sub-env i and ignores its action
-                o, _ = env.reset()
-                r, te, tr, inf = 0.0, False, False, None
+                o, inf = env.reset()
+                r, te, tr = 0.0, False, False
                 seen["autoreset"] += 1
             else:
                 o, r, te, tr, inf = env.step(a[i])
             np.testing.assert_allclose(obs[i], o, rtol=0, atol=1e-9)
             assert rew[i] == pytest.approx(r, rel=1e-9, abs=1e-12)
             assert (term[i], trunc[i]) == (te, tr)
-            if inf is not None:
-                assert info["status"][i] == inf["status"]
-                assert info["termination_reason"][i] == inf["termination_reason"]
-                seen["stop"] += inf["status"] == Status.PROTECTIVE_STOP
+            # every key of the single env's info, in Gymnasium's vector form (the value and its mask)
+            assert sorted(k for k in info if not k.startswith("_")) == sorted(inf)
+            for key, value in inf.items():
+                assert info["_" + key][i] and info[key][i] == value, key
+                assert type(info[key][i].item() if isinstance(info[key][i], np.generic) else info[key][i]) is type(
+                    value
+                )
+            seen["stop"] += inf["status"] == Status.PROTECTIVE_STOP
         done = term | trunc
     vec.close()
     return seen

@@ -24,6 +24,7 @@ __all__ = [
     "INTERRUPTED_EXIT",
     "TORCH_THREADS",
     "load_config",
+    "policy_kwargs",
 ]
 
 
@@ -101,6 +102,24 @@ def run_obs_layout(env_kwargs: dict | None) -> dict:
         kw.get("decision_delay", default_decision_delay(kw.get("ticks_per_step", DEFAULT_TICKS_PER_STEP))),
         bool(kw.get("observe_plant", False)),
     )
+
+
+#: SB3's own Adam epsilon for on-policy algorithms (ActorCriticPolicy adds it when given no optimizer_kwargs).
+SB3_ON_POLICY_ADAM_EPS = 1e-5
+
+
+def policy_kwargs(cfg: TrainConfig) -> dict:
+    """The SB3 ``policy_kwargs`` of ``cfg``: its own, with Adam's multi-tensor (``foreach``) update by default.
+
+    torch picks the per-tensor loop on the CPU; the multi-tensor one computes the same numbers (the
+    same weights, bit for bit, after a PPO update: ``tests/test_agents.py``) in fewer, larger
+    operations. A config that sets ``optimizer_class`` or ``optimizer_kwargs`` keeps its own.
+    """
+    out = dict(cfg.policy_kwargs)
+    if "optimizer_class" not in out and "optimizer_kwargs" not in out:
+        defaults: dict[str, Any] = {"eps": SB3_ON_POLICY_ADAM_EPS} if cfg.algo == "ppo" else {}
+        out["optimizer_kwargs"] = {**defaults, "foreach": True}
+    return out
 
 
 VEC_ENVS = ("native", "subproc")

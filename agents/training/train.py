@@ -71,6 +71,7 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     TrainConfig,
     algorithm_class,
     load_config,
+    policy_kwargs,
     run_obs_layout,
 )
 
@@ -198,7 +199,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             venv,
             seed=cfg.seed,
             verbose=verbose,
-            policy_kwargs=cfg.policy_kwargs or None,
+            policy_kwargs=policy_kwargs(cfg),
             tensorboard_log=tb_dir,
             device="cpu",
             **_algo_kwargs(cfg),

@@ -73,6 +73,28 @@ from .codec import H_MAX, J_MAX, J_MIN, JS_MAX, JS_MIN, JY_RATIO_MIN, P_MARGIN, 
 
 # --- normalisation of observation and reward ---------------------------------
 OBS_CLIP = 10.0
+#: The keys of each step's info, in order (``preference`` follows where the env has one): the reward
+#: terms (before weighting), the vibration (Nm, rad/s^2) and tracking error (rad) behind them, contact,
+#: the experiment, the episode time (s), why it stopped, the loop's Status, and the limiter decided
+#: last (J, Jy, Js rad/s^3, P s, H 1/s; means over the joints).
+INFO_KEYS = (
+    "reward_vibration",
+    "reward_responsiveness",
+    "reward_stop",
+    "vib_tau_Nm",
+    "vib_acc_rad_s2",
+    "resp_err_rad",
+    "contact",
+    "experiment",
+    "time",
+    "termination_reason",
+    "status",
+    "J",
+    "Jy",
+    "Js",
+    "P",
+    "H",
+)
 
 DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
 #: Ticks into a window at which the policy's decision takes effect (20 ms at T = 2 ms); the
@@ -231,8 +253,8 @@ def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float
     return u
 
 
-def _mean(x: np.ndarray) -> float:
-    """float(np.mean(x)), without numpy's reduction for a scalar."""
+def _mean(x: Any) -> float:
+    """float(np.mean(x)) of an array (or a float), without numpy's reduction for a scalar."""
     return float(x) if x.ndim == 0 else float(np.mean(x))
 
 
@@ -757,8 +779,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         )
         return True
 
-    def finish_window(self, log, measured: bool):
-        """The step's result once :meth:`measure_window` has measured the window (``measured``)."""
+    def finish_window(self, log, measured: bool, info_as_row: bool = False):
+        """The step's result once :meth:`measure_window` has measured the window (``measured``).
+
+        With ``info_as_row`` the info is its values in :attr:`info_keys` order (a tuple), for the
+        native vector env, which batches them without a dict per robot.
+        """
         exp = self.experiment
         if measured:
             metrics = dict(zip(METRIC_ROWS, self._metrics.tolist(), strict=True))
@@ -775,7 +801,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
         obs = self._observation(self._feats if measured else None)
-        info = self._info(terms, reason, metrics, log.status)
+        row = self._info_row(terms, reason, metrics, log.status)
+        info = row if info_as_row else dict(zip(self.info_keys, row, strict=True))
         return obs, float(reward), terminated, truncated, info
 
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
@@ -803,21 +830,37 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _info(
         self, terms: dict[str, float], reason: str, metrics: dict | None, status: Status = Status.OK
     ) -> dict[str, Any]:
+        return dict(zip(self.info_keys, self._info_row(terms, reason, metrics, status), strict=True))
+
+    @property
+    def info_keys(self) -> tuple[str, ...]:
+        """The keys of every info this env returns, in order (``preference`` only with a preference)."""
+        return INFO_KEYS + (("preference",) if self._w is not None else ())
+
+    def _info_row(self, terms: dict[str, float], reason: str, metrics: dict | None, status: Status) -> tuple:
+        """The info's values in :attr:`info_keys` order (the native vector env batches them as they are)."""
         m = metrics or {}
         exp = self.experiment
-        return {
-            **{f"reward_{k}": float(v) for k, v in terms.items()},
-            "vib_tau_Nm": float(m.get("vib_tau_Nm", 0.0)),
-            "vib_acc_rad_s2": float(m.get("vib_acc_rad_s2", 0.0)),
-            "resp_err_rad": float(m.get("resp_err_rad", 0.0)),
-            "contact": bool(exp.contact[exp.k - 1]) if exp.k > 0 else False,
-            "experiment": exp.cfg.name,
-            "time": float(exp.k * self.control_period),
-            "termination_reason": reason,
-            "status": int(status),
-            **{name: _mean(getattr(self.limiter, name)) for name in ("J", "Jy", "Js", "P", "H")},
-            **({"preference": float(self._w)} if self._w is not None else {}),
-        }
+        lim = self.limiter
+        row = (
+            float(terms["vibration"]),
+            float(terms["responsiveness"]),
+            float(terms["stop"]),
+            float(m.get("vib_tau_Nm", 0.0)),
+            float(m.get("vib_acc_rad_s2", 0.0)),
+            float(m.get("resp_err_rad", 0.0)),
+            bool(exp.contact[exp.k - 1]) if exp.k > 0 else False,
+            exp.cfg.name,
+            float(exp.k * self.control_period),
+            reason,
+            int(status),
+            _mean(lim.J),
+            _mean(lim.Jy),
+            _mean(lim.Js),
+            _mean(lim.P),
+            _mean(lim.H),
+        )
+        return row + (float(self._w),) if self._w is not None else row
 
     def episode_trace(self):
         """The episode so far as a :class:`jerkadm_env.tasks.experiment.Trace` (needs ``record_trace=True``)."""

@@ -139,7 +139,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
-        infos: list[dict] = [{}] * self.num_envs
+        rows: list[tuple] = [()] * self.num_envs  # each robot's info values, in its info_keys order
         autoreset = self._autoreset
 
         def run(chunk: list[int]) -> None:
@@ -151,15 +151,16 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             stepping = []
             for i in chunk:
                 if autoreset[i]:
-                    obs[i], infos[i] = self.envs[i].reset()
+                    obs[i], info = self.envs[i].reset()
+                    rows[i] = tuple(info.values())
                 else:
                     stepping.append(i)
             for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
                 env = self.envs[i]
                 env.begin_step(actions[i], decided)
                 log = env.run_window()
-                obs[i], rewards[i], terminated[i], truncated[i], infos[i] = env.finish_window(
-                    log, env.measure_window(log)
+                obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
+                    log, env.measure_window(log), info_as_row=True
                 )
 
         if self._pool is None:
@@ -169,7 +170,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 pass
         self._autoreset = terminated | truncated
         self._obs = obs
-        return obs.copy(), rewards, terminated, truncated, self._batch_infos(infos)
+        return obs.copy(), rewards, terminated, truncated, self._batch_rows(rows)
 
     def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any, Any]]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
@@ -190,6 +191,25 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             return [(u[b], None, None) for b in range(len(envs))]
         decoded = decode_batch([e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs])
         return [(u[b], lim, rows) for b, (lim, rows) in enumerate(decoded)]
+
+    def _batch_rows(self, rows: list[tuple]) -> dict[str, Any]:
+        """Gymnasium's vector info from each robot's info values (:attr:`JerkAdmittanceTuningEnv.info_keys` order).
+
+        The arrays :meth:`_batch_infos` makes of the same infos, without a dict per robot.
+        """
+        keys = [env.info_keys for env in self.envs]
+        if any(k != keys[0] or len(r) != len(k) for k, r in zip(keys, rows, strict=True)):
+            return self._batch_infos([dict(zip(k, r, strict=True)) for k, r in zip(keys, rows, strict=True)])
+        out: dict[str, Any] = {}
+        every = np.ones(self.num_envs, dtype=bool)
+        for key, column in zip(keys[0], zip(*rows, strict=True), strict=True):
+            sample = column[0]
+            if isinstance(sample, (bool, int, float, np.bool_, np.integer, np.floating)):
+                out[key] = np.array(column)
+            else:
+                out[key] = np.array(column, dtype=object)
+            out["_" + key] = every.copy()
+        return out
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
