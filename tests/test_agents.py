@@ -272,14 +272,12 @@ def test_init_action_is_refused_by_name_when_it_cannot_apply(tmp_path):
     from agents.common.errors import UsageError
     from agents.training.train import read_init_action, start_at_action
 
-    with pytest.raises(UsageError, match="env_id"):
-        read_init_action(load_config(None, env_id="jerkadm/HandGuide-v0", init_action=SHIPPED_BEST_FIXED))
-    with pytest.raises(UsageError, match="env_kwargs"):
-        read_init_action(load_config(None, env_id=ENV, env_kwargs={"per_joint": True}, init_action=SHIPPED_BEST_FIXED))
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"env_id": ENV, "action": [0.0, float("nan"), 0.0, 0.0, 0.0]}))
     with pytest.raises(UsageError, match=r"\[-1, 1\]"):
         read_init_action(load_config(None, env_id=ENV, init_action=str(bad)))
+    with pytest.raises(UsageError, match="not a BestFixed JSON"):
+        read_init_action(load_config(None, env_id=ENV, init_action=str(tmp_path / "missing.json")))
     with pytest.raises(ValueError, match="exclude"):
         load_config(None, init_action=SHIPPED_BEST_FIXED, init_from="models/pole")
     from stable_baselines3 import PPO

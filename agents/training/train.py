@@ -397,9 +397,11 @@ SAC_ACTION_EDGE = 1.0 - 1e-4
 def read_init_action(cfg: TrainConfig) -> list[float]:
     """The action of the BestFixed JSON ``cfg.init_action`` (``jerkadm tune-fixed``), checked.
 
+    Any BestFixed may start any run whose action has its size (the codec is the same): the one of
+    another task, or of the default draws for a run centred on a plant config, is a starting point.
+
     Raises:
-        UsageError: the file cannot be read, was searched on another env or env_kwargs, or its action
-            is not finite numbers in [-1, 1].
+        UsageError: the file cannot be read, or its action is not finite numbers in [-1, 1].
     """
     import json
     import math
@@ -414,10 +416,6 @@ def read_init_action(cfg: TrainConfig) -> list[float]:
         action = [float(x) for x in doc["action"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"{where}: not a BestFixed JSON with an action ({exc})") from None
-    searched = {"env_id": doc.get("env_id", cfg.env_id), "env_kwargs": doc.get("env_kwargs") or {}}
-    for key, ours in (("env_id", cfg.env_id), ("env_kwargs", cfg.env_kwargs or {})):
-        if searched[key] != ours:
-            raise UsageError(f"{where}: it was searched with {key} {searched[key]!r}, the config has {ours!r}")
     if not action or not all(math.isfinite(a) and -1.0 <= a <= 1.0 for a in action):
         raise UsageError(f"{where}: its action must be finite numbers in [-1, 1], got {action}")
     return action
@@ -739,6 +737,11 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="fine-tune a trained tuner (models/<name>, checked against its SHA256SUMS, or runs/NAME)",
     )
+    p.add_argument(
+        "--init-action",
+        metavar="FILE",
+        help="start the new policy's mean action at a BestFixed's (the JSON of jerkadm tune-fixed)",
+    )
     args = p.parse_args(argv)
     try:
         if args.resume:
@@ -749,6 +752,7 @@ def main(argv: list[str] | None = None) -> int:
                 or args.runs_dir
                 or args.plant_config
                 or args.init_from
+                or args.init_action
             ):
                 p.error("--resume takes the run's own config; only --total-timesteps may go with it")
             run = resume(args.resume, total_timesteps=args.total_timesteps)
@@ -760,12 +764,15 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
                 runs_dir=args.runs_dir,
                 init_from=args.init_from,
+                init_action=args.init_action,
             )
             if args.plant_config:
                 cfg = with_plant_config(cfg, args.plant_config)
                 check_env_config(cfg.env_id, cfg.env_kwargs)
             if cfg.init_from:
                 check_init_from(cfg)
+            if cfg.init_action:
+                read_init_action(cfg)
             run = train(cfg)
     except KeyboardInterrupt:
         return INTERRUPTED_EXIT
