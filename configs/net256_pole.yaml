@@ -1,4 +1,4 @@
-# The network-size study (docs/studies.md, results/net256_pole.json): configs/shipped_pole.yaml with
+# The network-size study (docs/studies.md, results/net256_pole.json): configs/scratch_pole.yaml with
 # 256x256 policy and value networks instead of 64x64; everything else the same.
 #   jerkadm train --config configs/net256_pole.yaml --seed S
 algo: ppo

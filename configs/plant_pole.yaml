@@ -1,4 +1,4 @@
-# The plant-aware study (docs/studies.md): configs/shipped_pole.yaml with the observation extended by
+# The plant-aware study (docs/studies.md): configs/scratch_pole.yaml with the observation extended by
 # what `jerkadm identify` estimates of the robot (observe_plant: log servo bandwidth / 25 Hz and log
 # Coulomb friction scale, each with an identification's error). The shipped tuner loses to BestFixed
 # on slow servos (the per-seed difference correlates +0.62 with the drawn bandwidth): this asks

@@ -1,4 +1,4 @@
-# The model-selection study (results/selection_pole.json, docs/studies.md): configs/shipped_pole.yaml
+# The model-selection study (results/selection_pole.json, docs/studies.md): configs/scratch_pole.yaml
 # with an evaluation every 20,000 env steps on the 20 VALIDATION_SEEDS episodes (never the EVAL seeds);
 # the best so far is kept in runs/NAME/best/ (model, VecNormalize statistics, selection.json).
 # It did not beat the last model on the EVAL seeds (mean over 3 seeds +3.44 against BestFixed, the

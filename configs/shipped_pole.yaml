@@ -1,6 +1,10 @@
-# The shipped pole tuner (models/pole/): PPO on Experiment II's randomised family (the pole), 16 robots in
-# the native vector env, 400,000 env steps, with the robot's unknowns drawn (servo, friction,
-# armature, gravity error, payload) and decisions applied 20 ms into each window (the defaults).
+# The shipped pole tuner (models/pole/): PPO on Experiment II's randomised family (the pole), 16 robots
+# in the native vector env, 400,000 env steps, with the robot's unknowns drawn (servo, friction,
+# armature, gravity error, payload) and decisions applied 20 ms into each window (the defaults),
+# its policy's mean action starting at the shipped BestFixed's (init_action): training explores
+# schedules around the best constant setting instead of the middle of the ranges (the residual
+# study, docs/studies.md; configs/scratch_pole.yaml is the same recipe from scratch). Its budget is
+# BestFixed's search (400,000 env steps) plus its own 400,000.
 # Retrain one: jerkadm train --config configs/shipped_pole.yaml --seed S
 algo: ppo
 env_id: jerkadm/PoleContact-v0
@@ -23,3 +27,4 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
+init_action: models/pole/best_fixed_PoleContact-v0.json

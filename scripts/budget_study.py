@@ -7,7 +7,7 @@
 The last form evaluates the policies a run chose on the VALIDATION_SEEDS during training
 (``runs/NAME/best/``, ``eval_freq`` of the config); their ``selection.json`` goes into the JSON.
 
-Each run is one training seed of ``configs/shipped_pole.yaml`` saved at a given number of env steps
+Each run is one training seed of ``configs/scratch_pole.yaml`` (or a variant of it) saved at a given number of env steps
 (a run directory, or a checkpoint of one beside its run's ``config.yaml``). Each is evaluated on the
 20 EVAL seeds (never trained on) against the shipped BestFixed (``models/pole``: searched with
 400,000 env steps), Table 1, cN and plain admittance, randomised and on the paper's nominal setting,

@@ -3,10 +3,11 @@
 On 2 CPU cores it takes about three minutes with the defaults:
 
 1. **the headline**: the shipped PoleContact tuner (``models/pole``, PPO trained for 400,000 env
-   steps on Experiment II's randomised family, the robot's unknowns included; loaded only after
-   its files match ``models/pole/SHA256SUMS``) against its BestFixed (searched with the same
-   400,000 env steps), Table 1, SimpleJerk (cN) and Linear (plain admittance) on the held-out
-   evaluation seeds, paired by seed; then the same on the paper's nominal setting;
+   steps on Experiment II's randomised family, the robot's unknowns included, its policy started
+   at its BestFixed; loaded only after its files match ``models/pole/SHA256SUMS``) against that
+   BestFixed (searched with 400,000 env steps), Table 1, SimpleJerk (cN) and Linear (plain
+   admittance) on the held-out evaluation seeds, paired by seed; then the same on the paper's
+   nominal setting;
 2. **proof that training works on this machine**: a short PPO run (``--timesteps``, default
    40,000 env steps, 16 robots in the native vector env) from scratch, against Table 1 on the
    same seeds. A short run is not the shipped tuner: it shows the pipeline, not the result.
@@ -95,8 +96,9 @@ def quickstart(
     best = BestFixed.load(os.path.join(models, SHIPPED_BEST_FIXED))
     baselines = [make() for make in BASELINES.values()]
     print(
-        f"[1/2] the shipped tuner ({os.path.relpath(models)}, PPO, 400,000 env steps) against BestFixed "
-        f"(searched with the same env steps), Table 1, cN and plain admittance on {episodes} held-out seeds "
+        f"[1/2] the shipped tuner ({os.path.relpath(models)}, PPO, 400,000 env steps started at its BestFixed) "
+        f"against that BestFixed (searched with 400,000 env steps), Table 1, cN and plain admittance on "
+        f"{episodes} held-out seeds "
         f"of {env_id} ...",
         flush=True,
     )

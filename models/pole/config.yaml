@@ -24,8 +24,11 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-runs_dir: runs/ship
-name: pole_s0
+runs_dir: runs/res
+name: res_s0
+init_from: null
+plant_config: null
+init_action: models/pole/best_fixed_PoleContact-v0.json
 obs_layout:
   version: 1
   size: 89
