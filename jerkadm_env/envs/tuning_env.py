@@ -254,7 +254,7 @@ def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float
 
 
 def _mean(x: Any) -> float:
-    """float(np.mean(x)) of an array (or a float), without numpy's reduction for a scalar."""
+    """float(np.mean(x)) of an array (0-d or per joint, as the limiter's fields), without numpy's reduction for 0-d."""
     return float(x) if x.ndim == 0 else float(np.mean(x))
 
 
@@ -801,8 +801,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
         obs = self._observation(self._feats if measured else None)
-        row = self._info_row(terms, reason, metrics, log.status)
-        info = row if info_as_row else dict(zip(self.info_keys, row, strict=True))
+        info = self._info(terms, reason, metrics, log.status, as_row=info_as_row)
         return obs, float(reward), terminated, truncated, info
 
     def _observation(self, feats: np.ndarray | None) -> np.ndarray:
@@ -828,9 +827,16 @@ class JerkAdmittanceTuningEnv(gym.Env):
         return obs
 
     def _info(
-        self, terms: dict[str, float], reason: str, metrics: dict | None, status: Status = Status.OK
-    ) -> dict[str, Any]:
-        return dict(zip(self.info_keys, self._info_row(terms, reason, metrics, status), strict=True))
+        self,
+        terms: dict[str, float],
+        reason: str,
+        metrics: dict | None,
+        status: Status = Status.OK,
+        as_row: bool = False,
+    ) -> Any:
+        """The step's info: a dict, or with ``as_row`` its values in :attr:`info_keys` order (a tuple)."""
+        row = self._info_row(terms, reason, metrics, status)
+        return row if as_row else dict(zip(self.info_keys, row, strict=True))
 
     @property
     def info_keys(self) -> tuple[str, ...]:

@@ -200,29 +200,14 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         keys = [env.info_keys for env in self.envs]
         if any(k != keys[0] or len(r) != len(k) for k, r in zip(keys, rows, strict=True)):
             return self._batch_infos([dict(zip(k, r, strict=True)) for k, r in zip(keys, rows, strict=True)])
-        out: dict[str, Any] = {}
-        every = np.ones(self.num_envs, dtype=bool)
-        for key, column in zip(keys[0], zip(*rows, strict=True), strict=True):
-            sample = column[0]
-            if isinstance(sample, (bool, int, float, np.bool_, np.integer, np.floating)):
-                out[key] = np.array(column)
-            else:
-                out[key] = np.array(column, dtype=object)
-            out["_" + key] = every.copy()
-        return out
+        return _full_batch(keys[0], zip(*rows, strict=True))
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
         out: dict[str, Any] = {}
         first = infos[0]
         if first and all(info.keys() == first.keys() for info in infos):  # every key in every info
-            for key, sample in first.items():
-                if isinstance(sample, (bool, int, float, np.bool_, np.integer, np.floating)):
-                    out[key] = np.array([info[key] for info in infos])
-                else:
-                    out[key] = np.array([info[key] for info in infos], dtype=object)
-                out["_" + key] = np.ones(len(infos), dtype=bool)
-            return out
+            return _full_batch(first, ([info[key] for info in infos] for key in first))
         keys = dict.fromkeys(k for info in infos for k in info)
         for key in keys:
             present = np.array([key in info for info in infos])
@@ -272,3 +257,18 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+
+
+def _full_batch(keys, columns) -> dict[str, Any]:
+    """Gymnasium's vector info where every sub-env has every key: each key's column as an array, mask all True.
+
+    Numbers (bool, int, float) become a numeric array, anything else an object array.
+    """
+    out: dict[str, Any] = {}
+    for key, column in zip(keys, columns, strict=True):
+        if isinstance(column[0], (bool, int, float, np.bool_, np.integer, np.floating)):
+            out[key] = np.array(column)
+        else:
+            out[key] = np.array(column, dtype=object)
+        out["_" + key] = np.ones(len(column), dtype=bool)
+    return out
