@@ -5,6 +5,18 @@ and ``results/<name>.png``.
     python scripts/preference_study.py --config configs/ppo_pole_fast.yaml --name preference_front
     python scripts/preference_study.py --table results/preference_front.json   # the README's table
 
+The budgets may differ and the stages may run apart (two lanes on two cores): ``--bf-budget N``
+gives each w's search N env steps (default: the tuner's own budget, at each w); ``--search-only``
+runs only the searches into ``--bf-dir``, where a w whose BestFixed JSON is there already is not
+searched again (an interrupted study resumes); ``--run DIR`` evaluates a run trained apart
+(``jerkadm train --config CONFIG``, whose env_kwargs must hold ``preference: random``) instead of
+training one:
+
+    python scripts/preference_study.py --config configs/preference_pole.yaml --bf-budget 80000 --bf-dir runs/pref_bf --search-only
+    jerkadm train --config configs/preference_pole.yaml --name preference_pole_s0
+    python scripts/preference_study.py --config configs/preference_pole.yaml --bf-budget 80000 --bf-dir runs/pref_bf \
+        --run runs/preference_pole_s0 --name preference_front_pole
+
 The JSON holds the command, the config, the commit, per policy and w the summary (mean and
 95 % bootstrap interval of return, vibration and responsiveness cost per step), and per w
 whether the tuner's mean costs are both <= BestFixed's at that w (the issue's target).
@@ -65,7 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--bf-episodes-per-trial", type=int, default=4)
     p.add_argument("--runs-dir", default="runs/study")
+    p.add_argument("--bf-budget", type=int, default=None, help="env steps of each w's search (default: the tuner's)")
+    p.add_argument("--bf-dir", default=None, help="where each w's BestFixed JSON goes (default: the run's directory)")
+    p.add_argument("--search-only", action="store_true", help="only the searches (into --bf-dir)")
+    p.add_argument("--run", default=None, help="a run trained apart, evaluated instead of training one")
     args = p.parse_args(argv)
+    if args.search_only and args.bf_dir is None:
+        p.error("--search-only needs --bf-dir")
     cfg = load_config(
         args.config,
         seed=args.seed,
@@ -74,37 +92,56 @@ def main(argv: list[str] | None = None) -> int:
         **({"total_timesteps": args.timesteps} if args.timesteps else {}),
     )
     cfg = dataclasses.replace(cfg, env_kwargs={**cfg.env_kwargs, "preference": "random"}, progress_bar=False)
+    bf_budget = args.bf_budget or cfg.total_timesteps
     doc = {
         "command": " ".join([os.path.basename(sys.executable), *sys.argv]),
         "config": dataclasses.asdict(cfg),
         "commit": git_commit(mark_uncommitted=True),
         "weights": args.weights,
         "eval_seeds": list(EVAL_SEEDS[: args.episodes]),
-        "best_fixed": {"budget_steps_per_w": cfg.total_timesteps, "episodes_per_trial": args.bf_episodes_per_trial},
+        "best_fixed": {"budget_steps_per_w": bf_budget, "episodes_per_trial": args.bf_episodes_per_trial},
         "seconds": {},
     }
-    t0 = time.time()
-    run_dir = train(cfg, verbose=0)
-    doc["seconds"]["train"] = round(time.time() - t0, 1)
+    run_dir = args.run
+    if run_dir is not None:
+        import yaml
+
+        with open(os.path.join(run_dir, "config.yaml")) as fh:
+            trained = yaml.safe_load(fh) or {}
+        if (trained.get("env_kwargs") or {}).get("preference") != "random":
+            p.error(f"--run {run_dir} was not trained over random w (its env_kwargs lack preference: random)")
+        doc["run"] = {"dir": run_dir, "config": trained}
+    if run_dir is None and not args.search_only:
+        t0 = time.time()
+        run_dir = train(cfg, verbose=0)
+        doc["seconds"]["train"] = round(time.time() - t0, 1)
+    bf_dir = args.bf_dir or run_dir
+    os.makedirs(bf_dir, exist_ok=True)
     best = {}
     t0 = time.time()
     for w in args.weights:
-        path = os.path.join(run_dir, f"best_fixed_w{w:g}.json")
-        res = tune_fixed(
-            cfg.env_id,
-            cfg.total_timesteps,
-            env_kwargs={"preference": w},
-            seed=args.seed,
-            episodes_per_trial=args.bf_episodes_per_trial,
-            out=path,
-            verbose=False,
-        )
+        path = os.path.join(bf_dir, f"best_fixed_w{w:g}.json")
+        if os.path.exists(path):  # searched before (an earlier lane, or an interrupted study)
+            with open(path) as fh:
+                res = json.load(fh)
+        else:
+            res = tune_fixed(
+                cfg.env_id,
+                bf_budget,
+                env_kwargs={"preference": w},
+                seed=args.seed,
+                episodes_per_trial=args.bf_episodes_per_trial,
+                out=path,
+                verbose=False,
+            )
         bf = BestFixed.load(path)
         bf.env_kwargs = {}
         best[float(w)] = bf
         doc.setdefault("best_fixed_limiters", {})[f"{w:g}"] = res["limiter"]
         print(f"BestFixed w={w:g}: {res['trials']} trials, {res['limiter']}", flush=True)
     doc["seconds"]["best_fixed"] = round(time.time() - t0, 1)
+    if args.search_only:
+        return 0
     t0 = time.time()
     tuner = load_run(run_dir, name="PPO tuner")
     episodes = evaluate_front(
