@@ -610,11 +610,8 @@ def _write_provenance(out_dir: str, argv: list[str] | None, env_kwargs: dict | N
 
 
 def _run_kwargs(runs: Sequence[TrainedPolicy]) -> dict:
-    """The first run's env kwargs, with the preference it was trained with."""
-    if not runs:
-        return {}
-    pref = runs[0].trained_preference
-    return {**runs[0].env_kwargs, **({"preference": pref} if pref is not None else {})}
+    """The first run's env kwargs, with the draws and the preference it was trained with."""
+    return runs[0].run_kwargs() if runs else {}
 
 
 def _main_front(args, runs: Sequence[TrainedPolicy], common: dict | None) -> int:

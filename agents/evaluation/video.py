@@ -152,7 +152,8 @@ def record_episode(
         fps: frames per simulated second (``params`` only; a policy's video
             has one frame per env step).
         seconds: cut the experiment to this many simulated seconds (s).
-        env_kwargs: more keyword arguments for the env.
+        env_kwargs: more keyword arguments for the env (default for a trained policy: the draws it was
+            trained on, its ``trained_draws``).
 
     Raises:
         UsageError: for a missing run or file, an unknown parameter set,
@@ -173,6 +174,8 @@ def record_episode(
     pol = load_policy(policy, params)
     trained = isinstance(pol, TrainedPolicy)
     env_id = env_id or getattr(pol, "env_id", None) or "jerkadm/PoleContact-v0"
+    if env_kwargs is None and trained:  # by default the episodes it was trained on
+        env_kwargs = dict(pol.trained_draws)
     kwargs = {**(env_kwargs or {}), **getattr(pol, "env_kwargs", {})}
     if trained and fps is not None:
         raise UsageError("--fps goes with --params: a trained policy's video has one frame per env step")

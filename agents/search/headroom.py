@@ -248,14 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         bf = BestFixed.load(args.best_fixed)
     kwargs = json_dict(args.env_kwargs, "--env-kwargs") if args.env_kwargs is not None else None
     if kwargs is None:
-        kwargs = (
-            {
-                **tuner.env_kwargs,
-                **({"preference": tuner.trained_preference} if tuner and tuner.trained_preference is not None else {}),
-            }
-            if tuner
-            else {}
-        )
+        kwargs = tuner.run_kwargs() if tuner else {}
     check_env_config(args.env, kwargs)
     doc = headroom(
         args.env,

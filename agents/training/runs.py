@@ -27,10 +27,21 @@ class ObservationLayoutError(ValueError):
     """A run's recorded observation layout is not the env's (an older layout, or other env kwargs)."""
 
 
+#: Env kwargs that choose the episodes (the draws of the robot and the world, a pinned deadtime), not
+#: what a policy observes or how it acts. A trained policy keeps them apart (``trained_draws``): an
+#: evaluation plays every policy on the same episodes, the ones its caller asks for.
+EPISODE_KWARGS = ("randomization", "overrides", "deadtime")
+
+
 class TrainedPolicy:
     """A saved SB3 model with the observation normalisation it was trained with.
 
-    ``predict`` takes raw env observations, like the baselines' does.
+    ``predict`` takes raw env observations, like the baselines' does. ``env_kwargs`` are the env
+    kwargs the model needs (its observation, its actions, its decision delay): every evaluator
+    applies them to the model's episodes. The kwargs it was trained with that only chose its
+    episodes (:data:`EPISODE_KWARGS`, e.g. the draws of ``jerkadm train --plant-config``) are
+    ``trained_draws``, and ``trained_preference`` its w: :meth:`run_kwargs` holds all of them, for
+    an evaluation on the episodes it was trained on.
     """
 
     def __init__(
@@ -51,6 +62,8 @@ class TrainedPolicy:
         kwargs = dict(env_kwargs or {})
         #: the preference it was trained with ("random", a w, or None); the evaluation sets the episode's own
         self.trained_preference = kwargs.pop("preference", None)
+        #: the draws it was trained on (EPISODE_KWARGS): not applied unless an evaluation asks for them
+        self.trained_draws = {key: kwargs.pop(key) for key in EPISODE_KWARGS if key in kwargs}
         self.env_kwargs = kwargs
         size = int(np.prod(model.observation_space.shape))
         self.obs_layout = dict(obs_layout or {"version": OBS_LAYOUT_VERSION, "size": size})
@@ -58,6 +71,11 @@ class TrainedPolicy:
             raise ObservationLayoutError(
                 f"{name}: config.yaml records an observation of size {self.obs_layout['size']}, the model takes {size}"
             )
+
+    def run_kwargs(self) -> dict:
+        """The env kwargs it was trained with: :attr:`env_kwargs`, its draws and its preference."""
+        pref = self.trained_preference
+        return {**self.env_kwargs, **self.trained_draws, **({"preference": pref} if pref is not None else {})}
 
     def check_env(self, env) -> None:
         """Raise ObservationLayoutError unless ``env``'s observation is the one the model was trained on."""
