@@ -1,4 +1,4 @@
-# The algorithm study (docs/studies.md, results/gamma_sac_pole.json): SAC instead of PPO on the shipped
+# The algorithm study (docs/studies.md, results/sac_pole.json): SAC instead of PPO on the shipped
 # recipe's env (PoleContact, 16 robots in the native vector env, 400,000 env steps, started at the
 # shipped BestFixed through init_action), the PPO recipe's 64x64 networks, automatic entropy,
 # 2 gradient steps of 256 transitions per vector step (one update per 8 env steps; 256x256 with 4 steps
