@@ -27,10 +27,22 @@ class ObservationLayoutError(ValueError):
     """A run's recorded observation layout is not the env's (an older layout, or other env kwargs)."""
 
 
-#: Env kwargs that choose the episodes (the draws of the robot and the world, a pinned deadtime), not
-#: what a policy observes or how it acts. A trained policy keeps them apart (``trained_draws``): an
-#: evaluation plays every policy on the same episodes, the ones its caller asks for.
-EPISODE_KWARGS = ("randomization", "overrides", "deadtime")
+#: Env kwargs that choose the episodes (the draws of the robot and the world, a pinned deadtime, the
+#: length) and how they are scored (the reward's weights, band and stop penalty), not what a policy
+#: observes or how it acts. A trained policy keeps them apart (``trained_draws``): an evaluation
+#: plays and scores every policy on the same episodes, the ones its caller asks for.
+EPISODE_KWARGS = (
+    "randomize",
+    "randomization",
+    "overrides",
+    "deadtime",
+    "episode_seconds",
+    "vibration_weight",
+    "responsiveness_weight",
+    "stop_penalty",
+    "vibration_window",
+    "vibration_cutoff_hz",
+)
 
 
 class TrainedPolicy:
