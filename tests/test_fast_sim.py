@@ -226,3 +226,42 @@ def test_compiled_observation_is_observation_vector():
                 observation_into(feats, measured, joints, u, np.nan if w is None else w, OBS_CLIP, out)
                 ref = observation_vector(feats if measured else None, joints, u, w)
                 np.testing.assert_array_equal(out, ref)
+
+
+@pytest.mark.parametrize("scenario,kwargs", [("pole_contact", {}), ("hand_guide", {"observe_plant": True})])
+def test_one_call_env_step_equals_the_step_in_separate_calls(monkeypatch, scenario, kwargs):
+    """The env step's one compiled call (window, measurement, observation) gives the numbers of the separate calls.
+
+    ``record_trace`` keeps every window's log, so that env runs the window, its measurement and the
+    observation as separate calls (run_window, measure_window, observation_into); the other env
+    runs the windows without world events as one call of env_window. Same seed, same actions: the
+    same observations, rewards, ends and infos, bit for bit, across episodes.
+    """
+    from jerkadm_env.envs import tuning_env
+    from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
+
+    calls = []
+    one_call = tuning_env.env_window
+    monkeypatch.setattr(tuning_env, "env_window", lambda *a: calls.append(1) or one_call(*a))
+    envs = [JerkAdmittanceTuningEnv(scenario, record_trace=trace, **kwargs) for trace in (True, False)]
+    rng = np.random.default_rng(4)
+    results = [[env.reset(seed=11)[0]] for env in envs]
+    for _ in range(2 * envs[0].max_episode_steps):
+        action = rng.uniform(-1.0, 1.0, envs[0].action_space.shape)
+        for env, out in zip(envs, results, strict=True):
+            step = env.step(action)
+            out.append(step)
+            if step[2] or step[3]:
+                out.append(env.reset()[0])
+    assert len(calls) > envs[0].max_episode_steps  # the one-call path ran (not only the first windows)
+    traced, fast = results
+    assert len(traced) == len(fast)
+    for a, b in zip(traced, fast, strict=True):
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+            continue
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:4] == b[1:4]
+        assert a[4].keys() == b[4].keys()
+        for key in a[4]:
+            assert a[4][key] == b[4][key] or (a[4][key] != a[4][key] and b[4][key] != b[4][key]), key

@@ -17,6 +17,7 @@ import functools
 import numba
 import numpy as np
 
+from ..loop.window import run_window
 from ..metrics import CHATTER_CUTOFF_HZ
 from .codec import J_MAX
 
@@ -31,6 +32,7 @@ __all__ = [
     "ACC_VIB_SCALE",
     "RESP_SCALE",
     "observation_into",
+    "env_window",
 ]
 
 TAU_SCALE = 10.0  # Nm
@@ -402,3 +404,38 @@ def _clip_finite(x, clip):
     if np.isnan(x):
         return 0.0
     return min(max(x, -clip), clip)
+
+
+@numba.njit(nogil=True, cache=True)
+def env_window(
+    n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step, noise, hand_target, log, switch, meas, obs
+):
+    """One env step's compiled part in one call: the window, its measurement and the observation.
+
+    :func:`jerkadm_env.loop.window.run_window` with its arguments (the first 14, from
+    :meth:`jerkadm_env.tasks.experiment.Experiment.window_call`), then, where it ran >= 2 ticks,
+    :func:`measure_window` of its log, then :func:`observation_into`: the same calls, in the
+    same order, as the env makes one by one.
+
+    Args:
+        meas: (V rad/s, A rad/s^2, T s, hist_tau, hist_acc, hist_len, vibration cutoff Hz,
+            ideal, before, feats, metrics): :func:`measure_window`'s arguments after ``joints``.
+        obs: (u, w, clip, out): :func:`observation_into`'s arguments after ``joints``.
+
+    Returns:
+        (ticks run, status code, measured).
+    """
+    ran, code = run_window(
+        n_ticks, plant, hand, est, ctrl, wcfg, joints, pd, fd, accel_step, noise, hand_target, log, switch
+    )
+    V, A, dt, hist_tau, hist_acc, hist_len, cutoff, ideal, before, feats, metrics = meas
+    u, w, clip, out = obs
+    measured = ran >= 2
+    if measured:
+        log_pd, _q_cmd, v_cmd, a_cmd, j_cmd, _j_star, f, q, qd, _target_qd, tau, _contact, _hand_force, bound = log
+        measure_window(
+            ran, tau, v_cmd, a_cmd, j_cmd, qd, bound, f, q, log_pd, joints, V, A, dt,
+            hist_tau, hist_acc, hist_len, cutoff, ideal, before, feats, metrics,
+        )  # fmt: skip
+    observation_into(feats, measured, joints, u, w, clip, out)
+    return ran, code, measured

@@ -47,14 +47,14 @@ class MOJerkAdmittanceTuningEnv(JerkAdmittanceTuningEnv):
         self.reward_space = spaces.Box(-np.inf, 0.0, (len(REWARD_NAMES),), dtype=np.float64)
         self.reward_dim = len(REWARD_NAMES)
 
-    def finish_window(self, log, measured, info_as_row: bool = False):
+    def finish_window(self, log, measured, info_as_row: bool = False, obs: np.ndarray | None = None):
         """The scalar env's step result with the vector reward in place of the scalar one.
 
         Returns:
             (observation, reward (2,) float64: vibration + stop, responsiveness + stop, terminated,
             truncated, info).
         """
-        obs, _, terminated, truncated, info = super().finish_window(log, measured)
+        obs, _, terminated, truncated, info = super().finish_window(log, measured, obs=obs)
         stop = info["reward_stop"]
         vector = np.array([info[f"reward_{name}"] + stop for name in REWARD_NAMES], dtype=np.float64)
         return obs, vector, terminated, truncated, (tuple(info.values()) if info_as_row else info)

@@ -28,6 +28,7 @@ from .measure import (  # noqa: F401  (re-exported)
     RESP_SCALE,
     TAU_SCALE,
     TAU_VIB_SCALE,
+    env_window,
     measure_window,
     observation_into,
     vibration_band_rms,
@@ -689,8 +690,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             the episode's end.
         """
         self.begin_step(action)
-        log = self.run_window()
-        out = self._finish_step(log)
+        out = self.run_step()
         if self.render_mode == "human":
             self.render()
         return out
@@ -736,9 +736,51 @@ class JerkAdmittanceTuningEnv(gym.Env):
             reuse_log=not self.record_trace,  # the log lives until the step's measurement
         )
 
-    def _finish_step(self, log):
-        """Observation, reward terms, termination and info of the window ``log``."""
-        return self.finish_window(log, self.measure_window(log))
+    def run_step(self, info_as_row: bool = False):
+        """The step after :meth:`begin_step`: its window, measurement and result.
+
+        Where the window is one compiled segment (no world event inside it, no trace kept) the
+        window, its measurement and the observation are one compiled call that holds no GIL
+        (:func:`.measure.env_window`); otherwise :meth:`run_window`, :meth:`measure_window` and
+        :meth:`finish_window` in turn. Both give the same numbers. ``info_as_row``: as in
+        :meth:`finish_window`.
+        """
+        exp = self.experiment
+        call = None
+        if not self.record_trace:
+            call = exp.window_call(self.ticks_per_step, self._pending, self.decision_delay, self._pending_rows)
+        if call is None:
+            log = self.run_window()
+            return self.finish_window(log, self.measure_window(log), info_as_row=info_as_row)
+        obs = np.empty(self.obs_layout["size"], dtype=np.float32)
+        n_plant = len(PLANT_OBSERVATION) if self.observe_plant else 0
+        w = math.nan if self._w is None else float(self._w)
+        args = (*call, self._measure_args(), (self._u, w, OBS_CLIP, obs[: obs.shape[0] - n_plant]))
+        ran, code, measured = env_window(*args)
+        if n_plant:
+            obs[-n_plant:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
+        return self.finish_window(exp.end_window(ran, code), measured, info_as_row=info_as_row, obs=obs)
+
+    def _measure_args(self) -> tuple:
+        """:func:`.measure.measure_window`'s arguments after ``joints``.
+
+        V (rad/s), A (rad/s^2), T (s), the trailing vibration history, the cutoff (Hz), the ideal
+        admittance's recursion, the state before the window and the arrays it fills (features, metrics).
+        """
+        hist_tau, hist_acc, hist_len = self._hist
+        return (
+            self._V,
+            self._A,
+            self.control_period,
+            hist_tau,
+            hist_acc,
+            hist_len,
+            float(self.vibration_cutoff_hz),
+            self._ideal_c,
+            self._before,
+            self._feats,
+            self._metrics,
+        )
 
     def measure_window(self, log) -> bool:
         """Measure the window ``log`` (a LoopLog) in one compiled call that holds no GIL.
@@ -752,7 +794,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if log.ticks < 2:
             return False
         a = log.arrays
-        hist_tau, hist_acc, hist_len = self._hist
         measure_window(
             log.ticks,
             a["tau_motor"],
@@ -765,25 +806,16 @@ class JerkAdmittanceTuningEnv(gym.Env):
             a["q"],
             a["pd"],
             self._joints,
-            self._V,
-            self._A,
-            self.control_period,
-            hist_tau,
-            hist_acc,
-            hist_len,
-            self.vibration_cutoff_hz,
-            self._ideal_c,
-            self._before,
-            self._feats,
-            self._metrics,
+            *self._measure_args(),
         )
         return True
 
-    def finish_window(self, log, measured: bool, info_as_row: bool = False):
+    def finish_window(self, log, measured: bool, info_as_row: bool = False, obs: np.ndarray | None = None):
         """The step's result once :meth:`measure_window` has measured the window (``measured``).
 
         With ``info_as_row`` the info is its values in :attr:`info_keys` order (a tuple), for the
-        native vector env, which batches them without a dict per robot.
+        native vector env, which batches them without a dict per robot. ``obs``: the observation,
+        where :func:`.measure.env_window` has made it already.
         """
         exp = self.experiment
         if measured:
@@ -800,7 +832,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             terms["stop"] = -self.stop_penalty * (1 + steps_left)
         truncated = (not terminated) and exp.k >= exp.ticks
         reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
-        obs = self._observation(self._feats if measured else None)
+        if obs is None:
+            obs = self._observation(self._feats if measured else None)
         info = self._info(terms, reason, metrics, log.status, as_row=info_as_row)
         return obs, float(reward), terminated, truncated, info
 

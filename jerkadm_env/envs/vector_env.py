@@ -2,9 +2,9 @@
 
 Each sub-env is a :class:`JerkAdmittanceTuningEnv` (its own MuJoCo model and
 data, its own randomised episode); one vector step applies the N actions,
-then runs every robot's whole window of control ticks and its measurement as
-compiled calls (:func:`jerkadm_env.loop.window.run_window` and
-:func:`jerkadm_env.envs.measure.measure_window`, which hold no GIL) on
+then runs every robot's whole window of control ticks, its measurement and its
+observation as one compiled call (:func:`jerkadm_env.envs.measure.env_window`,
+which holds no GIL; a window with a world event inside it runs as separate calls) on
 ``num_threads`` threads, each thread taking its share of the robots through
 the whole env step (autoreset, decoding, window, measurement, observation and
 reward), so one robot's Python runs beside another's compiled window; the
@@ -158,10 +158,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
                 env = self.envs[i]
                 env.begin_step(actions[i], decided)
-                log = env.run_window()
-                obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
-                    log, env.measure_window(log), info_as_row=True
-                )
+                obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
 
         if self._pool is None:
             run(list(range(self.num_envs)))

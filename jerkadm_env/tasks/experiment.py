@@ -231,6 +231,7 @@ class Experiment:
         self._kargs: tuple | None = None  # run_window's arguments that last the episode
         self._log_buffer: dict[str, np.ndarray] | None = None  # the log arrays run(reuse_log=True) rewrites
         self._log_views: tuple | None = None  # (log, its KERNEL_LOG_FIELDS arrays): run_window's log argument
+        self._window: tuple[int, LimiterParams | None] = (0, None)  # window_call's first tick and limiter
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
 
@@ -372,9 +373,13 @@ class Experiment:
         Before the segment's tick ``switch`` (-1: none) the limiter rows become ``new_rows``. Returns the ticks
         run and whether the switch happened.
         """
-        plant, ctrl = self.plant, self.controller
+        ran, code = window.run_window(*self._segment_args(k, m, log, row, switch, new_rows))
+        return int(ran), self._segment_end(ran, code)
+
+    def _segment_args(self, k: int, m: int, log: dict, row: int, switch: int, new_rows: np.ndarray | None) -> tuple:
+        """run_window's arguments for ticks k..k+m-1, written into the log from its row ``row``."""
         targets, pd = self._world_rows(k, m)
-        t = plant.hand_tendon_id
+        t = self.plant.hand_tendon_id
         if t >= 0:
             self._hand_kd[0], self._hand_kd[1] = self._tendon_kd[0][t], self._tendon_kd[1][t]
         if row == 0 and m == len(log["q"]):  # the whole log (a window without events): its arrays as they are
@@ -389,10 +394,9 @@ class Experiment:
                 self.hand_force[k : k + m],
                 log["bound"][rows],
             )
-        counters = self._counters
-        counters[:] = 0
+        self._counters[:] = 0
         kplant, khand, kest, kctrl = self._kernel_args()
-        ran, code = window.run_window(
+        return (
             m,
             kplant,
             khand,
@@ -408,7 +412,14 @@ class Experiment:
             logs,
             (switch, new_rows if new_rows is not None else self._no_rows),
         )
-        ctrl.steps += ran + (code in (window.ST_PROTECTIVE_STOP,))
+
+    def _segment_end(self, ran: int, code: int) -> bool:
+        """The bookkeeping after a run_window call that ran ``ran`` ticks and returned ``code``.
+
+        The controller's counters, the loop's status and stop reason; True if the limiter switched.
+        """
+        plant, ctrl, counters = self.plant, self.controller, self._counters
+        ctrl.steps += ran + (code == window.ST_PROTECTIVE_STOP)
         ctrl.empty_set_count += int(counters[0])
         if code != window.ST_OK:
             status = Status(code)
@@ -422,7 +433,56 @@ class Experiment:
             else:
                 reason = "diverged: non-finite input or command in the controller"
             self.loop.status, self.loop.stop_reason = status, reason
-        return int(ran), bool(counters[1])
+        return bool(counters[1])
+
+    # ------------------------------------------------- one window as one call
+    def window_call(
+        self,
+        ticks: int,
+        limiter: LimiterParams | None,
+        limiter_tick: int,
+        limiter_rows: np.ndarray | None,
+    ) -> tuple | None:
+        """run_window's arguments for the next ``ticks`` ticks as one compiled call, or None.
+
+        What :meth:`run` (``reuse_log=True``) does for a window that is one compiled segment, split
+        so that a caller can run the call inside a compiled function of its own (the env measures
+        and observes the window in the same call). None where the window is not one segment (the
+        reference loop, a stopped run, no ticks left, a world event inside it): :meth:`run` then
+        runs it. After the call, :meth:`end_window` with the call's (ticks run, status code).
+        """
+        k0 = self.k
+        n = max(min(int(ticks), self.ticks - k0), 0)
+        events = self.task.events
+        if (
+            not self.compiled
+            or n == 0
+            or self.loop.status != Status.OK
+            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
+        ):
+            return None
+        if limiter is not None and limiter_tick < 0:
+            raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
+        rows = None
+        if limiter is not None:
+            rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
+        switch = int(limiter_tick) if limiter is not None and limiter_tick < n else -1
+        if self._log_buffer is None or len(self._log_buffer["q"]) != n:
+            self._log_buffer = self.loop.new_log(n)
+        self._window = (k0, limiter)
+        return self._segment_args(k0, n, self._log_buffer, 0, switch, rows)
+
+    def end_window(self, ran: int, code: int) -> LoopLog:
+        """The log of the call :meth:`window_call` set up, once it ran ``ran`` ticks with status ``code``."""
+        k0, limiter = self._window
+        ran = int(ran)
+        if self._segment_end(ran, code) and limiter is not None:
+            self.controller.limiter = limiter  # the kernel wrote its coefficient rows
+        self.k += ran
+        self.task.label_run(self.phase, self.contact, k0, ran)
+        log = self._log_buffer
+        assert log is not None
+        return LoopLog(log, ran, self.loop.stop_reason, self.loop.status)
 
     def trace(self, log: LoopLog) -> Trace:
         """The :class:`Trace` of a log that covers the run from tick 0."""
