@@ -68,7 +68,7 @@ def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
 def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
     """Thread time (us) per robot per env step of the vector env (one thread, random actions,
     autoresets included) outside the compiled calls (run_window, measure_window,
-    observation_into), and inside them."""
+    observation_into, and env_window, which runs the three as one), and inside them."""
     from jerkadm_env.envs import JerkAdmittanceTuningVecEnv, tuning_env
     from jerkadm_env.loop import window
 
@@ -83,8 +83,12 @@ def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
 
         return call
 
-    originals = (window.run_window, tuning_env.measure_window, tuning_env.observation_into)
-    window.run_window, tuning_env.measure_window, tuning_env.observation_into = (timed(f) for f in originals)
+    # the compiled calls: the window alone, its measurement and observation, and all three in one call
+    names = [n for n in ("measure_window", "observation_into", "env_window") if hasattr(tuning_env, n)]
+    originals = (window.run_window, *(getattr(tuning_env, n) for n in names))
+    window.run_window = timed(originals[0])
+    for name, f in zip(names, originals[1:], strict=True):
+        setattr(tuning_env, name, timed(f))
     try:
         vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=1)
         vec.reset(seed=0)
@@ -98,7 +102,9 @@ def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
         total = time.thread_time() - t0
         vec.close()
     finally:
-        window.run_window, tuning_env.measure_window, tuning_env.observation_into = originals
+        window.run_window = originals[0]
+        for name, f in zip(names, originals[1:], strict=True):
+            setattr(tuning_env, name, f)
     per = 1e6 / (steps * n)
     return {"python_us": round((total - inside[0]) * per, 1), "compiled_us": round(inside[0] * per, 1)}
 

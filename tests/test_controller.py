@@ -461,3 +461,16 @@ def test_ideal_admittance_window_equals_the_linear_variant():
     ref = np.array([lin.step(np.zeros(3), ramp[k]).copy() for k in range(300, 350)])
     got = ideal.response(np.zeros((50, 3)), ramp[300:350], q0, v0, ramp[299], ramp[298])
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9)
+
+
+def test_a_limiter_parameter_of_another_shape_than_the_joints_is_refused_by_name():
+    """Per-joint parameters broadcast to the state (n_dof,) or are refused, naming the parameter and both shapes."""
+    from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+
+    table1 = LimiterParams.table1()
+    for ok in (np.array([300.0]), np.array([300.0, 400.0]), 300.0):
+        JerkLimitedAdmittance(AdmittanceParams.table1(), table1.replace(J=ok), 0.002, n_dof=2)
+    with pytest.raises(ValueError, match=r"J of shape \(3,\) does not broadcast to the state shape \(2,\)"):
+        JerkLimitedAdmittance(
+            AdmittanceParams.table1(), table1.replace(J=np.array([300.0, 400.0, 500.0])), 0.002, n_dof=2
+        )

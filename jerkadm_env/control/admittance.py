@@ -642,8 +642,11 @@ def _bound_codes(jstar: np.ndarray, jerk: np.ndarray, bounds: tuple[np.ndarray, 
 def _check_broadcast(what: str, values: Mapping[str, ArrayLike], shape: tuple[int, ...]) -> None:
     """Raise ValueError unless every parameter broadcasts to the state ``shape``."""
     for name, value in values.items():
+        given = np.shape(value)
+        if given == () or given == shape:  # the common cases, without numpy's general rule
+            continue
         try:
-            ok = np.broadcast_shapes(np.shape(value), shape) == shape
+            ok = np.broadcast_shapes(given, shape) == shape
         except ValueError:
             ok = False
         if not ok:

@@ -104,15 +104,18 @@ def decode_batch(
     if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
         coeffs = None  # a broken (28) somewhere: the controller's checked path names it
     out: list[tuple[LimiterParams, np.ndarray | None]] = []
+    if groups == 1:  # each robot's floats and its (8, 1) rows: views of the batch's arrays
+        floats = {k: v.tolist() for k, v in cols.items()}
+        per_robot = None if coeffs is None else coeffs.reshape(len(codecs), -1, 1)
+        for b, codec in enumerate(codecs):
+            fields: dict[str, Any] = {k: v[b] for k, v in floats.items()}
+            rows = None if per_robot is None else per_robot[b]
+            out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
+        return out
     for b, codec in enumerate(codecs):
-        if groups == 1:
-            fields: dict[str, Any] = {k: float(v[b]) for k, v in cols.items()}
-            sel: Any = slice(b, b + 1)
-        else:
-            sel = b * groups + np.asarray(list(joints[b]), dtype=np.intp)
-            fields = {k: v[sel] for k, v in cols.items()}
+        sel = b * groups + np.asarray(list(joints[b]), dtype=np.intp)
         rows = None if coeffs is None else np.ascontiguousarray(coeffs[sel].T)
-        out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
+        out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **{k: v[sel] for k, v in cols.items()}), rows))
     return out
 
 
