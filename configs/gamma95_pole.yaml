@@ -1,4 +1,4 @@
-# The discount study (docs/studies.md, results/gamma95_pole.json): configs/shipped_pole.yaml with
+# The discount study (docs/studies.md, results/gamma95_pole.json): configs/narrow_robot_pole.yaml with
 # gamma 0.95 (a horizon of about 2 s of 0.1 s env steps) instead of 0.98 (about 5 s); everything else the same.
 #   jerkadm train --config configs/gamma95_pole.yaml --seed S
 algo: ppo

@@ -1,5 +1,5 @@
 # The preference-conditioned pole tuner (docs/studies.md, results/preference_front_pole.json):
-# configs/shipped_pole.yaml over a random trade-off w per episode (reward w * vibration +
+# configs/narrow_robot_pole.yaml over a random trade-off w per episode (reward w * vibration +
 # (1 - w) * responsiveness, w observed), started at the shipped BestFixed; compared at
 # w = 0, 0.25, 0.5, 0.75, 1 with a BestFixed searched at each w (scripts/preference_study.py).
 #   jerkadm train --config configs/preference_pole.yaml --seed S

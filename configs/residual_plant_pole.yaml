@@ -1,4 +1,4 @@
-# The residual plant-aware study (docs/studies.md): configs/shipped_pole.yaml (the policy starts at
+# The residual plant-aware study (docs/studies.md): configs/narrow_robot_pole.yaml (the policy starts at
 # the shipped BestFixed) with the observation extended by what `jerkadm identify` estimates of the
 # robot (observe_plant, as configs/plant_pole.yaml). The shipped tuner still loses to BestFixed on
 # slow servos: this asks whether a tuner that starts as BestFixed and is told the servo wins there.

@@ -2,7 +2,7 @@
 # (the base of the round-5 studies, docs/studies.md): PPO on Experiment II's randomised family (the pole), 16 robots in
 # the native vector env, 400,000 env steps, with the robot's unknowns drawn (servo, friction,
 # armature, gravity error, payload) and decisions applied 20 ms into each window (the defaults).
-# configs/shipped_pole.yaml is this recipe started at the shipped BestFixed (init_action).
+# configs/narrow_robot_pole.yaml is this recipe started at the shipped BestFixed (init_action).
 #   jerkadm train --config configs/scratch_pole.yaml --seed S
 algo: ppo
 env_id: jerkadm/PoleContact-v0

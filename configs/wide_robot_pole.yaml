@@ -1,8 +1,9 @@
-# The wider-robot study (docs/studies.md, results/wide_robot_pole.json): configs/shipped_pole.yaml with
+# The wider-robot study (docs/studies.md, results/wide_robot_pole.json): configs/narrow_robot_pole.yaml with
 # the servo bandwidth drawn from 10-40 Hz instead of 15-40 Hz (log-uniform: half the episodes below
 # 20 Hz instead of 29 %) and the Coulomb friction from 0.5-3x instead of 0.5-2x. The shipped tuners
 # lose to BestFixed on the slow servos and on the OOD suite's 10 Hz servo and 3x friction; this one
 # trains on them (so for it those two OOD cases are inside its draws). Everything else the same.
+# Since round 8 this recipe is the shipped one, configs/shipped_pole.yaml.
 #   jerkadm train --config configs/wide_robot_pole.yaml --seed S
 algo: ppo
 env_id: jerkadm/PoleContact-v0

@@ -1,6 +1,13 @@
 env_id: jerkadm/PoleContact-v0
 algo: ppo
-env_kwargs: {}
+env_kwargs:
+  randomization:
+    servo_bandwidth:
+    - 10.0
+    - 40.0
+    coulomb_scale:
+    - 0.5
+    - 3.0
 n_envs: 16
 vec_env: native
 total_timesteps: 400000
@@ -24,8 +31,8 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-runs_dir: runs/res
-name: res_s0
+runs_dir: runs/wide
+name: pole_s0
 init_from: null
 plant_config: null
 init_action: models/pole/best_fixed_PoleContact-v0.json
