@@ -3,6 +3,7 @@
     python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
     python scripts/ship_results.py ship runs/ship            # models/pole, models/mixed (+ SHA256SUMS)
     python scripts/ship_results.py table                     # the README's tables from results/
+    python scripts/ship_results.py check [results/shipped_pole.json]   # retrained seeds inside the shipped one's intervals?
 
 Long runs are not tests. Every comparison is on the 20 EVAL seeds (never trained on), paired by
 seed, with 95 % bootstrap intervals (``agents.evaluation.evaluate``):
@@ -206,6 +207,48 @@ def table(paths: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def within_shipped(path: str, shipped_seed: int = SHIPPED_SEED) -> list[dict]:
+    """Each retrained seed's mean differences against the shipped seed's 95 % intervals.
+
+    For every training seed of an ``evaluate`` JSON other than ``shipped_seed``, every setting
+    (randomised, nominal), env and baseline: the seed's mean difference of return (tuner minus the
+    baseline) and whether it lies inside the shipped seed's interval of the same comparison.
+    """
+    doc = _read_json(path)
+    by_seed = {s["seed"]: s for s in doc["seeds"]}
+    if shipped_seed not in by_seed:
+        raise SystemExit(f"{path} has no training seed {shipped_seed} (the shipped one) to compare with")
+
+    def parts(row: dict) -> dict:
+        out = {("randomised", env): part for env, part in row["eval"].items()}
+        if "nominal" in row:
+            out[("nominal", row["nominal"]["paired"][0]["env"])] = row["nominal"]
+        return out
+
+    shipped = parts(by_seed[shipped_seed])
+    rows = []
+    for seed, row in sorted(by_seed.items()):
+        if seed == shipped_seed:
+            continue
+        for key, part in parts(row).items():
+            ref = {r["versus"]: r for r in shipped[key]["paired"]}
+            for r in part["paired"]:
+                q = ref[r["versus"]]
+                rows.append(
+                    {
+                        "seed": seed,
+                        "setting": key[0],
+                        "env": key[1],
+                        "versus": r["versus"],
+                        "mean_difference": r["mean_difference"],
+                        "shipped_lo": q["lo"],
+                        "shipped_hi": q["hi"],
+                        "inside": bool(q["lo"] <= r["mean_difference"] <= q["hi"]),
+                    }
+                )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -219,6 +262,8 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("ship")
     s.add_argument("study", nargs="?", default="runs/ship")
     s.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    c = sub.add_parser("check", help="do the retrained seeds' means lie inside the shipped seed's intervals?")
+    c.add_argument("path", nargs="?", default=os.path.join(RESULTS_DIR, "shipped_pole.json"))
     t = sub.add_parser("table")
     t.add_argument("paths", nargs="*", default=[os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS])
     args = p.parse_args(argv)
@@ -231,6 +276,19 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {out}")
     elif args.cmd == "ship":
         ship(args.study, args.tasks)
+    elif args.cmd == "check":
+        rows = within_shipped(args.path)
+        print("| training seed | setting | env | tuner − | its mean | the shipped seed's 95 % | inside |")
+        print("|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(
+                f"| {r['seed']} | {r['setting']} | {r['env'].split('/')[-1]} | {r['versus']} | "
+                f"{r['mean_difference']:+.2f} | [{r['shipped_lo']:+.2f}, {r['shipped_hi']:+.2f}] | "
+                f"{'yes' if r['inside'] else 'NO'} |"
+            )
+        outside = [r for r in rows if not r["inside"]]
+        print(f"{len(rows) - len(outside)} of {len(rows)} inside the shipped seed's intervals")
+        return 1 if outside else 0
     else:
         print(table(args.paths), end="")
     return 0

@@ -52,3 +52,53 @@ def test_the_shipped_general_tuner_beats_table1_in_hand_guiding():
     mine = [run_episode(tuner, "jerkadm/HandGuide-v0", seed).values["return"] for seed in seeds]
     hand = [run_episode(Table1(), "jerkadm/HandGuide-v0", seed).values["return"] for seed in seeds]
     assert np.all(np.isfinite(mine)) and np.mean(mine) > np.mean(hand), (mine, hand)
+
+
+def _ship_results():
+    """scripts/ship_results.py, imported from its file (scripts/ is no package)."""
+    import importlib.util
+
+    path = os.path.join(os.path.dirname(MODELS), "scripts", "ship_results.py")
+    spec = importlib.util.spec_from_file_location("ship_results", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _paired(versus: str, mean: float, lo: float, hi: float) -> dict:
+    env = "jerkadm/PoleContact-v0"
+    return {"env": env, "versus": versus, "mean_difference": mean, "lo": lo, "hi": hi}
+
+
+def test_the_retrain_check_finds_a_mean_outside_the_shipped_interval(tmp_path):
+    """ship_results.py check: a retrained seed's mean inside the shipped seed's interval passes, one outside it is named."""
+    ship = _ship_results()
+    env = "jerkadm/PoleContact-v0"
+
+    def seed(s, *paired, nominal=()):
+        return {"seed": s, "eval": {env: {"paired": list(paired)}}, "nominal": {"paired": list(nominal)}}
+
+    doc = {
+        "seeds": [
+            seed(0, _paired("BestFixed", 6.0, 2.0, 10.0), nominal=[_paired("BestFixed", 14.0, 13.0, 15.0)]),
+            seed(1, _paired("BestFixed", 9.9, 0.0, 1.0), nominal=[_paired("BestFixed", 12.9, 0.0, 1.0)]),
+        ]
+    }
+    path = tmp_path / "study.json"
+    path.write_text(__import__("json").dumps(doc))
+    rows = {(r["setting"], r["versus"]): r for r in ship.within_shipped(str(path))}
+    assert rows[("randomised", "BestFixed")]["inside"]  # 9.9 in [2, 10]: its own interval plays no part
+    assert not rows[("nominal", "BestFixed")]["inside"]  # 12.9 below [13, 15]
+    assert ship.main(["check", str(path)]) == 1
+
+
+def test_the_retrained_seeds_lie_inside_the_shipped_seeds_intervals_on_the_randomised_eval_table():
+    """The record (results/shipped_pole.json): seeds 1 and 2 retrained with the shipped config land inside
+    seed 0's 95 % intervals against every baseline on the randomised EVAL seeds. (On the nominal
+    setting, whose intervals hold episode noise only, seed 2 lies below them: the README says so.)"""
+    ship = _ship_results()
+    record = os.path.join(os.path.dirname(MODELS), "results", "shipped_pole.json")
+    rows = [r for r in ship.within_shipped(record) if r["setting"] == "randomised"]
+    assert {r["seed"] for r in rows} == {1, 2}
+    assert all(r["inside"] for r in rows), [r for r in rows if not r["inside"]]
