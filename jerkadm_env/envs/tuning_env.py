@@ -752,13 +752,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if call is None:
             log = self.run_window()
             return self.finish_window(log, self.measure_window(log), info_as_row=info_as_row)
-        obs = np.empty(self.obs_layout["size"], dtype=np.float32)
-        n_plant = len(PLANT_OBSERVATION) if self.observe_plant else 0
-        w = math.nan if self._w is None else float(self._w)
-        args = (*call, self._measure_args(), (self._u, w, OBS_CLIP, obs[: obs.shape[0] - n_plant]))
-        ran, code, measured = env_window(*args)
-        if n_plant:
-            obs[-n_plant:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
+        obs, obs_args = self._observation_args()
+        ran, code, measured = env_window(*(*call, self._measure_args(), obs_args))
+        self._plant_tail(obs)
         return self.finish_window(exp.end_window(ran, code), measured, info_as_row=info_as_row, obs=obs)
 
     def _measure_args(self) -> tuple:
@@ -843,21 +839,25 @@ class JerkAdmittanceTuningEnv(gym.Env):
         Features of the controlled joints (c, N_FEATURES) into the 6-joint layout, the joint mask, the
         parameters: :func:`observation_vector`, compiled.
         """
+        obs, obs_args = self._observation_args()
+        observation_into(self._feats if feats is None else feats, feats is not None, self._joints, *obs_args)
+        self._plant_tail(obs)
+        return obs
+
+    def _observation_args(self) -> tuple[np.ndarray, tuple]:
+        """A new observation (float32) and :func:`.measure.observation_into`'s arguments after ``joints``.
+
+        (u, w (NaN without a preference), the clip, the observation without its plant tail).
+        """
         obs = np.empty(self.obs_layout["size"], dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
         n_plant = len(PLANT_OBSERVATION) if self.observe_plant else 0
-        observation_into(
-            self._feats if feats is None else feats,
-            feats is not None,
-            self._joints,
-            self._u,
-            w,
-            OBS_CLIP,
-            obs[: obs.shape[0] - n_plant],
-        )
-        if n_plant:
-            obs[-n_plant:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
-        return obs
+        return obs, (self._u, w, OBS_CLIP, obs[: obs.shape[0] - n_plant])
+
+    def _plant_tail(self, obs: np.ndarray) -> None:
+        """Write the plant estimates (``observe_plant``), clipped, into the observation's tail."""
+        if self.observe_plant:
+            obs[-len(PLANT_OBSERVATION) :] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
 
     def _info(
         self,
