@@ -68,8 +68,9 @@ def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
 def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
     """Thread time (us) per robot per env step of the vector env (one thread, random actions,
     autoresets included) outside the compiled calls (run_window, measure_window,
-    observation_into, and env_window, which runs the three as one), and inside them."""
-    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv, tuning_env
+    observation_into, env_window, which runs the three as one, and batch_window, which runs
+    env_window for a batch of robots), and inside them."""
+    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv, tuning_env, vector_env
     from jerkadm_env.loop import window
 
     inside = [0.0]
@@ -83,12 +84,14 @@ def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
 
         return call
 
-    # the compiled calls: the window alone, its measurement and observation, and all three in one call
-    names = [n for n in ("measure_window", "observation_into", "env_window") if hasattr(tuning_env, n)]
-    originals = (window.run_window, *(getattr(tuning_env, n) for n in names))
-    window.run_window = timed(originals[0])
-    for name, f in zip(names, originals[1:], strict=True):
-        setattr(tuning_env, name, timed(f))
+    # the compiled calls: the window alone, its measurement and observation, all three in one call,
+    # and that call for a batch of robots
+    names = [(window, "run_window")]
+    names += [(tuning_env, n) for n in ("measure_window", "observation_into", "env_window") if hasattr(tuning_env, n)]
+    names += [(vector_env, n) for n in ("batch_window",) if hasattr(vector_env, n)]
+    originals = [getattr(module, name) for module, name in names]
+    for (module, name), f in zip(names, originals, strict=True):
+        setattr(module, name, timed(f))
     try:
         vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=1)
         vec.reset(seed=0)
@@ -102,9 +105,8 @@ def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
         total = time.thread_time() - t0
         vec.close()
     finally:
-        window.run_window = originals[0]
-        for name, f in zip(names, originals[1:], strict=True):
-            setattr(tuning_env, name, f)
+        for (module, name), f in zip(names, originals, strict=True):
+            setattr(module, name, f)
     per = 1e6 / (steps * n)
     return {"python_us": round((total - inside[0]) * per, 1), "compiled_us": round(inside[0] * per, 1)}
 

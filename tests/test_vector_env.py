@@ -131,3 +131,85 @@ def test_a_diverging_sub_env_ends_its_episode_with_a_reason_and_its_sibling_goes
         if t == 1:  # NEXT_STEP autoreset of the diverged sub-env
             assert not term[1] and rew[1] == 0.0
     vec.close()
+
+
+def _exactly_equal_steps(vec_out, singles_out):
+    """The vector step's results equal the single envs' bit for bit (observations, rewards, ends, info)."""
+    obs, rew, term, trunc, info = vec_out
+    for i, (o, r, te, tr, inf) in enumerate(singles_out):
+        np.testing.assert_array_equal(obs[i], o)
+        assert rew[i] == r and (term[i], trunc[i]) == (te, tr)
+        assert sorted(k for k in info if not k.startswith("_")) == sorted(inf)
+        for key, value in inf.items():
+            got = info[key][i]
+            assert info["_" + key][i] and got == value, key
+            assert type(got.item() if isinstance(got, np.generic) else got) is type(value), key
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"scenario": "mixed"}, {"scenario": "pole_contact", "preference": "random", "max_param_rate": 0.5}]
+)
+def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
+    """Robots whose windows have no world event or hand motion run in one compiled call per thread.
+
+    Every sub-env still equals a single env seeded alike, bit for bit, across episodes and
+    autoresets; and the batch took most of the pole's windows (so the equality is of that path).
+    """
+    from jerkadm_env.envs import vector_env
+
+    stepped = []
+    batch = vector_env.batch_window
+    monkeypatch.setattr(
+        vector_env, "batch_window", lambda items, robots, *a: stepped.append(len(robots)) or batch(items, robots, *a)
+    )
+    n, steps = 4, 70
+    vec = JerkAdmittanceTuningVecEnv(n, num_threads=2, **kwargs)
+    singles = [JerkAdmittanceTuningEnv(**kwargs) for _ in range(n)]
+    seeds = [21, 22, 23, 24]
+    obs, _ = vec.reset(seed=seeds)
+    np.testing.assert_array_equal(obs, np.stack([e.reset(seed=s)[0] for e, s in zip(singles, seeds, strict=True)]))
+    rng = np.random.default_rng(5)
+    done = np.zeros(n, dtype=bool)
+    pole_steps = 0
+    for _ in range(steps):
+        a = rng.uniform(-1, 1, (n, 5))
+        pole_steps += sum(e.experiment.cfg.name == "exp2" for e, d in zip(singles, done, strict=True) if not d)
+        out = vec.step(a)
+        ref = []
+        for i, env in enumerate(singles):
+            if done[i]:
+                o, inf = env.reset()
+                ref.append((o, 0.0, False, False, inf))
+            else:
+                ref.append(env.step(a[i]))
+        _exactly_equal_steps(out, ref)
+        done = out[2] | out[3]
+    vec.close()
+    assert done.any() or vec.envs[0].experiment.k < vec.envs[0].experiment.ticks
+    assert sum(stepped) >= 0.8 * pole_steps > 0
+
+
+def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does():
+    """A divergence in the middle of an episode (a batched window) ends it with the single env's reward and reason."""
+    vec = JerkAdmittanceTuningVecEnv(2, scenario="pole_contact", num_threads=2)
+    single = JerkAdmittanceTuningEnv("pole_contact")
+    vec.reset(seed=[3, 4])
+    single.reset(seed=4)
+    for t in range(6):
+        if t == 3:  # sub-env 1's velocity loop turned into huge positive feedback, in both
+            for model in (vec.envs[1]._exp.plant.model, single._exp.plant.model):
+                model.actuator_gainprm[6:12, 0] *= -1e6
+                model.actuator_biasprm[6:12, 2] *= -1e6
+        out = vec.step(np.zeros((2, 5)))
+        ref = single.step(np.zeros(5))
+        np.testing.assert_array_equal(out[0][1], ref[0])
+        assert out[1][1] == ref[1] and (out[2][1], out[3][1]) == ref[2:4]
+        for key, value in ref[4].items():
+            assert out[4][key][1] == value, key
+        if ref[2]:
+            assert out[4]["status"][1] == Status.DIVERGED and t == 3
+            assert "diverged" in out[4]["termination_reason"][1] and out[1][1] < -5.0
+            break
+    else:
+        raise AssertionError("the sub-env did not diverge")
+    vec.close()

@@ -73,9 +73,7 @@ def _columns(actions: np.ndarray, A, dt) -> dict[str, np.ndarray]:
     return {"J": J, "P": P, "H": H, "Js": Js, "Jy": Jy}
 
 
-def decode_batch(
-    codecs: list[ActionCodec], u: np.ndarray, joints: list
-) -> list[tuple[LimiterParams, np.ndarray | None]]:
+def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_arrays: bool = False) -> Any:
     """:meth:`ActionCodec.decode_u` of B robots in one numpy pass (the native vector env's step).
 
     The same limiters, robot by robot, as B calls, each with its coefficient rows C_VV..C_JY
@@ -87,6 +85,9 @@ def decode_batch(
         codecs: each robot's codec (the same number of groups).
         u: (B, size) parameters in [0, 1] units.
         joints: each robot's controlled joints.
+        with_arrays: also return the batch's arrays: (the list, {J, Jy, Js (rad/s^3), P (s), H (1/s):
+            (B,) floats}, the (B, 8, 1) coefficient rows), the arrays None for per-joint groups
+            (the rows also where (28) fails).
     """
     groups = codecs[0].groups
     if any(c.groups != groups for c in codecs):
@@ -111,12 +112,12 @@ def decode_batch(
             fields: dict[str, Any] = {k: v[b] for k, v in floats.items()}
             rows = None if per_robot is None else per_robot[b]
             out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
-        return out
+        return (out, cols, per_robot) if with_arrays else out
     for b, codec in enumerate(codecs):
         sel = b * groups + np.asarray(list(joints[b]), dtype=np.intp)
         rows = None if coeffs is None else np.ascontiguousarray(coeffs[sel].T)
         out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **{k: v[sel] for k, v in cols.items()}), rows))
-    return out
+    return (out, None, None) if with_arrays else out
 
 
 class ActionCodec:

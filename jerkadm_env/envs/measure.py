@@ -17,6 +17,7 @@ import functools
 import numba
 import numpy as np
 
+from ..control.layout import S_Q, S_V
 from ..loop.window import run_window
 from ..metrics import CHATTER_CUTOFF_HZ
 from .codec import J_MAX
@@ -33,6 +34,9 @@ __all__ = [
     "RESP_SCALE",
     "observation_into",
     "env_window",
+    "batch_window",
+    "new_items",
+    "set_item",
 ]
 
 TAU_SCALE = 10.0  # Nm
@@ -439,3 +443,74 @@ def env_window(
         )  # fmt: skip
     observation_into(feats, measured, joints, u, w, clip, out)
     return ran, code, measured
+
+
+@numba.njit(nogil=True, cache=True)
+def batch_window(
+    items, robots, k0, n_ticks, noise_at, switch, rows, u, w, clip, obs, ran, code, measured, contact, metrics, counts
+):  # noqa: E501
+    """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
+
+    For position b of ``robots`` (sub-env r = robots[b]): the state before the window (what the
+    env's ``begin_step`` notes: the controller's q and v, p_d of the two ticks before), the hand's
+    spring, then :func:`env_window` of ticks k0[b]..k0[b] + n_ticks[b] - 1 with the arguments of
+    ``items[r]`` (:meth:`jerkadm_env.tasks.experiment.Experiment.batch_item`, then the measurement's
+    arguments and the observation's length): p_d and the log are rows of the episode's, the
+    current noise rows of its block from noise_at[b] (-1: its scratch rows), the limiter switch at
+    switch[b] to rows[b] ((8, 1) coefficient rows; -1: none), the observation into obs[r] from
+    u[b] and w[b] (NaN: none).
+
+    Writes, at b: the ticks run (ran), the status code (code), whether it measured (measured),
+    the contact of its last tick (contact), the metrics (METRIC_ROWS; zeros unmeasured) and the
+    counters (empty-L_k ticks, switched).
+    """
+    for b in range(robots.shape[0]):
+        r = robots[b]
+        (plant, hand, est, ctrl, wcfg, joints, fd, accel_step, pd_all, block, scratch, no_target,
+         log_rows, contact_all, hand_force_all, bound, tendon_kd, _no_rows, counters, meas, n_obs) = items[r]  # fmt: skip
+        k = k0[b]
+        n = n_ticks[b]
+        before = meas[8]
+        state = ctrl[0]
+        for c in range(joints.shape[0]):
+            before[0, c] = state[S_Q, c]
+            before[1, c] = state[S_V, c]
+            before[2, c] = pd_all[max(k - 1, 0), c]
+            before[3, c] = pd_all[max(k - 2, 0), c]
+        t = wcfg[3]
+        if t >= 0:
+            hand[3][0] = tendon_kd[0][t]
+            hand[3][1] = tendon_kd[1][t]
+        counters[0] = 0
+        counters[1] = 0
+        at = noise_at[b]
+        noise = block[at : at + n] if at >= 0 else scratch[:n]
+        log = log_rows + (contact_all[k : k + n], hand_force_all[k : k + n], bound)
+        done, status, ok = env_window(
+            n, plant, hand, est, ctrl, wcfg, joints, pd_all[k : k + n], fd, accel_step, noise, no_target, log,
+            (switch[b], rows[b]), meas, (u[b], w[b], clip, obs[r, :n_obs]),
+        )  # fmt: skip
+        ran[b] = done
+        code[b] = status
+        measured[b] = ok
+        contact[b] = contact_all[k + done - 1] if k + done > 0 else False
+        values = meas[10]
+        for i in range(metrics.shape[1]):
+            metrics[b, i] = values[i] if ok else 0.0
+        counts[b, 0] = counters[0]
+        counts[b, 1] = counters[1]
+
+
+@numba.njit(cache=True)
+def new_items(item, n):
+    """A numba typed List of ``n`` copies of ``item``: :func:`batch_window`'s ``items`` to fill with :func:`set_item`."""
+    out = numba.typed.List()
+    for _ in range(n):
+        out.append(item)
+    return out
+
+
+@numba.njit(cache=True)
+def set_item(items, i, item):
+    """items[i] = item, for a typed List of :func:`new_items` (compiled, so that it is cached)."""
+    items[i] = item

@@ -524,6 +524,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._u = np.zeros(5 * groups)
         self._pending: LimiterParams | None = None  # the step's decision, applied decision_delay ticks in
         self._pending_rows: np.ndarray | None = None  # its coefficient rows, where decoded in a batch
+        self._batch_src: tuple | None = None  # the Experiment.batch_item that _batch_full extends
+        self._batch_full: tuple = ()
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
@@ -723,6 +725,38 @@ class JerkAdmittanceTuningEnv(gym.Env):
             before[2] = exp.pd_at(max(exp.k - 1, 0))
             before[3] = exp.pd_at(max(exp.k - 2, 0))
 
+    def batch_begin(self, decided: tuple) -> tuple[int, int, int, int] | None:
+        """Take the step's decision for a window of :func:`.measure.batch_window` (the native vector env).
+
+        ``decided``: (u, limiter, coefficient rows) as :meth:`begin_step` takes it; the rows must be
+        (8, 1) (None: this path is not taken). Returns the window's plan (first tick, ticks, noise
+        row, switch tick; :meth:`Experiment.batch_plan`), or None where the window needs the
+        separate calls (a world event or hand motion inside it, a stopped run, a kept trace):
+        nothing is taken then, and :meth:`begin_step` and :meth:`run_step` step it.
+        """
+        u, pending, rows = decided
+        if self.record_trace or (pending is not None and rows is None):
+            return None
+        plan = self.experiment.batch_plan(self.ticks_per_step, self.decision_delay, pending is not None)
+        if plan is None:
+            return None
+        self._u, self._pending, self._pending_rows = u, pending, rows
+        if pending is not None:
+            self.limiter = pending
+        return plan
+
+    def batch_item(self) -> tuple:
+        """This robot's entry of :func:`.measure.batch_window`'s ``items``, for the plan :meth:`batch_begin` made.
+
+        :meth:`Experiment.batch_item`, the measurement's arguments (:meth:`_measure_args`) and the
+        observation's length without its plant tail. The same tuple while the episode and its log last.
+        """
+        item = self.experiment.batch_item()
+        if self._batch_src is not item:
+            n_obs = self.obs_layout["size"] - (len(PLANT_OBSERVATION) if self.observe_plant else 0)
+            self._batch_src, self._batch_full = item, item + (self._measure_args(), n_obs)
+        return self._batch_full
+
     def run_window(self):
         """Run the step's window of ``ticks_per_step`` ticks and return its log (a LoopLog).
 
@@ -880,7 +914,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
         """The info's values in :attr:`info_keys` order (the native vector env batches them as they are)."""
         m = metrics or {}
         exp = self.experiment
-        lim = self.limiter
         row = (
             float(terms["vibration"]),
             float(terms["responsiveness"]),
@@ -893,13 +926,14 @@ class JerkAdmittanceTuningEnv(gym.Env):
             float(exp.k * self.control_period),
             reason,
             int(status),
-            _mean(lim.J),
-            _mean(lim.Jy),
-            _mean(lim.Js),
-            _mean(lim.P),
-            _mean(lim.H),
+            *self.limiter_means(),
         )
         return row + (float(self._w),) if self._w is not None else row
+
+    def limiter_means(self) -> tuple[float, float, float, float, float]:
+        """J, Jy, Js (rad/s^3), P (s) and H (1/s) of the limiter decided last, each the mean over the joints."""
+        lim = self.limiter
+        return _mean(lim.J), _mean(lim.Jy), _mean(lim.Js), _mean(lim.P), _mean(lim.H)
 
     def episode_trace(self):
         """The episode so far as a :class:`jerkadm_env.tasks.experiment.Trace` (needs ``record_trace=True``)."""

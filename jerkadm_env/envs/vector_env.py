@@ -27,13 +27,37 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..control.layout import C_VV, N_COEFFS
+from ..control.status import Status
+from ..loop.admittance_loop import LoopLog
 from .codec import decode_batch
-from .tuning_env import JerkAdmittanceTuningEnv
+from .measure import METRIC_ROWS, batch_window, new_items, set_item
+from .tuning_env import OBS_CLIP, JerkAdmittanceTuningEnv
 
 __all__ = ["JerkAdmittanceTuningVecEnv", "DEFAULT_THREADS"]
 
 #: Threads stepping robots side by side (the machines this project runs on have 2 cores).
 DEFAULT_THREADS = 2
+
+
+#: The info keys of the window's metrics (:data:`.measure.METRIC_ROWS`, in order).
+METRIC_INFO = tuple("reward_" + name if name in ("vibration", "responsiveness") else name for name in METRIC_ROWS)
+#: The info keys of the limiter decided last (means over the joints), in the info's order.
+LIMITER_INFO = ("J", "Jy", "Js", "P", "H")
+#: The dtype of each info key's array (Gymnasium's vector info; object for a key not listed).
+INFO_DTYPES: dict[str, Any] = {
+    **dict.fromkeys(
+        ("reward_vibration", "reward_responsiveness", "reward_stop", "vib_tau_Nm", "vib_acc_rad_s2", "resp_err_rad"),
+        np.float64,
+    ),
+    "contact": bool,
+    "experiment": object,
+    "time": np.float64,
+    "termination_reason": object,
+    "status": np.int64,
+    **dict.fromkeys(LIMITER_INFO, np.float64),
+    "preference": np.float64,
+}
 
 
 class JerkAdmittanceTuningVecEnv(VectorEnv):
@@ -82,6 +106,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._chunks = [list(range(self.num_envs))[t :: self.num_threads] for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
+        self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
+        self._item_src: list[tuple | None] = [None] * self.num_envs  # the sub-env's entry each slot holds
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -135,48 +161,65 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         if not np.all(np.isfinite(actions)):
             bad = np.flatnonzero(~np.all(np.isfinite(actions.reshape(self.num_envs, -1)), axis=1))
             raise ValueError(f"actions must be finite; rows {bad.tolist()} hold NaN or inf (nothing was applied)")
+        n_envs = self.num_envs
         obs = np.zeros_like(self._obs)
-        rewards = np.zeros(self.num_envs)
-        terminated = np.zeros(self.num_envs, dtype=bool)
-        truncated = np.zeros(self.num_envs, dtype=bool)
-        rows: list[tuple] = [()] * self.num_envs  # each robot's info values, in its info_keys order
+        rewards = np.zeros(n_envs)
+        terminated = np.zeros(n_envs, dtype=bool)
+        truncated = np.zeros(n_envs, dtype=bool)
+        rows: list[tuple | None] = [None] * n_envs  # each robot's info values, in its info_keys order
         autoreset = self._autoreset
+        stepping = np.flatnonzero(~autoreset).tolist()
+        decided, cols, coeff_rows = self._decide(actions, stepping)
+        plans: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position, plan)
+        slow: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position or -1)
+        for i in np.flatnonzero(autoreset).tolist():
+            slow[i % self.num_threads].append((i, -1))
+        for p, i in enumerate(stepping):
+            plan = self.envs[i].batch_begin(decided[p]) if coeff_rows is not None else None
+            if plan is None:
+                slow[i % self.num_threads].append((i, p))
+            else:
+                plans[i % self.num_threads].append((i, p, plan))
+        order = [entry for chunk in plans for entry in chunk]
+        bounds = np.cumsum([0] + [len(chunk) for chunk in plans])
+        batch = _Batch(order, self, coeff_rows, decided, obs)
 
-        def run(chunk: list[int]) -> None:
-            """The chunk's robots through the whole step, each writing its own rows.
+        def run(t: int) -> None:
+            """Thread t's robots: the slow ones through their Python step, then the rest in one compiled call.
 
-            Each robot's Python (reset, begin_step, finish_window) runs on the thread beside the
-            other threads' compiled windows, which hold no GIL; the robots share no state.
+            The compiled call (:func:`.measure.batch_window`) holds no GIL, so one thread's Python runs
+            beside the other's windows; the robots share no state.
             """
-            stepping = []
-            for i in chunk:
-                if autoreset[i]:
-                    obs[i], info = self.envs[i].reset()
+            for i, p in slow[t]:
+                env = self.envs[i]
+                if p < 0:
+                    obs[i], info = env.reset()
                     rows[i] = tuple(info.values())
                 else:
-                    stepping.append(i)
-            for i, decided in zip(stepping, self._decide(actions, stepping), strict=True):
-                env = self.envs[i]
-                env.begin_step(actions[i], decided)
-                obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
+                    env.begin_step(actions[i], decided[p])
+                    obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
+            batch.run(bounds[t], bounds[t + 1])
 
         if self._pool is None:
-            run(list(range(self.num_envs)))
+            run(0)
         else:
-            for _ in self._pool.map(run, self._chunks):  # re-raises a thread's exception here
+            for _ in self._pool.map(run, range(self.num_threads)):  # re-raises a thread's exception here
                 pass
+        fast = batch.finish(rewards, terminated, truncated, rows)
         self._autoreset = terminated | truncated
         self._obs = obs
-        return obs.copy(), rewards, terminated, truncated, self._batch_rows(rows)
+        return obs.copy(), rewards, terminated, truncated, self._batch_columns(rows, fast, batch, cols)
 
-    def _decide(self, actions: np.ndarray, indices: list[int]) -> list[tuple[np.ndarray, Any, Any]]:
+    def _decide(self, actions: np.ndarray, indices: list[int]) -> tuple[list[tuple], dict | None, np.ndarray | None]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
 
         The same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`
-        (row by row, whatever the robots decoded beside it).
+        (row by row, whatever the robots decoded beside it). Also the batch's limiter columns
+        ({J, Jy, Js, P, H}: (B,), None for the linear variant) and its (B, 8, 1) coefficient rows
+        (zeros for the linear variant; None for per-joint groups, whose robots take the separate calls).
         """
         if not indices:
-            return []
+            return [], None, None
         envs = [self.envs[i] for i in indices]
         u = (np.clip(actions[indices], -1.0, 1.0) + 1.0) / 2.0
         rate = envs[0].max_param_rate
@@ -185,19 +228,64 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             prev = np.stack([e.u for e in envs])
             u = np.clip(u, prev - r, prev + r)
         if envs[0].variant == "linear":
-            return [(u[b], None, None) for b in range(len(envs))]
-        decoded = decode_batch([e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs])
-        return [(u[b], lim, rows) for b, (lim, rows) in enumerate(decoded)]
+            return [(u[b], None, None) for b in range(len(envs))], None, np.zeros((len(envs), N_COEFFS - C_VV, 1))
+        decoded, cols, rows = decode_batch(
+            [e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs], with_arrays=True
+        )
+        return [(u[b], lim, r) for b, (lim, r) in enumerate(decoded)], cols, rows
 
-    def _batch_rows(self, rows: list[tuple]) -> dict[str, Any]:
-        """Gymnasium's vector info from each robot's info values (:attr:`JerkAdmittanceTuningEnv.info_keys` order).
+    def _batch_items(self, order: list[tuple]) -> Any:
+        """:func:`.measure.batch_window`'s ``items`` (a numba typed List), each listed robot's entry current."""
+        for i, _, _ in order:
+            item = self.envs[i].batch_item()
+            if self._item_src[i] is not item:
+                if self._items is None:
+                    self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
+                set_item(self._items, i, item)
+                self._item_src[i] = item
+        return self._items
 
-        The arrays :meth:`_batch_infos` makes of the same infos, without a dict per robot.
+    def _batch_columns(self, rows: list[tuple | None], fast: np.ndarray, batch: _Batch, cols: dict | None) -> dict:
+        """Gymnasium's vector info: the robots' info rows and the batch's results as one array per key.
+
+        ``rows``: the info values (:attr:`JerkAdmittanceTuningEnv.info_keys` order) of the robots that
+        made them; ``fast``: the batch's positions whose info is made here, from its arrays, with the
+        values :meth:`JerkAdmittanceTuningEnv.finish_window` gives (each key's mask all True).
         """
-        keys = [env.info_keys for env in self.envs]
-        if any(k != keys[0] or len(r) != len(k) for k, r in zip(keys, rows, strict=True)):
-            return self._batch_infos([dict(zip(k, r, strict=True)) for k, r in zip(keys, rows, strict=True)])
-        return _full_batch(keys[0], zip(*rows, strict=True))
+        keys = self.envs[0].info_keys
+        made = [i for i in range(self.num_envs) if rows[i] is not None]
+        if any(len(rows[i]) != len(keys) for i in made):  # type: ignore[arg-type]
+            raise RuntimeError("the sub-envs' infos do not share their keys")
+        out: dict[str, Any] = {}
+        for j, key in enumerate(keys):
+            arr = np.empty(self.num_envs, dtype=INFO_DTYPES.get(key, object))
+            for i in made:
+                arr[i] = rows[i][j]  # type: ignore[index]
+            out[key] = arr
+            out["_" + key] = np.ones(self.num_envs, dtype=bool)
+        if len(fast):
+            robots = batch.robots[fast]
+            envs = [self.envs[i] for i in robots.tolist()]
+            m = batch.metrics[fast]
+            for key, column in zip(METRIC_INFO, m.T, strict=True):
+                out[key][robots] = column
+            out["reward_stop"][robots] = 0.0
+            out["contact"][robots] = batch.contact[fast]
+            out["experiment"][robots] = [e.experiment.cfg.name for e in envs]
+            out["time"][robots] = (batch.k0[fast] + batch.ran[fast]) * np.array([e.control_period for e in envs])
+            out["termination_reason"][robots] = ""
+            out["status"][robots] = int(Status.OK)
+            if cols is not None:
+                pos = batch.positions[fast]
+                for key in LIMITER_INFO:
+                    out[key][robots] = cols[key][pos]
+            else:
+                out_lim = np.array([e.limiter_means() for e in envs])
+                for j, key in enumerate(LIMITER_INFO):
+                    out[key][robots] = out_lim[:, j]
+            if "preference" in out:
+                out["preference"][robots] = batch.w[fast]
+        return out
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector info: each key as an array of N, with a ``_key`` mask."""
@@ -254,6 +342,85 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+
+
+class _Batch:
+    """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
+
+    ``order``: (sub-env, position in the step's decoding, plan) of each, grouped by thread.
+    """
+
+    def __init__(self, order: list[tuple], vec: JerkAdmittanceTuningVecEnv, coeff_rows, decided, obs) -> None:
+        m = len(order)
+        self.order, self.vec, self.obs = order, vec, obs
+        self.robots = np.array([i for i, _, _ in order], dtype=np.int64)
+        self.positions = np.array([p for _, p, _ in order], dtype=np.intp)
+        plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 4)
+        self.k0, self.n, self.noise_at, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(4))
+        if not m:
+            return
+        self.rows = coeff_rows[self.positions]
+        self.u = np.stack([decided[p][0] for p in self.positions.tolist()])
+        envs = [vec.envs[i] for i in self.robots.tolist()]
+        self.w = np.array([np.nan if e.episode_preference is None else e.episode_preference for e in envs])
+        self.ran = np.zeros(m, dtype=np.int64)
+        self.code = np.zeros(m, dtype=np.int64)
+        self.measured = np.zeros(m, dtype=bool)
+        self.contact = np.zeros(m, dtype=bool)
+        self.metrics = np.zeros((m, len(METRIC_ROWS)))
+        self.counts = np.zeros((m, 2), dtype=np.int64)
+        self.items = vec._batch_items(order)
+
+    def run(self, lo: int, hi: int) -> None:
+        """The robots at positions lo..hi-1, in one compiled call that holds no GIL."""
+        if hi <= lo:
+            return
+        s = slice(lo, hi)
+        batch_window(
+            self.items, self.robots[s], self.k0[s], self.n[s], self.noise_at[s], self.switch[s], self.rows[s],
+            self.u[s], self.w[s], OBS_CLIP, self.obs, self.ran[s], self.code[s], self.measured[s],
+            self.contact[s], self.metrics[s], self.counts[s],
+        )  # fmt: skip
+
+    def finish(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, rows: list) -> np.ndarray:
+        """Each robot's bookkeeping, then the results; returns the positions whose info the arrays give.
+
+        A robot that stopped gets its result from :meth:`JerkAdmittanceTuningEnv.finish_window` (its
+        row in ``rows``); the others get theirs here, as arrays, with the same numbers.
+        """
+        if not self.order:
+            return np.zeros(0, dtype=np.intp)
+        envs = self.vec.envs
+        ran, code, counts, measured = (
+            self.ran.tolist(),
+            self.code.tolist(),
+            self.counts.tolist(),
+            self.measured.tolist(),
+        )
+        ok = []
+        for b, (i, _, plan) in enumerate(self.order):
+            env = envs[i]
+            exp = env.experiment
+            exp.end_batch_window(plan[0], ran[b], code[b], counts[b][0], bool(counts[b][1]), env._pending)
+            env._plant_tail(self.obs[i])
+            if code[b] == int(Status.OK):
+                ok.append(b)
+                continue
+            log = LoopLog(exp.log_buffer, ran[b], exp.loop.stop_reason, exp.loop.status)
+            _, rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
+                log, measured[b], info_as_row=True, obs=self.obs[i]
+            )
+        fast = np.array(ok, dtype=np.intp)
+        if len(fast):
+            robots = self.robots[fast]
+            sub = [envs[i] for i in robots.tolist()]
+            m = self.metrics[fast]
+            k = self.k0[fast] + self.ran[fast]
+            truncated[robots] = k >= np.array([e.experiment.ticks for e in sub])
+            w_vib = np.array([e.reward_weights["vibration"] for e in sub])
+            w_resp = np.array([e.reward_weights["responsiveness"] for e in sub])
+            rewards[robots] = w_vib * m[:, 0] + w_resp * m[:, 1] + 0.0  # finish_window's sum, stop 0
+        return fast
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:

@@ -91,6 +91,24 @@ class ForceEstimator:
             return np.asarray(current, dtype=np.float64)
         return current + self.noise_rows(1)[0]
 
+    @property
+    def noisy(self) -> bool:
+        """Whether the readings carry current noise (a standard deviation above 0 somewhere)."""
+        return self._noisy
+
+    def noise_in_block(self, n: int) -> tuple[np.ndarray, int] | None:
+        """The next ``n`` readings' current noise as (the block drawn, the row they start at), taken.
+
+        None where they do not lie inside the block drawn (or there is no noise): then take them with
+        :meth:`noise_rows`. Rows ``[at, at + n)`` of the block are what :meth:`noise_rows` would return
+        (read them, do not write).
+        """
+        if self._noisy and self._noise_next + n <= len(self._noise):
+            at = self._noise_next
+            self._noise_next += n
+            return self._noise, at
+        return None
+
     def noise_rows(self, n: int) -> np.ndarray:
         """The next ``n`` readings' current noise, A, shape (n, joints).
 

@@ -42,7 +42,7 @@ from ..control.status import Status
 from ..loop import window
 from ..loop.admittance_loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
 from ..robots.gravity import GravityModel
-from ..robots.sensing import ForceEstimator
+from ..robots.sensing import NOISE_BLOCK, ForceEstimator
 from ..robots.sim.plant import SERVO_BANDWIDTH_HZ, URPlant
 from ..robots.ur3e import N_JOINTS
 from .task import (  # noqa: F401  (re-exported: the experiments' public names)
@@ -234,12 +234,19 @@ class Experiment:
         self._window: tuple[int, LimiterParams | None] = (0, None)  # window_call's first tick and limiter
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
+        self._batch: tuple | None = None  # batch_item's arguments, for the log of _log_buffer
+        self._batch_noise: np.ndarray | None = None  # the estimator's block that batch_item's copy holds
 
     def pd_at(self, k: int) -> np.ndarray:
         """Desired position of the controlled joints at tick k, rad."""
         return self.task.pd_at(k)
 
     # ------------------------------------------------------------ running
+    @property
+    def log_buffer(self) -> dict[str, np.ndarray] | None:
+        """The log arrays that the windows of ``run(reuse_log=True)`` and :meth:`batch_plan` rewrite."""
+        return self._log_buffer
+
     @property
     def done(self) -> bool:
         """True once all ticks have run or the run stopped."""
@@ -418,9 +425,18 @@ class Experiment:
 
         The controller's counters, the loop's status and stop reason; True if the limiter switched.
         """
-        plant, ctrl, counters = self.plant, self.controller, self._counters
+        self._note_window(ran, code, int(self._counters[0]))
+        return bool(self._counters[1])
+
+    def _note_window(self, ran: int, code: int, empty: int) -> None:
+        """The bookkeeping of ``ran`` ticks that ended with status ``code``.
+
+        The controller's step counters (``empty`` of the ticks by the empty-L_k rule), and the
+        loop's status and stop reason.
+        """
+        plant, ctrl = self.plant, self.controller
         ctrl.steps += ran + (code == window.ST_PROTECTIVE_STOP)
-        ctrl.empty_set_count += int(counters[0])
+        ctrl.empty_set_count += empty
         if code != window.ST_OK:
             status = Status(code)
             if status == Status.PROTECTIVE_STOP:
@@ -433,7 +449,6 @@ class Experiment:
             else:
                 reason = "diverged: non-finite input or command in the controller"
             self.loop.status, self.loop.stop_reason = status, reason
-        return bool(counters[1])
 
     # ------------------------------------------------- one window as one call
     def window_call(
@@ -501,6 +516,90 @@ class Experiment:
             dt=self.T,
             status=log.status,
         )
+
+    # ------------------------------------------- windows of a batch of robots
+    def batch_plan(self, ticks: int, limiter_tick: int, switching: bool) -> tuple[int, int, int, int] | None:
+        """Take the next ``ticks`` ticks for :func:`jerkadm_env.envs.measure.batch_window`, or None.
+
+        The window's (first tick, ticks, noise row, switch tick): the noise row is where the
+        window's current noise starts in the block of :meth:`batch_item` (-1: in its scratch rows),
+        the switch tick where a new limiter (``switching``) takes effect (-1: none). None (nothing
+        taken) where :meth:`window_call` would give None or the hand moves: :meth:`run` runs it.
+        After the call, :meth:`end_batch_window`.
+        """
+        k0 = self.k
+        n = min(int(ticks), self.ticks - k0)
+        events = self.task.events
+        if (
+            not self.compiled
+            or n <= 0
+            or limiter_tick < 0
+            or self.loop.status != Status.OK
+            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
+            or self.task.moves_hand(k0)
+        ):
+            return None
+        if self._log_buffer is None or len(self._log_buffer["q"]) != n:
+            self._log_buffer = self.loop.new_log(n)
+            self._batch = None
+        item = self.batch_item()
+        block, scratch = item[9], item[10]
+        taken = self.estimator.noise_in_block(n)
+        if taken is None:
+            scratch[:] = self.estimator.noise_rows(n)
+            at = -1
+        else:
+            if taken[0] is not self._batch_noise:  # a new block: the item's copy follows it
+                block[:] = taken[0]
+                self._batch_noise = taken[0]
+            at = taken[1]
+        switch = int(limiter_tick) if switching and limiter_tick < n else -1
+        return k0, n, at, switch
+
+    def batch_item(self) -> tuple:
+        """The arguments of :func:`jerkadm_env.envs.measure.batch_window` that last the window's log.
+
+        (plant, hand, estimator, controller, W_* codes, joints, f_d, A* T, the episode's p_d, the noise
+        block, the scratch noise rows, the hand's (0, 3) targets, the log's arrays, the episode's
+        contact and hand force, the log's Bound codes, the tendons' stiffness and damping, the
+        empty switch rows, the counters).
+        """
+        if self._batch is None:
+            log = self._log_buffer
+            assert log is not None
+            n = len(log["q"])
+            width = self.estimator.current_noise_std.shape[0]
+            self._batch_noise = None
+            episode = (np.ascontiguousarray(self.task.pd(0, self.ticks)), self.contact, self.hand_force)
+            noise = (np.zeros((NOISE_BLOCK if self.estimator.noisy else 0, width)), np.zeros((n, width)))
+            fixed = (self._wcfg, self._joints, self._fd, self._accel_step)
+            logs = (tuple(log[name] for name in KERNEL_LOG_FIELDS), log["bound"])
+            self._batch = (
+                *self._kernel_args(),
+                *fixed,
+                episode[0],
+                *noise,
+                np.zeros((0, 3)),
+                logs[0],
+                *episode[1:],
+                logs[1],
+                self._tendon_kd,
+                self._no_rows,
+                self._counters,
+            )
+        return self._batch
+
+    def end_batch_window(self, k0: int, ran: int, code: int, empty: int, switched: bool, limiter) -> None:
+        """The bookkeeping after :func:`jerkadm_env.envs.measure.batch_window` ran this robot's window.
+
+        ``ran`` ticks from ``k0`` with status ``code``, ``empty`` of them by the empty-L_k rule;
+        ``switched``: the limiter switched to ``limiter`` inside it (what :meth:`end_window` does).
+        """
+        self._note_window(ran, code, empty)
+        if switched and limiter is not None:
+            self.controller.limiter = limiter  # the kernel wrote its coefficient rows
+        self.k = k0 + ran
+        self.task.label_run(self.phase, self.contact, k0, ran)
 
 
 #: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).

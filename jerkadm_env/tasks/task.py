@@ -389,6 +389,10 @@ class Task:
         """
         return np.zeros((0, 3))
 
+    def moves_hand(self, k0: int) -> bool:
+        """Whether the hand moves in a segment that starts at tick ``k0`` (:meth:`hand_targets` has rows)."""
+        return False
+
     def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
         """Write the phase labels (``phase``) of ticks k0..k0+done-1 that depend on the run.
 
@@ -435,6 +439,10 @@ class HandGuideTask(Task):
         else:
             plant.set_hand_stiffness(0.0, 0.0)
 
+    def moves_hand(self, k0: int) -> bool:
+        """True in Period A, where the hand pushes."""
+        return bool(self.phase_names[k0] == "A")
+
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
         """Hand positions (m, world) for ticks k0..k0+n-1, (n, 3); (0, 3) outside Period A.
 
@@ -442,7 +450,7 @@ class HandGuideTask(Task):
         ee, along a minimum-jerk profile of ``push_time`` s from ``t_push`` (s); otherwise it stays put.
         """
         cfg = self.cfg
-        if n and self.phase_names[k0] == "A":
+        if n and self.moves_hand(k0):
             t = np.arange(k0, k0 + n) * self.dt
             return rotate_z(
                 self._origin, [cfg.push_angle * float(_min_jerk((tk - cfg.t_push) / cfg.push_time)) for tk in t]
@@ -503,6 +511,10 @@ class CircleTask(Task):
         self._origin = plant.ee_position()
         plant.set_hand_stiffness(cfg.hand_stiffness, cfg.hand_damping)
         plant.set_grip_stiffness(cfg.grip_stiffness, cfg.grip_damping)
+
+    def moves_hand(self, k0: int) -> bool:
+        """True: the hand moves along the circle throughout."""
+        return True
 
     def hand_targets(self, k0: int, n: int) -> np.ndarray:
         """Hand positions (m, world) for ticks k0..k0+n-1 along the circle, (n, 3).
