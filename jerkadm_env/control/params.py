@@ -21,6 +21,8 @@ __all__ = [
     "ArrayLike",
     "AdmittanceParams",
     "LimiterParams",
+    "DeferredLimiter",
+    "resolved",
     "check_condition_28",
     "CONTROL_FREQUENCY",
     "CONTROL_PERIOD",
@@ -195,6 +197,35 @@ class LimiterParams:
 
 #: LimiterParams' fields, in order.
 _LIMITER_FIELDS = tuple(f.name for f in dataclasses.fields(LimiterParams))
+
+
+class DeferredLimiter:
+    """:class:`LimiterParams` made on first use: row ``index`` of a batch's checked columns.
+
+    The native vector env decodes every robot's action at once and most robots never read their
+    limiter as an object; this holds the place of one until something does (:func:`resolved`).
+
+    Args:
+        columns: {J, Jy, Js (rad/s^3), P (s), H (1/s): a list of floats, one per robot}.
+        index: this robot's row.
+        V: velocity limit, rad/s. A: acceleration limit, rad/s^2.
+    """
+
+    __slots__ = ("_columns", "_index", "_V", "_A")
+
+    def __init__(self, columns: dict[str, list[float]], index: int, V: float, A: float) -> None:
+        self._columns, self._index, self._V, self._A = columns, index, V, A
+
+    def resolve(self) -> LimiterParams:
+        """The :class:`LimiterParams` (:meth:`LimiterParams.trusted` of the row's floats)."""
+        b = self._index
+        return LimiterParams.trusted(V=self._V, A=self._A, **{k: v[b] for k, v in self._columns.items()})
+
+
+def resolved(limiter: LimiterParams | DeferredLimiter | None) -> LimiterParams | None:
+    """``limiter`` as :class:`LimiterParams` (a :class:`DeferredLimiter` made now); None stays None."""
+    return limiter.resolve() if isinstance(limiter, DeferredLimiter) else limiter
+
 
 #: The control rate: the RTDE cycle of a UR e-series, Hz (ur_rtde's 500 Hz).
 CONTROL_FREQUENCY = 500.0

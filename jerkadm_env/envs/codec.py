@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import limiter_coefficients
-from ..control.params import CONTROL_PERIOD, TABLE1_A, TABLE1_V, LimiterParams
+from ..control.params import CONTROL_PERIOD, TABLE1_A, TABLE1_V, DeferredLimiter, LimiterParams
 
 __all__ = [
     "ActionCodec",
@@ -87,7 +87,8 @@ def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_ar
         joints: each robot's controlled joints.
         with_arrays: also return the batch's arrays: (the list, {J, Jy, Js (rad/s^3), P (s), H (1/s):
             (B,) floats}, the (B, 8, 1) coefficient rows), the arrays None for per-joint groups
-            (the rows also where (28) fails).
+            (the rows also where (28) fails); for one group, each limiter is then a
+            :class:`DeferredLimiter` of the same numbers.
     """
     groups = codecs[0].groups
     if any(c.groups != groups for c in codecs):
@@ -104,13 +105,16 @@ def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_ar
     )
     if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
         coeffs = None  # a broken (28) somewhere: the controller's checked path names it
-    out: list[tuple[LimiterParams, np.ndarray | None]] = []
+    out: list[tuple[Any, np.ndarray | None]] = []
     if groups == 1:  # each robot's floats and its (8, 1) rows: views of the batch's arrays
         floats = {k: v.tolist() for k, v in cols.items()}
         per_robot = None if coeffs is None else coeffs.reshape(len(codecs), -1, 1)
         for b, codec in enumerate(codecs):
-            fields: dict[str, Any] = {k: v[b] for k, v in floats.items()}
             rows = None if per_robot is None else per_robot[b]
+            if with_arrays:  # made when read: the vector env's robots mostly never read theirs
+                out.append((DeferredLimiter(floats, b, codec.V, codec.A), rows))
+                continue
+            fields: dict[str, Any] = {k: v[b] for k, v in floats.items()}
             out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
         return (out, cols, per_robot) if with_arrays else out
     for b, codec in enumerate(codecs):

@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control.admittance import IdealAdmittance, LimiterParams, Variant
+from ..control.params import DeferredLimiter, resolved
 from ..control.status import Status
 from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
@@ -426,6 +427,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         width, height: rgb_array size in pixels.
     """
 
+    _limiter: LimiterParams | DeferredLimiter
+
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
@@ -541,6 +544,18 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def A(self) -> float:
         """The acceleration limit of the episode's configuration, rad/s^2 (the limiter's A)."""
         return self._A
+
+    @property
+    def limiter(self) -> LimiterParams:
+        """The limiter decided last (in force, or pending this step): V, A, J, P, H, Js, Jy of (7)."""
+        lim = self._limiter
+        if isinstance(lim, DeferredLimiter):
+            lim = self._limiter = lim.resolve()
+        return lim
+
+    @limiter.setter
+    def limiter(self, limiter: LimiterParams | DeferredLimiter) -> None:
+        self._limiter = limiter
 
     @property
     def u(self) -> np.ndarray:
@@ -711,7 +726,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self._u = next_u(self.codec, action, self._u, self.max_param_rate)
             pending = self.codec.decode_u(self._u, self.experiment.cfg.joints) if self.variant != "linear" else None
         else:
-            self._u, pending, self._pending_rows = decided
+            self._u, deferred, self._pending_rows = decided
+            pending = resolved(deferred)
         self._pending = pending
         if pending is not None:
             self.limiter = pending

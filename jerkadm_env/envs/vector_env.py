@@ -20,6 +20,7 @@ truncated) and ignores its action.
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -108,6 +109,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
         self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
         self._item_src: list[tuple | None] = [None] * self.num_envs  # the sub-env's entry each slot holds
+        self._items_lock = threading.Lock()
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -170,45 +172,46 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         autoreset = self._autoreset
         stepping = np.flatnonzero(~autoreset).tolist()
         decided, cols, coeff_rows = self._decide(actions, stepping)
-        plans: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position, plan)
-        slow: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position or -1)
-        for i in np.flatnonzero(autoreset).tolist():
-            slow[i % self.num_threads].append((i, -1))
+        mine: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position; -1: reset)
+        for i in range(n_envs):
+            mine[i % self.num_threads].append((i, -1))
         for p, i in enumerate(stepping):
-            plan = self.envs[i].batch_begin(decided[p]) if coeff_rows is not None else None
-            if plan is None:
-                slow[i % self.num_threads].append((i, p))
-            else:
-                plans[i % self.num_threads].append((i, p, plan))
-        order = [entry for chunk in plans for entry in chunk]
-        bounds = np.cumsum([0] + [len(chunk) for chunk in plans])
-        batch = _Batch(order, self, coeff_rows, decided, obs)
+            mine[i % self.num_threads][i // self.num_threads] = (i, p)
+        batches: list[_Batch | None] = [None] * self.num_threads
 
         def run(t: int) -> None:
-            """Thread t's robots: the slow ones through their Python step, then the rest in one compiled call.
+            """Thread t's robots through the step.
 
-            The compiled call (:func:`.measure.batch_window`) holds no GIL, so one thread's Python runs
+            Those that reset, or whose window needs the separate calls, through their Python step;
+            the rest in one compiled call, then their bookkeeping. The compiled call (:func:`.measure.batch_window`) holds no GIL, so one thread's Python runs
             beside the other's windows; the robots share no state.
             """
-            for i, p in slow[t]:
+            order = []
+            for i, p in mine[t]:
                 env = self.envs[i]
                 if p < 0:
                     obs[i], info = env.reset()
                     rows[i] = tuple(info.values())
-                else:
-                    env.begin_step(actions[i], decided[p])
-                    obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
-            batch.run(bounds[t], bounds[t + 1])
+                    continue
+                plan = env.batch_begin(decided[p]) if coeff_rows is not None else None
+                if plan is not None:
+                    order.append((i, p, plan))
+                    continue
+                env.begin_step(actions[i], decided[p])
+                obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
+            batch = batches[t] = _Batch(order, self, coeff_rows, decided, obs)
+            batch.run()
+            batch.finish(rewards, terminated, truncated, rows)
 
         if self._pool is None:
             run(0)
         else:
             for _ in self._pool.map(run, range(self.num_threads)):  # re-raises a thread's exception here
                 pass
-        fast = batch.finish(rewards, terminated, truncated, rows)
+        info = self._batch_columns(rows, [b for b in batches if b is not None], cols)
         self._autoreset = terminated | truncated
         self._obs = obs
-        return obs.copy(), rewards, terminated, truncated, self._batch_columns(rows, fast, batch, cols)
+        return obs.copy(), rewards, terminated, truncated, info
 
     def _decide(self, actions: np.ndarray, indices: list[int]) -> tuple[list[tuple], dict | None, np.ndarray | None]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
@@ -235,22 +238,28 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         return [(u[b], lim, r) for b, (lim, r) in enumerate(decoded)], cols, rows
 
     def _batch_items(self, order: list[tuple]) -> Any:
-        """:func:`.measure.batch_window`'s ``items`` (a numba typed List), each listed robot's entry current."""
-        for i, _, _ in order:
-            item = self.envs[i].batch_item()
-            if self._item_src[i] is not item:
-                if self._items is None:
-                    self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
-                set_item(self._items, i, item)
-                self._item_src[i] = item
-        return self._items
+        """:func:`.measure.batch_window`'s ``items`` (a numba typed List), each listed robot's entry current.
 
-    def _batch_columns(self, rows: list[tuple | None], fast: np.ndarray, batch: _Batch, cols: dict | None) -> dict:
-        """Gymnasium's vector info: the robots' info rows and the batch's results as one array per key.
+        The threads share the list (each its own robots' slots); a lock keeps its making and its
+        changes one at a time.
+        """
+        with self._items_lock:
+            for i, _, _ in order:
+                item = self.envs[i].batch_item()
+                if self._item_src[i] is not item:
+                    if self._items is None:
+                        self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
+                    set_item(self._items, i, item)
+                    self._item_src[i] = item
+            return self._items
+
+    def _batch_columns(self, rows: list[tuple | None], batches: list[_Batch], cols: dict | None) -> dict:
+        """Gymnasium's vector info: the robots' info rows and the batches' results as one array per key.
 
         ``rows``: the info values (:attr:`JerkAdmittanceTuningEnv.info_keys` order) of the robots that
-        made them; ``fast``: the batch's positions whose info is made here, from its arrays, with the
-        values :meth:`JerkAdmittanceTuningEnv.finish_window` gives (each key's mask all True).
+        made them; each batch's robots whose window ended without a stop get theirs here, from its
+        arrays, with the values :meth:`JerkAdmittanceTuningEnv.finish_window` gives (each key's mask
+        all True).
         """
         keys = self.envs[0].info_keys
         made = [i for i in range(self.num_envs) if rows[i] is not None]
@@ -263,11 +272,13 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 arr[i] = rows[i][j]  # type: ignore[index]
             out[key] = arr
             out["_" + key] = np.ones(self.num_envs, dtype=bool)
-        if len(fast):
+        for batch in batches:
+            fast = batch.fast
+            if not len(fast):
+                continue
             robots = batch.robots[fast]
             envs = [self.envs[i] for i in robots.tolist()]
-            m = batch.metrics[fast]
-            for key, column in zip(METRIC_INFO, m.T, strict=True):
+            for key, column in zip(METRIC_INFO, batch.metrics[fast].T, strict=True):
                 out[key][robots] = column
             out["reward_stop"][robots] = 0.0
             out["contact"][robots] = batch.contact[fast]
@@ -280,9 +291,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 for key in LIMITER_INFO:
                     out[key][robots] = cols[key][pos]
             else:
-                out_lim = np.array([e.limiter_means() for e in envs])
+                means = np.array([e.limiter_means() for e in envs])
                 for j, key in enumerate(LIMITER_INFO):
-                    out[key][robots] = out_lim[:, j]
+                    out[key][robots] = means[:, j]
             if "preference" in out:
                 out["preference"][robots] = batch.w[fast]
         return out
@@ -347,7 +358,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
 class _Batch:
     """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
 
-    ``order``: (sub-env, position in the step's decoding, plan) of each, grouped by thread.
+    ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots).
     """
 
     def __init__(self, order: list[tuple], vec: JerkAdmittanceTuningVecEnv, coeff_rows, decided, obs) -> None:
@@ -357,6 +368,7 @@ class _Batch:
         self.positions = np.array([p for _, p, _ in order], dtype=np.intp)
         plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 4)
         self.k0, self.n, self.noise_at, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(4))
+        self.fast = np.zeros(0, dtype=np.intp)
         if not m:
             return
         self.rows = coeff_rows[self.positions]
@@ -371,25 +383,22 @@ class _Batch:
         self.counts = np.zeros((m, 2), dtype=np.int64)
         self.items = vec._batch_items(order)
 
-    def run(self, lo: int, hi: int) -> None:
-        """The robots at positions lo..hi-1, in one compiled call that holds no GIL."""
-        if hi <= lo:
-            return
-        s = slice(lo, hi)
-        batch_window(
-            self.items, self.robots[s], self.k0[s], self.n[s], self.noise_at[s], self.switch[s], self.rows[s],
-            self.u[s], self.w[s], OBS_CLIP, self.obs, self.ran[s], self.code[s], self.measured[s],
-            self.contact[s], self.metrics[s], self.counts[s],
-        )  # fmt: skip
+    def run(self) -> None:
+        """The robots' windows, in one compiled call that holds no GIL."""
+        if self.order:
+            batch_window(
+                self.items, self.robots, self.k0, self.n, self.noise_at, self.switch, self.rows, self.u, self.w,
+                OBS_CLIP, self.obs, self.ran, self.code, self.measured, self.contact, self.metrics, self.counts,
+            )  # fmt: skip
 
-    def finish(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, rows: list) -> np.ndarray:
-        """Each robot's bookkeeping, then the results; returns the positions whose info the arrays give.
+    def finish(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, rows: list) -> None:
+        """Each robot's bookkeeping, then the results; ``fast``: the positions whose info the arrays give.
 
         A robot that stopped gets its result from :meth:`JerkAdmittanceTuningEnv.finish_window` (its
         row in ``rows``); the others get theirs here, as arrays, with the same numbers.
         """
         if not self.order:
-            return np.zeros(0, dtype=np.intp)
+            return
         envs = self.vec.envs
         ran, code, counts, measured = (
             self.ran.tolist(),
@@ -410,7 +419,7 @@ class _Batch:
             _, rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
                 log, measured[b], info_as_row=True, obs=self.obs[i]
             )
-        fast = np.array(ok, dtype=np.intp)
+        fast = self.fast = np.array(ok, dtype=np.intp)
         if len(fast):
             robots = self.robots[fast]
             sub = [envs[i] for i in robots.tolist()]
@@ -420,7 +429,6 @@ class _Batch:
             w_vib = np.array([e.reward_weights["vibration"] for e in sub])
             w_resp = np.array([e.reward_weights["responsiveness"] for e in sub])
             rewards[robots] = w_vib * m[:, 0] + w_resp * m[:, 1] + 0.0  # finish_window's sum, stop 0
-        return fast
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:
