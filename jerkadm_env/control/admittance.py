@@ -80,8 +80,8 @@ from .params import (
     VARIANTS,
     AdmittanceParams,
     ArrayLike,
-    DeferredLimiter,
     LimiterParams,
+    LimiterSlot,
     Variant,
     check_condition_28,
 )
@@ -312,7 +312,8 @@ class JerkLimitedAdmittance:
     #: the kernel's coefficients, (N_COEFFS, ..., n_dof) (set by the first reset)
     coeffs: np.ndarray = np.empty((0,))
 
-    _limiter: LimiterParams | DeferredLimiter
+    #: The limiter in force (a :class:`DeferredLimiter` set here is made on first read).
+    limiter = LimiterSlot()
 
     def __init__(
         self,
@@ -354,18 +355,6 @@ class JerkLimitedAdmittance:
         self.reset(np.zeros(tuple(batch_shape) + (self.n_dof,)))
 
     # ------------------------------------------------------------------ setup
-    @property
-    def limiter(self) -> LimiterParams:
-        """The limiter parameters in force (V, A, J, P, H, Js, Jy of (7))."""
-        lim = self._limiter
-        if isinstance(lim, DeferredLimiter):
-            lim = self._limiter = lim.resolve()
-        return lim
-
-    @limiter.setter
-    def limiter(self, limiter: LimiterParams | DeferredLimiter) -> None:
-        """Record the limiter in force; a :class:`DeferredLimiter` is made on first read (its rows already applied)."""
-        self._limiter = limiter
 
     def set_limiter(self, limiter: LimiterParams) -> None:
         """Change the limiter parameters between steps; the motion state is kept.

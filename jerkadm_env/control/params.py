@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import math
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +23,7 @@ __all__ = [
     "AdmittanceParams",
     "LimiterParams",
     "DeferredLimiter",
+    "LimiterSlot",
     "resolved",
     "check_condition_28",
     "CONTROL_FREQUENCY",
@@ -220,6 +222,27 @@ class DeferredLimiter:
         """The :class:`LimiterParams` (:meth:`LimiterParams.trusted` of the row's floats)."""
         b = self._index
         return LimiterParams.trusted(V=self._V, A=self._A, **{k: v[b] for k, v in self._columns.items()})
+
+
+class LimiterSlot:
+    """A class's limiter attribute that takes a :class:`DeferredLimiter` too, and makes it on first read.
+
+    ``limiter = LimiterSlot()`` in a class body: reading ``obj.limiter`` gives :class:`LimiterParams`.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self._key = "_" + name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> LimiterParams:
+        if obj is None:
+            return self  # type: ignore[return-value]
+        lim = obj.__dict__[self._key]
+        if isinstance(lim, DeferredLimiter):
+            lim = obj.__dict__[self._key] = lim.resolve()
+        return lim
+
+    def __set__(self, obj: Any, limiter: LimiterParams | DeferredLimiter) -> None:
+        obj.__dict__[self._key] = limiter
 
 
 def resolved(limiter: LimiterParams | DeferredLimiter | None) -> LimiterParams | None:

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..control.admittance import IdealAdmittance, LimiterParams, Variant
-from ..control.params import DeferredLimiter, resolved
+from ..control.params import LimiterSlot, resolved
 from ..control.status import Status
 from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
@@ -427,7 +427,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         width, height: rgb_array size in pixels.
     """
 
-    _limiter: LimiterParams | DeferredLimiter
+    #: The limiter decided last, in force or pending this step (a DeferredLimiter set here is made on first read).
+    limiter = LimiterSlot()
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
@@ -544,18 +545,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def A(self) -> float:
         """The acceleration limit of the episode's configuration, rad/s^2 (the limiter's A)."""
         return self._A
-
-    @property
-    def limiter(self) -> LimiterParams:
-        """The limiter decided last (in force, or pending this step): V, A, J, P, H, Js, Jy of (7)."""
-        lim = self._limiter
-        if isinstance(lim, DeferredLimiter):
-            lim = self._limiter = lim.resolve()
-        return lim
-
-    @limiter.setter
-    def limiter(self, limiter: LimiterParams | DeferredLimiter) -> None:
-        self._limiter = limiter
 
     @property
     def u(self) -> np.ndarray:
