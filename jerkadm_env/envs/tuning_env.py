@@ -750,6 +750,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
             self.limiter = pending
         return plan
 
+    def batch_end(self, k0: int, ran: int, code: int, empty: int, switched: bool, obs: np.ndarray) -> None:
+        """The bookkeeping after :func:`.measure.batch_window` ran this robot's window (:meth:`batch_begin`'s plan).
+
+        ``ran`` ticks from ``k0`` with status ``code``, ``empty`` of them by the empty-L_k rule,
+        ``switched``: the decision took effect; ``obs``: the observation the call wrote, whose plant
+        tail (``observe_plant``) is written here. The step's result is then the vector env's, or
+        :meth:`finish_window`'s where the window stopped.
+        """
+        self.experiment.end_batch_window(k0, ran, code, empty, switched, self._pending)
+        self._plant_tail(obs)
+
     def batch_item(self) -> tuple:
         """This robot's entry of :func:`.measure.batch_window`'s ``items``, for the plan :meth:`batch_begin` made.
 

@@ -199,7 +199,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                     continue
                 env.begin_step(actions[i], decided[p])
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
-            batch = batches[t] = _Batch(order, self, coeff_rows, decided, obs)
+            items = self._batch_items(order) if order else None
+            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, decided, obs)
             batch.run()
             batch.finish(rewards, terminated, truncated, rows)
 
@@ -277,21 +278,20 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             if not len(fast):
                 continue
             robots = batch.robots[fast]
-            envs = [self.envs[i] for i in robots.tolist()]
             for key, column in zip(METRIC_INFO, batch.metrics[fast].T, strict=True):
                 out[key][robots] = column
             out["reward_stop"][robots] = 0.0
             out["contact"][robots] = batch.contact[fast]
-            out["experiment"][robots] = [e.experiment.cfg.name for e in envs]
-            out["time"][robots] = (batch.k0[fast] + batch.ran[fast]) * np.array([e.control_period for e in envs])
+            out["experiment"][robots] = batch.names
+            out["time"][robots] = (batch.k0[fast] + batch.ran[fast]) * np.array(batch.periods)
             out["termination_reason"][robots] = ""
-            out["status"][robots] = int(Status.OK)
+            out["status"][robots] = _OK
             if cols is not None:
                 pos = batch.positions[fast]
                 for key in LIMITER_INFO:
                     out[key][robots] = cols[key][pos]
             else:
-                means = np.array([e.limiter_means() for e in envs])
+                means = np.array([self.envs[i].limiter_means() for i in robots.tolist()])
                 for j, key in enumerate(LIMITER_INFO):
                     out[key][robots] = means[:, j]
             if "preference" in out:
@@ -355,33 +355,38 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             self._pool = None
 
 
+#: The status code of a window that ended without a stop.
+_OK = int(Status.OK)
+
+
 class _Batch:
     """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
 
     ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots).
     """
 
-    def __init__(self, order: list[tuple], vec: JerkAdmittanceTuningVecEnv, coeff_rows, decided, obs) -> None:
+    def __init__(self, order: list[tuple], envs: list, items, coeff_rows, decided, obs) -> None:
         m = len(order)
-        self.order, self.vec, self.obs = order, vec, obs
+        self.order, self.envs, self.obs, self.items = order, envs, obs, items
         self.robots = np.array([i for i, _, _ in order], dtype=np.int64)
         self.positions = np.array([p for _, p, _ in order], dtype=np.intp)
         plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 4)
         self.k0, self.n, self.noise_at, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(4))
         self.fast = np.zeros(0, dtype=np.intp)
+        self.names: list[str] = []
+        self.periods: list[float] = []
         if not m:
             return
         self.rows = coeff_rows[self.positions]
         self.u = np.stack([decided[p][0] for p in self.positions.tolist()])
-        envs = [vec.envs[i] for i in self.robots.tolist()]
-        self.w = np.array([np.nan if e.episode_preference is None else e.episode_preference for e in envs])
+        subs = [envs[i] for i in self.robots.tolist()]
+        self.w = np.array([np.nan if e.episode_preference is None else e.episode_preference for e in subs])
         self.ran = np.zeros(m, dtype=np.int64)
         self.code = np.zeros(m, dtype=np.int64)
         self.measured = np.zeros(m, dtype=bool)
         self.contact = np.zeros(m, dtype=bool)
         self.metrics = np.zeros((m, len(METRIC_ROWS)))
         self.counts = np.zeros((m, 2), dtype=np.int64)
-        self.items = vec._batch_items(order)
 
     def run(self) -> None:
         """The robots' windows, in one compiled call that holds no GIL."""
@@ -399,36 +404,32 @@ class _Batch:
         """
         if not self.order:
             return
-        envs = self.vec.envs
-        ran, code, counts, measured = (
-            self.ran.tolist(),
-            self.code.tolist(),
-            self.counts.tolist(),
-            self.measured.tolist(),
-        )
-        ok = []
+        envs = self.envs
+        ran, code, counts = self.ran.tolist(), self.code.tolist(), self.counts.tolist()
+        ok, ticks, weights, names, periods = [], [], [], [], []
         for b, (i, _, plan) in enumerate(self.order):
             env = envs[i]
             exp = env.experiment
-            exp.end_batch_window(plan[0], ran[b], code[b], counts[b][0], bool(counts[b][1]), env._pending)
-            env._plant_tail(self.obs[i])
-            if code[b] == int(Status.OK):
+            env.batch_end(plan[0], ran[b], code[b], counts[b][0], bool(counts[b][1]), self.obs[i])
+            if code[b] == _OK:
                 ok.append(b)
+                ticks.append(exp.ticks)
+                weights.append((env.reward_weights["vibration"], env.reward_weights["responsiveness"]))
+                names.append(exp.cfg.name)
+                periods.append(env.control_period)
                 continue
             log = LoopLog(exp.log_buffer, ran[b], exp.loop.stop_reason, exp.loop.status)
             _, rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
-                log, measured[b], info_as_row=True, obs=self.obs[i]
+                log, bool(self.measured[b]), info_as_row=True, obs=self.obs[i]
             )
         fast = self.fast = np.array(ok, dtype=np.intp)
+        self.names, self.periods = names, periods  # of the fast positions, for the info
         if len(fast):
             robots = self.robots[fast]
-            sub = [envs[i] for i in robots.tolist()]
             m = self.metrics[fast]
-            k = self.k0[fast] + self.ran[fast]
-            truncated[robots] = k >= np.array([e.experiment.ticks for e in sub])
-            w_vib = np.array([e.reward_weights["vibration"] for e in sub])
-            w_resp = np.array([e.reward_weights["responsiveness"] for e in sub])
-            rewards[robots] = w_vib * m[:, 0] + w_resp * m[:, 1] + 0.0  # finish_window's sum, stop 0
+            truncated[robots] = self.k0[fast] + self.ran[fast] >= np.array(ticks)
+            w = np.array(weights)
+            rewards[robots] = w[:, 0] * m[:, 0] + w[:, 1] * m[:, 1] + 0.0  # finish_window's sum, stop 0
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:
