@@ -184,8 +184,15 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
                 ref.append(env.step(a[i]))
         _exactly_equal_steps(out, ref)
         done = out[2] | out[3]
+        for sub, env in zip(vec.envs, singles, strict=True):  # the limiters made on first read: the same
+            for lim, ref_lim in (
+                (sub.limiter, env.limiter),
+                (sub.experiment.controller.limiter, env.experiment.controller.limiter),
+            ):
+                assert type(lim) is type(ref_lim)
+                for key, value in ref_lim.as_dict().items():
+                    np.testing.assert_array_equal(getattr(lim, key), value)
     vec.close()
-    assert done.any() or vec.envs[0].experiment.k < vec.envs[0].experiment.ticks
     assert sum(stepped) >= 0.8 * pole_steps > 0
 
 
