@@ -1,6 +1,7 @@
 """Evaluate the shipped tuners' study (``scripts/ship_study.sh``) into ``results/``, and ship models.
 
     python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
+    python scripts/ship_results.py evaluate STUDY --tasks mixed --no-ood --out results/X.json   # a study's record
     python scripts/ship_results.py ship runs/ship            # models/pole, models/mixed (+ SHA256SUMS)
     python scripts/ship_results.py table                     # the README's tables from results/
     python scripts/ship_results.py check [results/shipped_pole.json]   # retrained seeds inside the shipped one's intervals?
@@ -259,6 +260,9 @@ def main(argv: list[str] | None = None) -> int:
     e.add_argument(
         "--no-ood", action="store_true", help="leave out the OOD suite (run it as jerkadm evaluate --suite ood)"
     )
+    e.add_argument(
+        "--out", help="the JSON file written, for one task (default results/shipped_<task>.json: the shipped record)"
+    )
     s = sub.add_parser("ship")
     s.add_argument("study", nargs="?", default="runs/ship")
     s.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
@@ -268,9 +272,11 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("paths", nargs="*", default=[os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS])
     args = p.parse_args(argv)
     if args.cmd == "evaluate":
+        if args.out and len(args.tasks) != 1:
+            p.error("--out names the file of one task: give --tasks with one")
         for task in args.tasks:
             doc = evaluate_task(task, args.study, args.episodes, ood=not args.no_ood)
-            out = os.path.join(RESULTS_DIR, f"shipped_{task}.json")
+            out = args.out or os.path.join(RESULTS_DIR, f"shipped_{task}.json")
             with open(out, "w") as fh:
                 json.dump(doc, fh, indent=1)
             print(f"wrote {out}")
