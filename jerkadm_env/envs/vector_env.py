@@ -1,15 +1,16 @@
 """A native vector env: N simulated UR3e stepped in lockstep, without a Python loop per tick.
 
 Each sub-env is a :class:`JerkAdmittanceTuningEnv` (its own MuJoCo model and
-data, its own randomised episode); one vector step applies the N actions,
-then runs every robot's whole window of control ticks, its measurement and its
-observation as one compiled call (:func:`jerkadm_env.envs.measure.env_window`,
-which holds no GIL; a window with a world event inside it runs as separate calls) on
-``num_threads`` threads, each thread taking its share of the robots through
-the whole env step (autoreset, decoding, window, measurement, observation and
-reward), so one robot's Python runs beside another's compiled window; the
-threads join once per env step. Transitions equal those of N single envs seeded
-alike, whatever the threads' order.
+data, its own randomised episode). One vector step decodes the N actions in one
+numpy pass, then ``num_threads`` threads each take their share of the robots
+through the whole env step: a robot that resets, or whose window has a world
+event or hand motion inside it, through the single env's Python step; all the
+others in one compiled call (:func:`jerkadm_env.envs.measure.batch_window`:
+each robot's window of control ticks, its measurement and its observation,
+holding no GIL), then their bookkeeping. So one thread's Python runs beside the
+other's compiled windows; the threads join once per env step, and rewards, ends
+and the info are made as batch arrays. Transitions equal those of N single envs
+seeded alike, bit for bit, whatever the threads' order.
 
 Autoreset follows Gymnasium >= 1.1's default, NEXT_STEP: the step after a
 sub-env's episode ended resets it (reward 0, not terminated, not
@@ -104,7 +105,6 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.num_threads = min(int(num_threads), self.num_envs)
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
-        self._chunks = [list(range(self.num_envs))[t :: self.num_threads] for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
         self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
@@ -183,8 +183,10 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             """Thread t's robots through the step.
 
             Those that reset, or whose window needs the separate calls, through their Python step;
-            the rest in one compiled call, then their bookkeeping. The compiled call (:func:`.measure.batch_window`) holds no GIL, so one thread's Python runs
-            beside the other's windows; the robots share no state.
+            the rest in one compiled call, then their bookkeeping. The compiled call
+            (:func:`.measure.batch_window`) holds no GIL, so one thread's Python runs beside the
+            other's windows; the robots share no state (their entries of the shared items list
+            change under a lock).
             """
             order = []
             for i, p in mine[t]:
