@@ -355,7 +355,6 @@ class JerkLimitedAdmittance:
         self.reset(np.zeros(tuple(batch_shape) + (self.n_dof,)))
 
     # ------------------------------------------------------------------ setup
-
     def set_limiter(self, limiter: LimiterParams) -> None:
         """Change the limiter parameters between steps; the motion state is kept.
 

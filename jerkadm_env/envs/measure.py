@@ -448,7 +448,7 @@ def env_window(
 @numba.njit(nogil=True, cache=True)
 def batch_window(
     items, robots, k0, n_ticks, noise_at, switch, rows, u, w, clip, obs, ran, code, measured, contact, metrics, counts
-):  # noqa: E501
+):
     """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
 
     For position b of ``robots`` (sub-env r = robots[b]): the state before the window (what the

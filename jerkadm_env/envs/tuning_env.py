@@ -710,16 +710,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         [0, 1] units, the limiter of ``action`` and its coefficient rows (or None), where the
         native vector env has decoded a batch at once.
         """
-        self._pending_rows = None
         if decided is None:
-            self._u = next_u(self.codec, action, self._u, self.max_param_rate)
-            pending = self.codec.decode_u(self._u, self.experiment.cfg.joints) if self.variant != "linear" else None
+            u = next_u(self.codec, action, self._u, self.max_param_rate)
+            pending = self.codec.decode_u(u, self.experiment.cfg.joints) if self.variant != "linear" else None
+            self._take_decision(u, pending, None)
         else:
-            self._u, deferred, self._pending_rows = decided
-            pending = resolved(deferred)
-        self._pending = pending
-        if pending is not None:
-            self.limiter = pending
+            u, deferred, rows = decided
+            self._take_decision(u, resolved(deferred), rows)
         exp = self.experiment
         before = self._before  # q (rad) and v (rad/s) of the controller, p_{d,k-1}, p_{d,k-2} (rad)
         before[0], before[1] = exp.controller.state_view()[:2]  # copied: the step overwrites the state
@@ -745,10 +742,14 @@ class JerkAdmittanceTuningEnv(gym.Env):
         plan = self.experiment.batch_plan(self.ticks_per_step, self.decision_delay, pending is not None)
         if plan is None:
             return None
+        self._take_decision(u, pending, rows)
+        return plan
+
+    def _take_decision(self, u: np.ndarray, pending: Any, rows: np.ndarray | None) -> None:
+        """The step's parameters ``u`` ([0, 1] units), its limiter (None: the linear variant) and rows."""
         self._u, self._pending, self._pending_rows = u, pending, rows
         if pending is not None:
             self.limiter = pending
-        return plan
 
     def batch_end(self, k0: int, ran: int, code: int, empty: int, switched: bool, obs: np.ndarray) -> None:
         """The bookkeeping after :func:`.measure.batch_window` ran this robot's window (:meth:`batch_begin`'s plan).
@@ -769,8 +770,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         """
         item = self.experiment.batch_item()
         if self._batch_src is not item:
-            n_obs = self.obs_layout["size"] - (len(PLANT_OBSERVATION) if self.observe_plant else 0)
-            self._batch_src, self._batch_full = item, item + (self._measure_args(), n_obs)
+            self._batch_src, self._batch_full = item, item + (self._measure_args(), self._obs_features_size)
         return self._batch_full
 
     def run_window(self):
@@ -901,8 +901,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         """
         obs = np.empty(self.obs_layout["size"], dtype=np.float32)
         w = math.nan if self._w is None else float(self._w)
-        n_plant = len(PLANT_OBSERVATION) if self.observe_plant else 0
-        return obs, (self._u, w, OBS_CLIP, obs[: obs.shape[0] - n_plant])
+        return obs, (self._u, w, OBS_CLIP, obs[: self._obs_features_size])
+
+    @property
+    def _obs_features_size(self) -> int:
+        """The observation's size without its plant tail (what :func:`.measure.observation_into` writes)."""
+        return self.obs_layout["size"] - (len(PLANT_OBSERVATION) if self.observe_plant else 0)
 
     def _plant_tail(self, obs: np.ndarray) -> None:
         """Write the plant estimates (``observe_plant``), clipped, into the observation's tail."""

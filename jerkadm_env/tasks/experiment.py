@@ -236,6 +236,10 @@ class Experiment:
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
         self._batch: tuple | None = None  # batch_item's arguments, for the log of _log_buffer
         self._batch_noise: np.ndarray | None = None  # the estimator's block that batch_item's copy holds
+        self._batch_noise_rows: tuple[np.ndarray, np.ndarray] = (
+            np.zeros((0, 0)),
+            np.zeros((0, 0)),
+        )  # its block, scratch
 
     def pd_at(self, k: int) -> np.ndarray:
         """Desired position of the controlled joints at tick k, rad."""
@@ -282,12 +286,7 @@ class Experiment:
         rows = None
         if limiter is not None and self.compiled:
             rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
-        if reuse_log:
-            if self._log_buffer is None or len(self._log_buffer["q"]) != n:
-                self._log_buffer = self.loop.new_log(n)
-            log = self._log_buffer
-        else:
-            log = self.loop.new_log(n)
+        log = self._reused_log(n) if reuse_log else self.loop.new_log(n)
         # the reference classifies its bounds after the ticks, from v and a before them
         v0 = a0 = np.empty(0)
         if not self.compiled:
@@ -467,14 +466,8 @@ class Experiment:
         runs it. After the call, :meth:`end_window` with the call's (ticks run, status code).
         """
         k0 = self.k
-        n = max(min(int(ticks), self.ticks - k0), 0)
-        events = self.task.events
-        if (
-            not self.compiled
-            or n == 0
-            or self.loop.status != Status.OK
-            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
-        ):
+        n = self._one_segment(ticks)
+        if n == 0:
             return None
         if limiter is not None and limiter_tick < 0:
             raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
@@ -482,22 +475,44 @@ class Experiment:
         if limiter is not None:
             rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
         switch = int(limiter_tick) if limiter is not None and limiter_tick < n else -1
-        if self._log_buffer is None or len(self._log_buffer["q"]) != n:
-            self._log_buffer = self.loop.new_log(n)
         self._window = (k0, limiter)
-        return self._segment_args(k0, n, self._log_buffer, 0, switch, rows)
+        return self._segment_args(k0, n, self._reused_log(n), 0, switch, rows)
 
     def end_window(self, ran: int, code: int) -> LoopLog:
         """The log of the call :meth:`window_call` set up, once it ran ``ran`` ticks with status ``code``."""
         k0, limiter = self._window
         ran = int(ran)
-        if self._segment_end(ran, code) and limiter is not None:
-            self.controller.limiter = limiter  # the kernel wrote its coefficient rows
-        self.k += ran
-        self.task.label_run(self.phase, self.contact, k0, ran)
+        self.end_batch_window(k0, ran, code, int(self._counters[0]), bool(self._counters[1]), limiter)
         log = self._log_buffer
         assert log is not None
         return LoopLog(log, ran, self.loop.stop_reason, self.loop.status)
+
+    def _one_segment(self, ticks: int) -> int:
+        """How many of the next ``ticks`` ticks run as one compiled segment.
+
+        All of them that the episode has left, or 0 where they are not one segment (the reference
+        loop, a stopped run, no ticks left, a world event inside them).
+        """
+        k0 = self.k
+        n = max(min(int(ticks), self.ticks - k0), 0)
+        events = self.task.events
+        if (
+            not self.compiled
+            or self.loop.status != Status.OK
+            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
+        ):
+            return 0
+        return n
+
+    def _reused_log(self, n: int) -> dict[str, np.ndarray]:
+        """The log arrays that ``run(reuse_log=True)``, the one-call window and the batch rewrite.
+
+        Made anew for another length ``n``, and :meth:`batch_item`'s arguments with them.
+        """
+        if self._log_buffer is None or len(self._log_buffer["q"]) != n:
+            self._log_buffer = self.loop.new_log(n)
+            self._batch = None
+        return self._log_buffer
 
     def trace(self, log: LoopLog) -> Trace:
         """The :class:`Trace` of a log that covers the run from tick 0."""
@@ -528,22 +543,12 @@ class Experiment:
         After the call, :meth:`end_batch_window`.
         """
         k0 = self.k
-        n = min(int(ticks), self.ticks - k0)
-        events = self.task.events
-        if (
-            not self.compiled
-            or n <= 0
-            or limiter_tick < 0
-            or self.loop.status != Status.OK
-            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
-            or self.task.moves_hand(k0)
-        ):
+        n = self._one_segment(ticks)
+        if n == 0 or limiter_tick < 0 or self.task.moves_hand(k0):
             return None
-        if self._log_buffer is None or len(self._log_buffer["q"]) != n:
-            self._log_buffer = self.loop.new_log(n)
-            self._batch = None
-        item = self.batch_item()
-        block, scratch = item[9], item[10]
+        self._reused_log(n)
+        self.batch_item()
+        block, scratch = self._batch_noise_rows
         taken = self.estimator.noise_in_block(n)
         if taken is None:
             scratch[:] = self.estimator.noise_rows(n)
@@ -567,22 +572,26 @@ class Experiment:
         if self._batch is None:
             log = self._log_buffer
             assert log is not None
-            n = len(log["q"])
             width = self.estimator.current_noise_std.shape[0]
-            self._batch_noise = None
-            episode = (np.ascontiguousarray(self.task.pd(0, self.ticks)), self.contact, self.hand_force)
-            noise = (np.zeros((NOISE_BLOCK if self.estimator.noisy else 0, width)), np.zeros((n, width)))
-            fixed = (self._wcfg, self._joints, self._fd, self._accel_step)
-            logs = (tuple(log[name] for name in KERNEL_LOG_FIELDS), log["bound"])
+            block = np.zeros((NOISE_BLOCK if self.estimator.noisy else 0, width))  # a copy of the estimator's
+            scratch = np.zeros((len(log["q"]), width))  # a window's noise that crosses blocks
+            self._batch_noise_rows, self._batch_noise = (block, scratch), None
+            pd_all = np.ascontiguousarray(self.task.pd(0, self.ticks))
+            log_rows = tuple(log[name] for name in KERNEL_LOG_FIELDS)
             self._batch = (
                 *self._kernel_args(),
-                *fixed,
-                episode[0],
-                *noise,
-                np.zeros((0, 3)),
-                logs[0],
-                *episode[1:],
-                logs[1],
+                self._wcfg,
+                self._joints,
+                self._fd,
+                self._accel_step,
+                pd_all,
+                block,
+                scratch,
+                np.zeros((0, 3)),  # the hand's targets: it does not move
+                log_rows,
+                self.contact,
+                self.hand_force,
+                log["bound"],
                 self._tendon_kd,
                 self._no_rows,
                 self._counters,
