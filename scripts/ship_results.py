@@ -14,7 +14,8 @@ seed, with 95 % bootstrap intervals (``agents.evaluation.evaluate``):
   (``randomize=False``); for the shipped seed also the OOD suite. The per-episode hindsight oracle
   is ``jerkadm headroom --run models/pole ... --out results/shipped_headroom_pole`` beside it.
 - Mixed-v0 (the general tuner), per training seed: on HandGuide, PoleContact and Circle6D against
-  each task's own BestFixed (each searched with 400,000 env steps) and Table 1.
+  each task's own BestFixed (each searched with 400,000 env steps) and Table 1; for the shipped
+  seed also the OOD suite, each condition against the BestFixed searched on its env.
 
 The shipped model is training seed 0, chosen before any result was seen (not the best of three):
 its ``best/``, the policy it chose on the VALIDATION_SEEDS during training, where it has one.
@@ -122,14 +123,14 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
         if task == "pole":
             env_id = spec["env"]
             row["nominal"] = compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
-            if seed == SHIPPED_SEED and ood:
-                eps = evaluate_suite([tuner, fixed[env_id], *baselines], "ood", seeds, verbose=False)
-                row["ood"] = {
-                    "summary": summarize(eps),
-                    "paired": [r for r in paired_differences(eps) if r["policy"] == TUNER],
-                    "table": suite_table(eps, TUNER),
-                    "episodes": _rows(eps),
-                }
+        if seed == SHIPPED_SEED and ood:  # each condition against the BestFixed searched on its env
+            eps = evaluate_suite([tuner, *fixed.values(), *baselines], "ood", seeds, verbose=False)
+            row["ood"] = {
+                "summary": summarize(eps),
+                "paired": [r for r in paired_differences(eps) if r["policy"] == TUNER],
+                "table": suite_table(eps, TUNER),
+                "episodes": _rows(eps),
+            }
         row["seconds"] = round(time.time() - t0, 1)
         doc["seeds"].append(row)
         for env_id, part in row["eval"].items():

@@ -192,6 +192,24 @@ def test_ood_suite_runs_and_an_unknown_suite_lists_the_known_ones(tiny_run, tmp_
     assert table.count("| Table1 |") == len(conditions) and "stopped episodes" in table
 
 
+def test_each_ood_condition_plays_the_best_fixed_searched_on_its_env(tmp_path):
+    from agents.evaluation.evaluate import SUITES, own_best_fixed
+    from agents.evaluation.policies import BestFixed, Table1
+
+    fixed = {}
+    for env_id, a in (("jerkadm/PoleContact-v0", 0.1), ("jerkadm/HandGuide-v0", -0.3)):
+        path = tmp_path / f"{env_id.split('/')[1]}.json"
+        path.write_text(json.dumps({"name": "BestFixed", "env_id": env_id, "env_kwargs": {}, "action": [a] * 5}))
+        fixed[env_id] = BestFixed.load(str(path))
+        assert fixed[env_id].searched_on == env_id
+    t1 = Table1()
+    both = [t1, *fixed.values()]
+    for cond in SUITES["ood"]:  # a general tuner's: the condition's own BestFixed beside the rest, never another's
+        assert own_best_fixed(both, cond.env_id) == [t1, fixed[cond.env_id]]
+    alone = [t1, fixed["jerkadm/PoleContact-v0"]]  # one BestFixed plays every condition, as before
+    assert all(own_best_fixed(alone, cond.env_id) == alone for cond in SUITES["ood"])
+
+
 @pytest.fixture(scope="module")
 def preference_run(tmp_path_factory):
     from agents.training.train import TrainConfig, train

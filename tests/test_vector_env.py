@@ -153,15 +153,19 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
     """Robots whose windows have no world event or hand motion run in one compiled call per thread.
 
     Every sub-env still equals a single env seeded alike, bit for bit, across episodes and
-    autoresets; and the batch took most of the pole's windows (so the equality is of that path).
+    autoresets; and the batch took every one of the pole's windows, an episode's first (which
+    starts with the task's event at tick 0) included, so the equality is of that path.
     """
     from jerkadm_env.envs import vector_env
 
     stepped = []
     batch = vector_env.batch_window
-    monkeypatch.setattr(
-        vector_env, "batch_window", lambda items, robots, *a: stepped.append(len(robots)) or batch(items, robots, *a)
-    )
+
+    def counted(items, robots, *a):
+        stepped.extend(vec.envs[i].experiment.cfg.name == "exp2" for i in robots)
+        return batch(items, robots, *a)
+
+    monkeypatch.setattr(vector_env, "batch_window", counted)
     n, steps = 4, 70
     vec = JerkAdmittanceTuningVecEnv(n, num_threads=2, **kwargs)
     singles = [JerkAdmittanceTuningEnv(**kwargs) for _ in range(n)]
@@ -193,7 +197,7 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
                 for key, value in ref_lim.as_dict().items():
                     np.testing.assert_array_equal(getattr(lim, key), value)
     vec.close()
-    assert sum(stepped) >= 0.8 * pole_steps > 0
+    assert sum(stepped) == pole_steps > 0
 
 
 def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does():

@@ -7,7 +7,9 @@
 ``--suite ood`` plays every policy under each condition of ``SUITES["ood"]``
 (outside the training randomisation: deadtime 9 ms, the pole at 2.5x and 0.3x
 the scene's 5e4 N/m, a 5000 N/m grasp) and writes ``suite_ood.md`` (return,
-protective stops, the first run's paired difference to each other policy).
+protective stops, the first run's paired difference to each other policy); given
+``--best-fixed`` files of several envs (a general tuner's), each condition plays
+the one searched on its env.
 ``--preference W ...`` plays the runs at each w (env kwarg ``preference``),
 each ``--best-fixed`` file at the w it was searched at, Table 1 and cN once
 (their costs do not depend on w), and draws ``front.png``. A run trained on
@@ -66,6 +68,7 @@ __all__ = [
     "load_shipped",
     "SUITES",
     "evaluate_suite",
+    "own_best_fixed",
     "suite_table",
     "evaluate_front",
     "plot_front",
@@ -371,6 +374,18 @@ def _merge_kwargs(common: dict | None, extra: dict) -> dict:
     return out
 
 
+def own_best_fixed(policies: Sequence, env_id: str) -> list:
+    """``policies`` without the BestFixed searched on other envs, where one searched on ``env_id`` is among them.
+
+    Several BestFixed (a general tuner's, one per task) share the name "BestFixed": each condition
+    compares the tuner with the one searched on its own env. A lone BestFixed plays every condition.
+    """
+    searched = [getattr(p, "searched_on", None) for p in policies]
+    if env_id not in searched:
+        return list(policies)
+    return [p for p, on in zip(policies, searched, strict=True) if on is None or on == env_id]
+
+
 def evaluate_suite(
     policies: Sequence,
     suite: str,
@@ -381,7 +396,8 @@ def evaluate_suite(
 ) -> list[Episode]:
     """Every policy under every condition of ``SUITES[suite]``.
 
-    Each episode's ``env_id`` becomes ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
+    Where BestFixed results of several envs are given, each condition plays the one searched on its
+    env (:func:`own_best_fixed`). Each episode's ``env_id`` becomes ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
 
     Raises:
         ValueError: an unknown suite (the message lists the known ones).
@@ -391,7 +407,9 @@ def evaluate_suite(
     episodes = []
     for cond in SUITES[suite]:
         kwargs = _merge_kwargs(env_kwargs, cond.env_kwargs)
-        for e in evaluate(policies, [cond.env_id], seeds, env_kwargs=kwargs, verbose=verbose):
+        for e in evaluate(
+            own_best_fixed(policies, cond.env_id), [cond.env_id], seeds, env_kwargs=kwargs, verbose=verbose
+        ):
             e.env_id = f"{cond.env_id} [{cond.label}]"
             episodes.append(e)
     return episodes

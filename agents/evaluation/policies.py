@@ -88,17 +88,21 @@ class BestFixed(FixedPolicy):
     """The constant action found by :func:`tune_fixed`, loaded from its result file."""
 
     name = "BestFixed"
+    #: the env id its search ran on (None: not recorded)
+    searched_on: str | None = None
 
     @classmethod
     def load(cls, path: str) -> BestFixed:
-        """The BestFixed of a :func:`tune_fixed` result file (JSON: its action, name and env kwargs)."""
+        """The BestFixed of a :func:`tune_fixed` result file (JSON: its action, name, env id and env kwargs)."""
         with open(path) as fh:
             doc = json.load(fh)
-        return cls(
+        policy = cls(
             np.asarray(doc["action"], dtype=np.float32),
             name=doc.get("name", "BestFixed"),
             env_kwargs=doc.get("env_kwargs") or None,
         )
+        policy.searched_on = doc.get("env_id")
+        return policy
 
 
 BASELINES = {"Table1": Table1, "SimpleJerk": SimpleJerk, "Linear": Linear}

@@ -156,7 +156,15 @@ def admittance_coefficients(adm: AdmittanceParams, dt: float, shape: tuple[int, 
         -1.0 / T,
         T,
     )
-    return np.stack([np.broadcast_to(r, shape) for r in rows]).astype(np.float64)
+    return _rows_array(rows, shape)
+
+
+def _rows_array(rows: tuple, shape: tuple[int, ...]) -> np.ndarray:
+    """``rows`` (scalars or arrays that broadcast to ``shape``) as one float64 array (len(rows),) + shape."""
+    out = np.empty((len(rows),) + tuple(shape))
+    for i, r in enumerate(rows):
+        out[i] = r
+    return out
 
 
 def limiter_coefficients(limiter: LimiterParams, dt: float, shape: tuple[int, ...]) -> np.ndarray:
@@ -180,10 +188,7 @@ def limiter_coefficients(limiter: LimiterParams, dt: float, shape: tuple[int, ..
         limiter.J,
         limiter.Jy,
     )
-    out = np.empty((len(rows),) + tuple(shape))
-    for i, row in enumerate(rows):
-        out[i] = row  # broadcasts a scalar or per-joint row
-    return out
+    return _rows_array(rows, shape)
 
 
 def step_reference(state: np.ndarray, coeffs: np.ndarray, variant: int, f, pd, fd, out: np.ndarray) -> int:

@@ -530,6 +530,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._pending_rows: np.ndarray | None = None  # its coefficient rows, where decoded in a batch
         self._batch_src: tuple | None = None  # the Experiment.batch_item that _batch_full extends
         self._batch_full: tuple = ()
+        self._table1_limiter: tuple | None = None  # ((codec key, joints), Table 1's LimiterParams)
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
@@ -669,8 +670,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self._draw_config(self.np_random)
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
-        self._u = self._u_table1.copy()
-        self._set_limiter()  # every episode starts with Table 1
+        self._set_table1()  # every episode starts with Table 1
         if self.preference == PREFERENCE_RANDOM:  # drawn last: the episode itself is the one without preference
             self._w = float(self.np_random.uniform(0.0, 1.0))
             self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
@@ -680,6 +680,16 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     def _set_limiter(self) -> None:
         lim = self.codec.decode_u(self._u, self.experiment.cfg.joints)
+        self.experiment.controller.set_limiter(lim)
+        self.limiter = lim
+
+    def _set_table1(self) -> None:
+        """Table 1's limiter in force (the start of every episode), decoded once per codec and joints."""
+        self._u = self._u_table1.copy()
+        key = (self._codec_key, self.experiment.cfg.joints)
+        if self._table1_limiter is None or self._table1_limiter[0] != key:
+            self._table1_limiter = (key, self.codec.decode_u(self._u_table1, key[1]))
+        lim = self._table1_limiter[1]  # frozen; shared by the episodes that start with it
         self.experiment.controller.set_limiter(lim)
         self.limiter = lim
 

@@ -465,12 +465,12 @@ class Experiment:
         reference loop, a stopped run, no ticks left, a world event inside it): :meth:`run` then
         runs it. After the call, :meth:`end_window` with the call's (ticks run, status code).
         """
+        if limiter is not None and limiter_tick < 0:
+            raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
         k0 = self.k
         n = self._one_segment(ticks)
         if n == 0:
             return None
-        if limiter is not None and limiter_tick < 0:
-            raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
         rows = None
         if limiter is not None:
             rows = self.controller.limiter_rows(limiter) if limiter_rows is None else limiter_rows
@@ -491,16 +491,19 @@ class Experiment:
         """How many of the next ``ticks`` ticks run as one compiled segment.
 
         All of them that the episode has left, or 0 where they are not one segment (the reference
-        loop, a stopped run, no ticks left, a world event inside them).
+        loop, a stopped run, no ticks left, a world event after their first tick). The world events
+        due before their first tick (such as each task's at tick 0) are applied here, as :meth:`run`
+        applies them before its first segment, so a window that starts with one is still one call.
         """
         k0 = self.k
         n = max(min(int(ticks), self.ticks - k0), 0)
+        if not self.compiled or self.loop.status != Status.OK or n == 0:
+            return 0
         events = self.task.events
-        if (
-            not self.compiled
-            or self.loop.status != Status.OK
-            or (self._next_event < len(events) and events[self._next_event] < k0 + n)
-        ):
+        while self._next_event < len(events) and events[self._next_event] == k0:
+            self.task.apply_event(k0, self.plant)
+            self._next_event += 1
+        if self._next_event < len(events) and events[self._next_event] < k0 + n:
             return 0
         return n
 
