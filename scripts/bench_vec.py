@@ -9,7 +9,8 @@ all measured in the same run, best of ``--repeats``:
 - the native vector env at N = 1, 4, 16, 64, one thread and two threads,
   against raw physics of N models, one thread;
 - the Python time per robot per env step outside the compiled calls (N = 16, one thread): the
-  step's thread time less that spent in the compiled window, measurement and observation;
+  step's thread time less that spent in the compiled window, measurement and observation; and
+  by part of the step (:func:`python_parts`);
 - RSS memory per sub-env (MB), from the growth of the process between N = 0 and N = 64;
 - numba's compile time on first use: cold (an empty cache) and from the cache.
 
@@ -25,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
@@ -65,12 +67,31 @@ def vec_ticks_per_s(n: int, threads: int, steps: int) -> float:
     return steps * n * TICKS_PER_STEP / elapsed
 
 
+def _timed_steps(n: int, steps: int, start: Callable[[], None]) -> float:
+    """Thread time (s) of ``steps`` steps of the vector env (N = ``n``, one thread, PoleContact,
+    random actions, autoresets included) after two untimed ones, then ``start()``."""
+    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv
+
+    vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=1)
+    vec.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps + 2, n, 5)).astype(np.float32)
+    for a in acts[:2]:
+        vec.step(a)
+    start()
+    t0 = time.thread_time()
+    for a in acts[2:]:
+        vec.step(a)
+    total = time.thread_time() - t0
+    vec.close()
+    return total
+
+
 def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
     """Thread time (us) per robot per env step of the vector env (one thread, random actions,
     autoresets included) outside the compiled calls (run_window, measure_window,
     observation_into, env_window, which runs the three as one, and batch_window, which runs
     env_window for a batch of robots), and inside them."""
-    from jerkadm_env.envs import JerkAdmittanceTuningVecEnv, tuning_env, vector_env
+    from jerkadm_env.envs import tuning_env, vector_env
     from jerkadm_env.loop import window
 
     inside = [0.0]
@@ -93,22 +114,63 @@ def python_us_per_robot_step(n: int, steps: int) -> dict[str, float]:
     for (module, name), f in zip(names, originals, strict=True):
         setattr(module, name, timed(f))
     try:
-        vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", responsiveness_weight=0.2, num_threads=1)
-        vec.reset(seed=0)
-        acts = np.random.default_rng(0).uniform(-1, 1, (steps + 2, n, 5)).astype(np.float32)
-        for a in acts[:2]:
-            vec.step(a)
-        inside[0] = 0.0
-        t0 = time.thread_time()
-        for a in acts[2:]:
-            vec.step(a)
-        total = time.thread_time() - t0
-        vec.close()
+        total = _timed_steps(n, steps, lambda: inside.__setitem__(0, 0.0))
     finally:
         for (module, name), f in zip(names, originals, strict=True):
             setattr(module, name, f)
     per = 1e6 / (steps * n)
     return {"python_us": round((total - inside[0]) * per, 1), "compiled_us": round(inside[0] * per, 1)}
+
+
+#: The parts of the vector env's step that :func:`python_parts` times: (module, class or None, name).
+PYTHON_PARTS = (
+    ("tuning_env", "JerkAdmittanceTuningEnv", "reset"),
+    ("tuning_env", "JerkAdmittanceTuningEnv", "batch_begin"),
+    ("tuning_env", "JerkAdmittanceTuningEnv", "run_step"),
+    ("vector_env", "JerkAdmittanceTuningVecEnv", "_decide"),
+    ("vector_env", "JerkAdmittanceTuningVecEnv", "_batch_items"),
+    ("vector_env", "JerkAdmittanceTuningVecEnv", "_batch_columns"),
+    ("vector_env", "_Batch", "__init__"),
+    ("vector_env", "_Batch", "finish"),
+    ("vector_env", None, "batch_window"),
+)
+
+
+def python_parts(n: int, steps: int) -> dict[str, float]:
+    """Thread time (us) per robot per env step of the vector env (one thread, as
+    :func:`python_us_per_robot_step`) by part of its step: the sub-envs' resets, each batch's
+    plans (``batch_begin``), the robots that take their Python step (``run_step``), the decoding,
+    the items list, the info columns, the batch's arrays and its bookkeeping (``finish``), the
+    compiled call (``batch_window``), and the rest of ``step`` (``other``)."""
+    import importlib
+
+    seconds: dict[str, float] = {}
+    patched = []
+    for module_name, cls_name, name in PYTHON_PARTS:
+        module = importlib.import_module(f"jerkadm_env.envs.{module_name}")
+        owner = getattr(module, cls_name) if cls_name else module
+        original = getattr(owner, name)
+        key = f"{cls_name.lstrip('_')}.{name}" if cls_name == "_Batch" else name
+
+        def timed(*args, _f=original, _key=key, **kwargs):
+            t = time.thread_time()
+            try:
+                return _f(*args, **kwargs)
+            finally:
+                seconds[_key] = seconds.get(_key, 0.0) + time.thread_time() - t
+
+        setattr(owner, name, timed)
+        patched.append((owner, name, original))
+    try:
+        total = _timed_steps(n, steps, seconds.clear)
+    finally:
+        for owner, name, original in patched:
+            setattr(owner, name, original)
+    per = 1e6 / (steps * n)
+    out = {k: round(v * per, 1) for k, v in sorted(seconds.items(), key=lambda kv: -kv[1])}
+    out["other"] = round((total - sum(seconds.values())) * per, 1)
+    out["python_total"] = round((total - seconds.get("batch_window", 0.0)) * per, 1)
+    return out
 
 
 def single_ticks_per_s(steps: int) -> float:
@@ -212,6 +274,7 @@ def main() -> None:
     res["python_per_robot_step_n16"] = min(
         (python_us_per_robot_step(16, max(args.steps, 20)) for _ in range(args.repeats)), key=lambda r: r["python_us"]
     )
+    res["python_parts_us_n16"] = python_parts(16, max(args.steps * 2, 40))
     res["machine_two_thread_speedup_bare_physics"] = round(
         best(lambda: thread_scaling(model, n_sub, args.steps * TICKS_PER_STEP * 4)), 2
     )
