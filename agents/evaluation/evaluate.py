@@ -397,7 +397,8 @@ def evaluate_suite(
     """Every policy under every condition of ``SUITES[suite]``.
 
     Where BestFixed results of several envs are given, each condition plays the one searched on its
-    env (:func:`own_best_fixed`). Each episode's ``env_id`` becomes ``"<env id> [<condition>]"``, so the tables keep the conditions apart.
+    env (:func:`own_best_fixed`). Each episode's ``env_id`` becomes ``"<env id> [<condition>]"``,
+    so the tables keep the conditions apart.
 
     Raises:
         ValueError: an unknown suite (the message lists the known ones).

@@ -534,8 +534,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
-        self._u = (self.params_to_action(LimiterParams.table1()).astype(np.float64) + 1.0) / 2.0
-        self._set_limiter()
+        self._set_table1()
 
     @property
     def V(self) -> float:
@@ -677,11 +676,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
         obs = self._observation(None)
         info = self._info(terms={"vibration": 0.0, "responsiveness": 0.0, "stop": 0.0}, reason="", metrics=None)
         return obs, info
-
-    def _set_limiter(self) -> None:
-        lim = self.codec.decode_u(self._u, self.experiment.cfg.joints)
-        self.experiment.controller.set_limiter(lim)
-        self.limiter = lim
 
     def _set_table1(self) -> None:
         """Table 1's limiter in force (the start of every episode), decoded once per codec and joints."""

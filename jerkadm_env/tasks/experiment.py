@@ -468,7 +468,7 @@ class Experiment:
         if limiter is not None and limiter_tick < 0:
             raise ValueError(f"limiter_tick must be >= 0, got {limiter_tick!r}")
         k0 = self.k
-        n = self._one_segment(ticks)
+        n = self._begin_segment(ticks)
         if n == 0:
             return None
         rows = None
@@ -487,8 +487,8 @@ class Experiment:
         assert log is not None
         return LoopLog(log, ran, self.loop.stop_reason, self.loop.status)
 
-    def _one_segment(self, ticks: int) -> int:
-        """How many of the next ``ticks`` ticks run as one compiled segment.
+    def _begin_segment(self, ticks: int) -> int:
+        """Begin the next ``ticks`` ticks as one compiled segment: how many of them it runs.
 
         All of them that the episode has left, or 0 where they are not one segment (the reference
         loop, a stopped run, no ticks left, a world event after their first tick). The world events
@@ -546,7 +546,7 @@ class Experiment:
         After the call, :meth:`end_batch_window`.
         """
         k0 = self.k
-        n = self._one_segment(ticks)
+        n = self._begin_segment(ticks)
         if n == 0 or limiter_tick < 0 or self.task.moves_hand(k0):
             return None
         self._reused_log(n)
