@@ -8,7 +8,7 @@ import re
 import mujoco
 import numpy as np
 
-from agents.common.provenance import environment, git_commit
+from agents.common.provenance import SIMD_FLAGS, environment, git_commit
 
 
 def test_environment_names_the_installed_libraries_and_the_cpu():
@@ -17,6 +17,10 @@ def test_environment_names_the_installed_libraries_and_the_cpu():
     assert env["packages"]["numpy"] == np.__version__
     assert env["packages"]["torch"] is not None and env["cores"] >= 1
     assert isinstance(env["cpu"], str) and env["cpu"]
+    assert set(env["cpu_flags"]) <= set(SIMD_FLAGS)
+    if pathlib.Path("/proc/cpuinfo").exists():  # the flags are the CPU's own, read from its list
+        flags = pathlib.Path("/proc/cpuinfo").read_text()
+        assert ("avx512f" in flags.split()) == ("avx512f" in env["cpu_flags"])
 
 
 def test_git_commit_is_the_checkouts_head():

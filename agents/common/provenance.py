@@ -47,6 +47,24 @@ def git_commit(mark_uncommitted: bool = False) -> str:
     return head
 
 
+#: The CPU's vector extensions that change floating-point results between machines: numpy and
+#: MuJoCo pick their kernels (e.g. numpy's AVX-512 power and exp) by them.
+SIMD_FLAGS = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512bw", "avx512vl")
+
+
+def _cpu_flags() -> list[str]:
+    """Which of :data:`SIMD_FLAGS` the CPU has (/proc/cpuinfo; empty where it cannot be read)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    have = set(line.split(":", 1)[1].split())
+                    return [f for f in SIMD_FLAGS if f in have]
+    except OSError:
+        pass
+    return []
+
+
 def _cpu_model() -> str:
     """The CPU's model name from /proc/cpuinfo (Linux), or the platform's processor string."""
     import platform
@@ -65,7 +83,9 @@ def environment() -> dict[str, object]:
     """The machine and library versions a result was made with.
 
     Returns:
-        ``{"machine", "cpu", "cores", "python", "packages": {name: version or None}}``.
+        ``{"machine", "cpu", "cpu_flags", "cores", "python", "packages": {name: version or None}}``;
+        ``cpu_flags``: the vector extensions of :data:`SIMD_FLAGS` the CPU has, since results of the
+        same code and libraries differ in the last bits between CPUs that differ in them.
     """
     import platform
     from importlib import metadata
@@ -79,6 +99,7 @@ def environment() -> dict[str, object]:
     return {
         "machine": platform.machine(),
         "cpu": _cpu_model(),
+        "cpu_flags": _cpu_flags(),
         "cores": os.cpu_count(),
         "python": platform.python_version(),
         "packages": packages,
