@@ -2,6 +2,7 @@
 
     jerkadm quickstart            the shipped tuner against every baseline; a short training run
     jerkadm train --config FILE   train a tuning policy (SB3) from a YAML config (--resume runs/NAME continues one)
+    jerkadm distill ...           one general tuner from task tuners (policy distillation, DAgger)
     jerkadm sweep ...             train a config for many seeds, shared by several machines
     jerkadm tune-fixed ...        search the best fixed parameters (Optuna)
     jerkadm evaluate ...          evaluate tuners and baselines on held-out seeds (--suite ood, --preference W ...)
@@ -36,6 +37,7 @@ PASSTHROUGH = {
     "evaluate": "agents.evaluation.evaluate",
     "sweep": "agents.search.sweep",
     "headroom": "agents.search.headroom",
+    "distill": "agents.training.distill",
 }
 #: Every subcommand (the prefix of its error lines).
 COMMANDS = (
@@ -50,6 +52,7 @@ COMMANDS = (
     "deploy",
     "identify",
     "headroom",
+    "distill",
 )
 
 
@@ -69,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         "headroom",
         help="per-episode oracle (Optuna per held-out seed) against BestFixed, Table 1 and a tuner (jerkadm headroom --help)",
     )
+    sub.add_parser("distill", help="one general tuner from task tuners, by DAgger (jerkadm distill --help)")
     sub.add_parser(
         "sweep",
         help="train a config for many seeds, shared by machines through an Optuna storage (jerkadm sweep --help)",
