@@ -176,8 +176,11 @@ class _Student:
         return float(np.mean((pred - labels) ** 2))
 
 
-def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True) -> str:
+def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: dict[str, Any] | None = None) -> str:
     """Distil ``cfg.teachers`` into one general tuner in ``out_dir``; return ``out_dir``.
+
+    ``policies`` (env id -> a policy with SB3's ``predict``, e.g. a baseline) replaces the teachers
+    of ``cfg.teachers`` for those envs; each plays on its ``env_kwargs``.
 
     Raises:
         agents.training.runs.ObservationLayoutError: a teacher's observation or decision delay is
@@ -193,20 +196,23 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True) -> str:
     from ..common.provenance import git_commit
     from .config import OBS_LAYOUT_KEY, RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE, run_obs_layout
 
-    if not cfg.teachers:
+    given = dict(policies or {})
+    if not cfg.teachers and not given:
         raise ValueError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
-    for env_id in cfg.teachers:
+    for env_id in {**cfg.teachers, **given}:
         if env_id not in ENV_IDS or env_id == STUDENT_ENV:
             raise ValueError(f"a teacher's env must be one task of {STUDENT_ENV}, got {env_id!r}")
     t0 = time.time()
-    teachers = {env_id: _load_teacher(run_dir) for env_id, run_dir in cfg.teachers.items()}
+    teachers = {env_id: given.get(env_id) or _load_teacher(run_dir) for env_id, run_dir in cfg.teachers.items()}
+    teachers.update(given)
     envs = {}
-    for env_id, teacher in teachers.items():
-        envs[env_id] = gym.make(env_id, **teacher.run_kwargs())  # the draws it was trained on
-        teacher.check_env(envs[env_id])
     student = _Student(cfg)
-    for teacher in teachers.values():
-        teacher.check_env(student.venv.envs[0])
+    for env_id, teacher in teachers.items():
+        trained = teacher.run_kwargs() if hasattr(teacher, "run_kwargs") else dict(teacher.env_kwargs)
+        envs[env_id] = gym.make(env_id, **trained)  # the draws it was trained on
+        if hasattr(teacher, "check_env"):  # a trained run: its observation and decision delay are the envs'
+            teacher.check_env(envs[env_id])
+            teacher.check_env(student.venv.envs[0])
     rng = np.random.default_rng([cfg.seed, EPISODE_STREAM])
     fit_rng = np.random.default_rng(cfg.seed)
     data: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {env_id: [] for env_id in teachers}
@@ -262,8 +268,15 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True) -> str:
     record = {
         "config": asdict(cfg),
         "teachers": {
-            env_id: {"run": run_dir, "model_sha256": _sha256(os.path.join(run_dir, RUN_MODEL))}
-            for env_id, run_dir in cfg.teachers.items()
+            env_id: (
+                {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
+                if env_id in given
+                else {
+                    "run": cfg.teachers[env_id],
+                    "model_sha256": _sha256(os.path.join(cfg.teachers[env_id], RUN_MODEL)),
+                }
+            )
+            for env_id in teachers
         },
         "history": history,
         "wall_seconds": round(time.time() - t0, 1),

@@ -1,0 +1,100 @@
+"""jerkadm distill: one general tuner that acts, on each task, as that task's teacher does."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from agents.cli.main import main as cli
+from agents.evaluation.policies import FixedPolicy
+from agents.training.distill import DISTILL_RECORD, DistillConfig, distill
+from agents.training.runs import load_run
+from jerkadm_env.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
+
+#: Short episodes (10 env steps) keep the test to seconds; on the paper's nominal setting, so that a
+#: few episodes (which differ in their noise only) cover the states of a new one.
+SHORT = {"episode_seconds": 1.0, "randomize": False}
+#: Two constant teachers, far from each other and from Table 1's action, in action units.
+POLE_ACTION = np.array([0.6, -0.4, 0.3, -0.7, 0.5], dtype=np.float32)
+CIRCLE_ACTION = -POLE_ACTION
+#: How close the student's action must come to its teacher's (action units of [-1, 1]).
+IMITATION_TOLERANCE = 0.05
+
+
+def _teachers() -> dict:
+    return {
+        "jerkadm/PoleContact-v0": FixedPolicy(POLE_ACTION, name="pole constant", env_kwargs=SHORT),
+        "jerkadm/Circle6D-v0": FixedPolicy(CIRCLE_ACTION, name="circle constant", env_kwargs=SHORT),
+    }
+
+
+def test_the_student_plays_each_tasks_teacher_on_episodes_it_never_saw(tmp_path):
+    out = distill(
+        DistillConfig(teachers={}, seed=0, iterations=1, episodes=3, epochs=300),
+        str(tmp_path / "student"),
+        verbose=False,
+        policies=_teachers(),
+    )
+    student = load_run(out)
+    assert student.env_id == "jerkadm/Mixed-v0"
+    student.check_env(gym.make("jerkadm/Mixed-v0"))  # its observation layout and decision delay are the env's
+    with open(os.path.join(out, DISTILL_RECORD)) as fh:
+        record = json.load(fh)
+    assert [row["player"] for row in record["history"]] == ["teacher", "student"]
+    assert record["history"][-1]["pairs"] == 2 * 2 * 3 * 10  # 2 tasks, 2 passes, 3 episodes of 10 steps
+    for env_id, want in (("jerkadm/PoleContact-v0", POLE_ACTION), ("jerkadm/Circle6D-v0", CIRCLE_ACTION)):
+        env = gym.make(env_id, **SHORT)
+        obs, _ = env.reset(seed=TRAIN_SEED_LIMIT - 1)  # a training seed the draws below it hardly reach
+        for _ in range(10):
+            action = student.predict(obs, deterministic=True)[0]
+            assert np.max(np.abs(action - want)) < IMITATION_TOLERANCE, (env_id, action, want)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+        env.close()
+
+
+def test_a_distillation_is_the_same_for_the_same_seed_and_never_plays_held_out_seeds(tmp_path, monkeypatch):
+    played: list[int] = []
+    reset = gym.Env.reset
+
+    def spy(self, *, seed=None, options=None):
+        played.append(seed)
+        return reset(self, seed=seed, options=options)
+
+    monkeypatch.setattr(gym.Env, "reset", spy)
+    weights = []
+    for name in ("a", "b"):
+        out = distill(
+            DistillConfig(teachers={}, seed=3, iterations=1, episodes=1, epochs=3),
+            str(tmp_path / name),
+            verbose=False,
+            policies=_teachers(),
+        )
+        weights.append(load_run(out).model.policy.state_dict())
+    for key, value in weights[0].items():
+        assert torch.equal(value, weights[1][key]), key
+    seeds = [s for s in played if s is not None]
+    assert seeds and all(0 <= s < TRAIN_SEED_LIMIT for s in seeds)
+    assert not set(seeds) & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--teacher", "models/pole"], "a teacher is ENV_ID=RUN_DIR"),
+        (["--teacher", "jerkadm/Mixed-v0=models/mixed"], "one task of jerkadm/Mixed-v0"),
+        (["--teacher", "jerkadm/PoleContact-v0=no/such/run"], "run directory not found"),
+        ([], "no teacher"),
+    ],
+)
+def test_distill_refuses_bad_teachers_in_one_line(tmp_path, capsys, argv, message):
+    assert cli(["distill", *argv, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("jerkadm distill: error:") and message in err and "\n" not in err
+    assert not os.path.exists(tmp_path / "x")
