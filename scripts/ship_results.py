@@ -3,6 +3,7 @@
     python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
     python scripts/ship_results.py evaluate STUDY --tasks mixed --no-ood --out results/X.json   # a study's record
     python scripts/ship_results.py ship runs/ship            # models/pole, models/mixed (+ SHA256SUMS)
+    python scripts/ship_results.py ship STUDY --tasks circle general   # the circle's tuner, the distilled general one
     python scripts/ship_results.py table                     # the README's tables from results/
     python scripts/ship_results.py check [results/shipped_pole.json]   # retrained seeds inside the shipped one's intervals?
 
@@ -49,11 +50,19 @@ TASKS = {
             "jerkadm/Circle6D-v0": "bf_circle6d",
         },
     },
+    # Circle6D's own tuner, a teacher of the distilled general tuner
+    "circle": {"env": "jerkadm/Circle6D-v0", "best_fixed": {"jerkadm/Circle6D-v0": "bf_circle6d"}},
 }
+# the distilled general tuner (jerkadm distill): played and shipped as the PPO general tuner is
+TASKS["general"] = {**TASKS["mixed"]}
+#: The tasks that evaluate and ship take by default: the PPO tuners of scripts/ship_study.sh.
+DEFAULT_TASKS = ["pole", "mixed"]
 #: What travels with a shipped model: the run's files and its BestFixed result(s).
 SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 #: Beside them, from a run that chose its policy on the validation episodes: when and on which.
 SELECTION_FILE = "selection.json"
+#: Beside them, from a distilled run (jerkadm distill): its teachers with their hashes and its iterations.
+DISTILL_FILE = "distill.json"
 
 
 def tuner_dir(run_dir: str) -> str:
@@ -175,7 +184,9 @@ def ship(study: str, tasks: list[str] | None = None) -> None:
         if os.path.exists(dst):
             shutil.rmtree(dst)  # nothing of an older model stays beside the new one
         os.makedirs(dst)
-        for name in SHIPPED_RUN_FILES + ((SELECTION_FILE,) if src != run_dir else ()):
+        extra = (SELECTION_FILE,) if src != run_dir else ()
+        extra += (DISTILL_FILE,) if os.path.exists(os.path.join(src, DISTILL_FILE)) else ()
+        for name in SHIPPED_RUN_FILES + extra:
             shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
         for env_id, bf in spec["best_fixed"].items():
             found = os.path.join(study, f"{bf}.json")
@@ -256,7 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     sub = p.add_subparsers(dest="cmd", required=True)
     e = sub.add_parser("evaluate")
     e.add_argument("study", nargs="?", default="runs/ship")
-    e.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    e.add_argument("--tasks", nargs="+", default=DEFAULT_TASKS, choices=list(TASKS))
     e.add_argument("--episodes", type=int, default=20)
     e.add_argument(
         "--no-ood", action="store_true", help="leave out the OOD suite (run it as jerkadm evaluate --suite ood)"
@@ -266,11 +277,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     s = sub.add_parser("ship")
     s.add_argument("study", nargs="?", default="runs/ship")
-    s.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    s.add_argument("--tasks", nargs="+", default=DEFAULT_TASKS, choices=list(TASKS))
     c = sub.add_parser("check", help="do the retrained seeds' means lie inside the shipped seed's intervals?")
     c.add_argument("path", nargs="?", default=os.path.join(RESULTS_DIR, "shipped_pole.json"))
     t = sub.add_parser("table")
-    t.add_argument("paths", nargs="*", default=[os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS])
+    shipped = [os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS]
+    t.add_argument("paths", nargs="*", default=[path for path in shipped if os.path.exists(path)])
     args = p.parse_args(argv)
     if args.cmd == "evaluate":
         if args.out and len(args.tasks) != 1:

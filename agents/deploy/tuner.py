@@ -194,7 +194,25 @@ def make_tuner(policy_dir: str | None, params: str | None, joints, plant: dict[s
     env_id = getattr(policy, "env_id", None) or DEFAULT_ENV_ID
     env = gym.make(env_id, disable_env_checker=True, **dict(getattr(policy, "env_kwargs", {}) or {}))
     print(f"deploy: the policy was trained on {trained_on(env.unwrapped)}", flush=True)
+    teachers = distilled_from(policy_dir)
+    if teachers:
+        print(f"deploy: distilled (jerkadm distill) from {teachers}", flush=True)
     return Tuner(policy, env.unwrapped, joints, plant)
+
+
+def distilled_from(policy_dir: str | None) -> str:
+    """The teachers of a distilled run (its ``distill.json``), in words; "" for any other policy."""
+    import json
+    import os
+
+    from ..training.distill import DISTILL_RECORD
+
+    path = os.path.join(policy_dir, DISTILL_RECORD) if policy_dir else ""
+    if not path or not os.path.isfile(path):
+        return ""
+    with open(path) as fh:
+        teachers = json.load(fh).get("teachers", {})
+    return ", ".join(f"{env_id} ({t.get('run', t.get('policy', '?'))})" for env_id, t in teachers.items())
 
 
 def trained_on(env) -> str:
