@@ -18,7 +18,8 @@ from jerkadm_env.envs import VALIDATION_SEEDS
 from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
 
 MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
-SHIPPED = ("pole", "mixed")  # the PoleContact tuner and the general (Mixed-v0) one
+#: the PoleContact tuner, the PPO general (Mixed-v0) one, Circle6D's own, and the general one distilled from them
+SHIPPED = ("pole", "mixed", "circle", "general")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -42,16 +43,37 @@ def test_the_shipped_pole_tuner_beats_table1_on_validation_seeds():
         assert np.isfinite(mine) and mine > hand, (seed, mine, hand)
 
 
-def test_the_shipped_general_tuner_beats_table1_in_hand_guiding():
-    """Over four held-out validation seeds of hand guiding (Exp I) the shipped Mixed-v0 tuner's mean
-    return is above Table 1's (on the first seed alone it is 0.9 below: episode by episode it
-    wins 18 of the 20 EVAL seeds, results/shipped_mixed.json)."""
-    tuner = load_shipped(os.path.join(MODELS, "mixed"), name="shipped")
+@pytest.mark.parametrize("name", ("mixed", "general"))
+def test_the_shipped_general_tuners_beat_table1_in_hand_guiding(name):
+    """Over four held-out validation seeds of hand guiding (Exp I) each shipped Mixed-v0 tuner's mean
+    return is above Table 1's (on the first seed alone the PPO one is 0.9 below: episode by episode
+    it wins 18 of the 20 EVAL seeds, results/shipped_mixed.json)."""
+    tuner = load_shipped(os.path.join(MODELS, name), name="shipped")
     assert tuner.env_id == "jerkadm/Mixed-v0"
     seeds = VALIDATION_SEEDS[:4]
     mine = [run_episode(tuner, "jerkadm/HandGuide-v0", seed).values["return"] for seed in seeds]
     hand = [run_episode(Table1(), "jerkadm/HandGuide-v0", seed).values["return"] for seed in seeds]
     assert np.all(np.isfinite(mine)) and np.mean(mine) > np.mean(hand), (mine, hand)
+
+
+def test_the_distilled_general_tuner_beats_table1_on_the_pole_and_names_its_teachers():
+    """On two held-out validation seeds of pole contact (Exp II) the distilled general tuner ends above
+    Table 1, as the pole's own tuner does; its record names each teacher with its model's hash."""
+    import json
+
+    path = os.path.join(MODELS, "general")
+    tuner = load_shipped(path, name="shipped")
+    assert tuner.env_id == "jerkadm/Mixed-v0"
+    for seed in VALIDATION_SEEDS[:2]:
+        mine = run_episode(tuner, "jerkadm/PoleContact-v0", seed).values["return"]
+        hand = run_episode(Table1(), "jerkadm/PoleContact-v0", seed).values["return"]
+        assert np.isfinite(mine) and mine > hand, (seed, mine, hand)
+    with open(os.path.join(path, "distill.json")) as fh:
+        teachers = json.load(fh)["teachers"]
+    assert sorted(teachers) == ["jerkadm/Circle6D-v0", "jerkadm/HandGuide-v0", "jerkadm/PoleContact-v0"]
+    for record in teachers.values():  # each teacher is a shipped model, the one that was distilled
+        manifest = read_manifest(os.path.join(os.path.dirname(MODELS), record["run"], MANIFEST_NAME))
+        assert manifest["model.zip"] == record["model_sha256"]
 
 
 def _ship_results():

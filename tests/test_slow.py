@@ -42,8 +42,8 @@ def test_quickstart_end_to_end(tmp_path):
 
 def test_the_dry_run_completes_its_9_s_with_the_shipped_general_tuner(tmp_path, capsys):
     """The README's rehearsal on the simulated robot (Exp I's hand on joint 0) with the shipped
-    Mixed-v0 tuner: 9 s without a stop, exit 0 (paced by a virtual clock, so that machine load
-    cannot trip the cycle deadlines)."""
+    general tuner (distilled, models/general): 9 s without a stop, exit 0 (paced by a virtual clock,
+    so that machine load cannot trip the cycle deadlines)."""
     import os
 
     import numpy as np
@@ -51,14 +51,14 @@ def test_the_dry_run_completes_its_9_s_with_the_shipped_general_tuner(tmp_path, 
     from agents.cli import build_parser, deploy
     from jerkadm_env.robots.rtde.plant import VirtualClock
 
-    models = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "mixed")
+    models = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "general")
     log = tmp_path / "sim.npz"
     args = build_parser().parse_args(
         ["deploy", "--sim", "--joints", "0", "--policy", models, "--duration", "9", "--log", str(log)]
     )
     assert deploy.run(args, clock=VirtualClock()) == 0
     out = capsys.readouterr().out
-    assert "trained on jerkadm/Mixed-v0" in out
+    assert "trained on jerkadm/Mixed-v0" in out and "distilled (jerkadm distill) from jerkadm/PoleContact-v0" in out
     meta = json.loads(str(np.load(log)["meta"]))
     assert meta["status"] == "OK" and meta["exit_code"] == 0
     assert np.load(log)["q"].shape[0] == 9 * 500  # every tick of the 9 s
