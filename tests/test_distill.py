@@ -98,3 +98,25 @@ def test_distill_refuses_bad_teachers_in_one_line(tmp_path, capsys, argv, messag
     err = capsys.readouterr().err.strip()
     assert err.startswith("jerkadm distill: error:") and message in err and "\n" not in err
     assert not os.path.exists(tmp_path / "x")
+
+
+def test_a_teacher_flag_replaces_that_envs_teacher_of_the_config(tmp_path, monkeypatch):
+    """``--teacher ENV_ID=RUN`` replaces the config's teacher of that env and keeps the others (the
+    README's path: each teacher fine-tuned on your robot, the rest as shipped)."""
+    monkeypatch.chdir(
+        os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    )  # the config's paths are the repository's
+    out = tmp_path / "student"
+    argv = ["distill", "--config", "configs/distill_general.yaml", "--teacher", "jerkadm/PoleContact-v0=models/circle"]
+    argv += ["--iterations", "0", "--episodes", "1", "--epochs", "1", "--out", str(out)]
+    assert cli(argv) == 0
+    with open(out / DISTILL_RECORD) as fh:
+        record = json.load(fh)
+    runs = {env_id: t["run"] for env_id, t in record["teachers"].items()}
+    assert runs == {
+        "jerkadm/PoleContact-v0": "models/circle",
+        "jerkadm/HandGuide-v0": "models/mixed",
+        "jerkadm/Circle6D-v0": "models/circle",
+    }
+    assert record["config"]["iterations"] == 0 and record["config"]["episodes"] == 1
+    assert cli(argv) == 2  # an --out that holds a model is refused, not overwritten
