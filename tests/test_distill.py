@@ -91,6 +91,15 @@ def test_a_distillation_is_the_same_for_the_same_seed_and_never_plays_held_out_s
         (["--teacher", "jerkadm/Mixed-v0=models/mixed"], "one task of jerkadm/Mixed-v0"),
         (["--teacher", "jerkadm/PoleContact-v0=no/such/run"], "run directory not found"),
         ([], "no teacher"),
+        (["--teacher", "jerkadm/PoleContact-v0=models/pole", "--episodes", "0"], "episodes must be an integer >= 1"),
+        (
+            ["--teacher", "jerkadm/PoleContact-v0=models/pole", "--learning-rate", "nan"],
+            "learning_rate must be a finite",
+        ),
+        (
+            ["--teacher", "jerkadm/PoleContact-v0=models/pole", "--iterations", "-1"],
+            "iterations must be an integer >= 0",
+        ),
     ],
 )
 def test_distill_refuses_bad_teachers_in_one_line(tmp_path, capsys, argv, message):

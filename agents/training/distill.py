@@ -73,6 +73,25 @@ class DistillConfig:
     net_arch: list[int] = field(default_factory=lambda: [64, 64])
     log_std_init: float = -1.0
 
+    def __post_init__(self) -> None:
+        """Raise ValueError, naming the key and its value, for a setting that cannot run."""
+        import math
+
+        for key, least in (("iterations", 0), ("episodes", 1), ("epochs", 1), ("batch_size", 1)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"distill: {key} must be an integer >= {least}, got {value!r}")
+        if not (isinstance(self.learning_rate, (int, float)) and math.isfinite(self.learning_rate)):
+            raise ValueError(f"distill: learning_rate must be a finite number > 0, got {self.learning_rate!r}")
+        if self.learning_rate <= 0:
+            raise ValueError(f"distill: learning_rate must be a finite number > 0, got {self.learning_rate!r}")
+        if not self.net_arch or not all(
+            isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in self.net_arch
+        ):
+            raise ValueError(f"distill: net_arch must list positive integers, got {self.net_arch!r}")
+        if not isinstance(self.teachers, dict):
+            raise ValueError(f"distill: teachers must map env ids to run directories, got {self.teachers!r}")
+
 
 def _sha256(path: str) -> str:
     with open(path, "rb") as fh:
@@ -343,12 +362,16 @@ def main(argv: list[str] | None = None) -> int:
             doc[key] = getattr(args, key)
     if not doc["teachers"]:
         raise UsageError("no teacher: give --teacher ENV_ID=RUN_DIR or a --config with teachers")
-    for run_dir in doc["teachers"].values():
+    try:
+        cfg = DistillConfig(**doc)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    for run_dir in cfg.teachers.values():
         check_run_dir(run_dir)
     if os.path.exists(os.path.join(args.out, "model.zip")):
         raise UsageError(f"--out {args.out} already holds a model")
     try:
-        distill(DistillConfig(**doc), args.out)
+        distill(cfg, args.out)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     print(f"distilled into {args.out}")
