@@ -152,6 +152,11 @@ def quickstart(
         json.dump(summary, fh, indent=2)
     print(f"wrote {out_dir}/ (shipped/, nominal/: summary.md, paired.md, summary.csv, results.csv, plots)")
     print(f"total wall time {summary['seconds']['total']:.0f} s")
+    print(
+        "next: one tuner for hand guiding, the pole and the circle is models/general (distilled from each task's "
+        "tuner; README, 'The general tuner'); its dry run on the simulated robot: "
+        "jerkadm deploy --sim --joints 0 --policy models/general --duration 9"
+    )
     return summary
 
 
