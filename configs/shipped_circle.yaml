@@ -1,7 +1,7 @@
 # A Circle6D tuner (Experiment III, the 6-joint circle against the surface), the circle's
 # specialist: the shipped pole recipe on jerkadm/Circle6D-v0 with the env's standard draws, its
 # policy's mean action starting at Circle6D's shipped BestFixed (models/mixed, 400,000 env steps
-# of search). A teacher for the general tuner's distillation (scripts/distill.py), where the
+# of search). A teacher for the general tuner's distillation (jerkadm distill), where the
 # general tuner trained on the mixture stays within the noise of Circle6D's BestFixed.
 # Train one: jerkadm train --config configs/shipped_circle.yaml --seed S
 algo: ppo

@@ -25,7 +25,7 @@ wait
 for t in PoleContact:pole HandGuide:handguide Circle6D:circle6d; do
     cp "models/general/best_fixed_${t%%:*}-v0.json" "$out/bf_${t##*:}.json"
 done
-[ -f "$out/general_s0/model.zip" ] || cp -r models/general "$out/general_s0"
+[ -f "$out/general_s0/model.zip" ] || { rm -rf "$out/general_s0"; cp -r models/general "$out/general_s0"; }
 for s in 1 2; do
     [ -f "$out/general_s$s/model.zip" ] && continue
     jerkadm distill --config configs/distill_general.yaml --seed "$s" \

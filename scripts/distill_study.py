@@ -5,7 +5,7 @@
 Each run (a ``jerkadm distill`` or ``jerkadm train`` directory) plays HandGuide, PoleContact and
 Circle6D on the first ``--episodes`` VALIDATION_SEEDS against each task's shipped BestFixed
 (``models/mixed/best_fixed_*.json``, 400,000 env steps of search each), paired by seed. The EVAL
-seeds are for the final table only (``scripts/ship_results.py evaluate STUDY --tasks mixed``).
+seeds are for the final table only (``scripts/ship_results.py evaluate STUDY --tasks general``).
 """
 
 from __future__ import annotations

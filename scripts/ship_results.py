@@ -34,6 +34,8 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
+from agents.training.distill import DISTILL_RECORD  # noqa: E402  (after the path above)
+
 RESULTS_DIR = "results"
 MODELS_DIR = "models"
 TUNER = "PPO tuner"
@@ -62,7 +64,7 @@ SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 #: Beside them, from a run that chose its policy on the validation episodes: when and on which.
 SELECTION_FILE = "selection.json"
 #: Beside them, from a distilled run (jerkadm distill): its teachers with their hashes and its iterations.
-DISTILL_FILE = "distill.json"
+DISTILL_FILE = DISTILL_RECORD
 
 
 def tuner_dir(run_dir: str) -> str:

@@ -12,7 +12,8 @@ import torch
 
 from agents.cli.main import main as cli
 from agents.evaluation.policies import FixedPolicy
-from agents.training.distill import DISTILL_RECORD, DistillConfig, distill
+from agents.training import distill as distill_module
+from agents.training.distill import DISTILL_RECORD, DistillConfig, DistillError, distill
 from agents.training.runs import load_run
 from jerkadm_env.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
 
@@ -69,9 +70,9 @@ def test_a_distillation_is_the_same_for_the_same_seed_and_never_plays_held_out_s
 
     monkeypatch.setattr(gym.Env, "reset", spy)
     weights = []
-    for name in ("a", "b"):
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
         out = distill(
-            DistillConfig(teachers={}, seed=3, iterations=1, episodes=1, epochs=3),
+            DistillConfig(teachers={}, seed=seed, iterations=1, episodes=1, epochs=3),
             str(tmp_path / name),
             verbose=False,
             policies=_teachers(),
@@ -79,9 +80,80 @@ def test_a_distillation_is_the_same_for_the_same_seed_and_never_plays_held_out_s
         weights.append(load_run(out).model.policy.state_dict())
     for key, value in weights[0].items():
         assert torch.equal(value, weights[1][key]), key
+    assert any(not torch.equal(value, weights[2][key]) for key, value in weights[0].items())  # another seed
     seeds = [s for s in played if s is not None]
     assert seeds and all(0 <= s < TRAIN_SEED_LIMIT for s in seeds)
     assert not set(seeds) & (set(EVAL_SEEDS) | set(VALIDATION_SEEDS))
+
+
+class _CountingTeacher(FixedPolicy):
+    """A constant teacher that counts the observations it labels."""
+
+    calls = 0
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.calls += 1
+        return super().predict(observation, state, episode_start, deterministic)
+
+
+def test_the_teacher_plays_first_then_the_student_plays_and_the_teacher_labels_its_states(tmp_path, monkeypatch):
+    from jerkadm_env.envs.tuning_env import JerkAdmittanceTuningEnv
+
+    stepped, acted = [], []
+    step, act = JerkAdmittanceTuningEnv.step, distill_module._Student.act
+
+    def spy_step(self, action):
+        stepped.append(np.array(action, dtype=np.float64))
+        return step(self, action)
+
+    def spy_act(self, obs):
+        acted.append(np.array(act(self, obs), dtype=np.float64))
+        return acted[-1]
+
+    monkeypatch.setattr(JerkAdmittanceTuningEnv, "step", spy_step)
+    monkeypatch.setattr(distill_module._Student, "act", spy_act)
+    teacher = _CountingTeacher(POLE_ACTION, name="pole constant", env_kwargs=SHORT)
+    distill(
+        DistillConfig(teachers={}, seed=0, iterations=2, episodes=1, epochs=2),
+        str(tmp_path / "s"),
+        verbose=False,
+        policies={"jerkadm/PoleContact-v0": teacher},
+    )
+    assert len(stepped) == 3 * 10 and teacher.calls == 3 * 10  # every state labelled, the student's too
+    assert all(np.array_equal(a, POLE_ACTION.astype(np.float64)) for a in stepped[:10])  # the teacher played first
+    assert len(acted) == 20 and all(np.array_equal(a, b) for a, b in zip(stepped[10:], acted, strict=True))
+    assert not np.allclose(acted[0], POLE_ACTION)  # the student's own actions (2 epochs: far from it)
+
+
+def test_teachers_that_need_different_env_kwargs_or_an_out_that_holds_files_are_refused(tmp_path):
+    other = {"jerkadm/Circle6D-v0": FixedPolicy(CIRCLE_ACTION, env_kwargs={**SHORT, "max_param_rate": 0.5})}
+    with pytest.raises(DistillError, match="different env kwargs"):
+        distill(DistillConfig(teachers={}), str(tmp_path / "a"), policies={**_teachers(), **other})
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "notes.txt").write_text("mine")
+    with pytest.raises(DistillError, match="not an empty directory"):
+        distill(DistillConfig(teachers={}), str(busy), policies=_teachers())
+    assert os.listdir(busy) == ["notes.txt"] and not os.path.exists(tmp_path / "a")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("teachers: [models/pole]\n", "teachers must map env ids"),
+        ("teachers: {a: [1\n", "not valid YAML"),
+        ("teachers: {jerkadm/PoleContact-v0: models/pole}\nseed: -1\n", "seed must be an integer"),
+        ("teachers: {jerkadm/PoleContact-v0: models/pole}\nlog_std_init: x\n", "log_std_init must be a finite"),
+        ("teachers: {jerkadm/PoleContact-v0: models/pole}\nepisode: 3\n", "unknown key(s) ['episode']"),
+    ],
+)
+def test_a_bad_distillation_config_ends_in_one_line(tmp_path, capsys, monkeypatch, text, message):
+    monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert cli(["distill", "--config", str(path), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("jerkadm distill: error:") and message in err and "\n" not in err
 
 
 @pytest.mark.parametrize(

@@ -35,7 +35,7 @@ from typing import Any, cast
 
 import numpy as np
 
-__all__ = ["DistillConfig", "distill", "main"]
+__all__ = ["DistillConfig", "DistillError", "distill", "main"]
 
 #: Mixed into the distillation seed for the episodes' seeds (the network's own seed is the seed itself).
 EPISODE_STREAM = 0x44495354
@@ -43,6 +43,10 @@ EPISODE_STREAM = 0x44495354
 STUDENT_ENV = "jerkadm/Mixed-v0"
 #: The file of a distilled run that records how it was made.
 DISTILL_RECORD = "distill.json"
+#: Beside a run's files, the commit it was made at (as jerkadm train writes it).
+GIT_COMMIT_FILE = "git_commit.txt"
+#: The action space's bound (the env's actions lie in [-1, 1]).
+ACTION_BOUND = 1.0
 
 
 @dataclass
@@ -89,8 +93,20 @@ class DistillConfig:
             isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in self.net_arch
         ):
             raise ValueError(f"distill: net_arch must list positive integers, got {self.net_arch!r}")
-        if not isinstance(self.teachers, dict):
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            raise ValueError(f"distill: seed must be an integer in [0, 2**32), got {self.seed!r}")
+        if isinstance(self.log_std_init, bool) or not isinstance(self.log_std_init, (int, float)):
+            raise ValueError(f"distill: log_std_init must be a finite number, got {self.log_std_init!r}")
+        if not math.isfinite(self.log_std_init):
+            raise ValueError(f"distill: log_std_init must be a finite number, got {self.log_std_init!r}")
+        if not isinstance(self.teachers, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) and k and v for k, v in self.teachers.items()
+        ):
             raise ValueError(f"distill: teachers must map env ids to run directories, got {self.teachers!r}")
+
+
+class DistillError(ValueError):
+    """A distillation that cannot start: a teacher or an output directory it cannot take (nothing is written)."""
 
 
 def _sha256(path: str) -> str:
@@ -125,7 +141,7 @@ def _episode(env, seed: int, teacher, act) -> tuple[np.ndarray, np.ndarray, floa
 class _Student:
     """The student: an SB3 PPO model on the general env, fitted by regression of its mean action."""
 
-    def __init__(self, cfg: DistillConfig) -> None:
+    def __init__(self, cfg: DistillConfig, env_kwargs: dict[str, Any]) -> None:
         import gymnasium as gym
         import torch
         from stable_baselines3 import PPO
@@ -136,7 +152,7 @@ class _Student:
         torch.set_num_threads(TORCH_THREADS)
         self.cfg = cfg
         self.venv = VecNormalize(
-            DummyVecEnv([lambda: gym.make(STUDENT_ENV)]), norm_obs=True, norm_reward=False, training=False
+            DummyVecEnv([lambda: gym.make(STUDENT_ENV, **env_kwargs)]), norm_obs=True, norm_reward=False, training=False
         )
         self.model = PPO(
             "MlpPolicy",
@@ -177,8 +193,7 @@ class _Student:
                 optim.zero_grad()
                 loss.backward()
                 optim.step()
-        with torch.no_grad():
-            return float(torch.mean((self._mean(x) - y) ** 2))
+        return self.mse(obs, labels)
 
     def _mean(self, x):
         dist = self.model.policy.get_distribution(x)
@@ -188,50 +203,127 @@ class _Student:
         return self.model.predict(self.normalize(obs), deterministic=True)[0]
 
     def mse(self, obs: np.ndarray, labels: np.ndarray) -> float:
+        """The mean squared error of the student's deterministic actions against ``labels``.
+
+        The actions clipped to the action space, as played; squared action units of [-1, 1], averaged
+        over the pairs and the action's entries.
+        """
         import torch
 
         with torch.no_grad():
-            pred = np.clip(self._mean(torch.as_tensor(self.normalize(obs))).numpy(), -1.0, 1.0)
+            pred = np.clip(self._mean(torch.as_tensor(self.normalize(obs))).numpy(), -ACTION_BOUND, ACTION_BOUND)
         return float(np.mean((pred - labels) ** 2))
 
 
-def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: dict[str, Any] | None = None) -> str:
-    """Distil ``cfg.teachers`` into one general tuner in ``out_dir``; return ``out_dir``.
+def _split_kwargs(teacher) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A teacher's env kwargs: (what its policy needs: observation, actions, decision delay; its draws).
 
-    ``policies`` (env id -> a policy with SB3's ``predict``, e.g. a baseline) replaces the teachers
-    of ``cfg.teachers`` for those envs; each plays on its ``env_kwargs``.
+    A trained run keeps them apart itself (:class:`~agents.training.runs.TrainedPolicy`); a baseline's
+    ``env_kwargs`` are split by :data:`~agents.training.runs.EPISODE_KWARGS`.
+    """
+    from .runs import EPISODE_KWARGS
+
+    if hasattr(teacher, "run_kwargs"):
+        own = dict(teacher.env_kwargs)
+        return own, {k: v for k, v in teacher.run_kwargs().items() if k not in own}
+    kwargs = dict(getattr(teacher, "env_kwargs", {}) or {})
+    return {k: v for k, v in kwargs.items() if k not in EPISODE_KWARGS}, {
+        k: v for k, v in kwargs.items() if k in EPISODE_KWARGS
+    }
+
+
+def _check_out(out_dir: str) -> None:
+    """Raise DistillError unless ``out_dir`` can be written: absent or an empty directory."""
+    if os.path.exists(out_dir) and not (os.path.isdir(out_dir) and not os.listdir(out_dir)):
+        raise DistillError(f"--out {out_dir}: exists and is not an empty directory (a distillation writes a new one)")
+    parent = os.path.dirname(os.path.abspath(out_dir))
+    if os.path.exists(parent) and not os.access(parent, os.W_OK):
+        raise DistillError(f"--out {out_dir}: its directory {parent} cannot be written")
+
+
+def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict]]:
+    """Each env's teacher, loaded (a shipped run through its SHA256SUMS), and its record for distill.json.
 
     Raises:
-        agents.training.runs.ObservationLayoutError: a teacher's observation or decision delay is
-            not the general env's.
-        ValueError: no teacher, or a teacher's env id that is not a task of the general env.
+        DistillError: no teacher, an env id that is not a task of the general env, or a run that
+            cannot be loaded as a tuner.
     """
+    from jerkadm_env.envs import ENV_IDS
+
+    from .config import RUN_MODEL
+
+    if not cfg.teachers and not given:
+        raise DistillError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
+    teachers: dict[str, Any] = {}
+    records: dict[str, dict] = {}
+    for env_id in {**cfg.teachers, **given}:
+        if env_id not in ENV_IDS or env_id == STUDENT_ENV:
+            raise DistillError(f"a teacher's env must be one task of {STUDENT_ENV}, got {env_id!r}")
+        if env_id in given:
+            teachers[env_id] = given[env_id]
+            records[env_id] = {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
+            continue
+        run_dir = cfg.teachers[env_id]
+        sha = _sha256(os.path.join(run_dir, RUN_MODEL))  # the bytes that load_shipped checks next
+        try:
+            teachers[env_id] = _load_teacher(run_dir)
+        except ValueError as exc:  # an older observation layout, an integrity failure
+            raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
+        records[env_id] = {"run": run_dir, "model_sha256": sha}
+    return teachers, records
+
+
+def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: dict[str, Any] | None = None) -> str:
+    """Distil ``cfg.teachers`` into one general tuner in a new ``out_dir``; return ``out_dir``.
+
+    ``policies`` (env id -> a policy with SB3's ``predict``, e.g. a baseline) replaces the teachers
+    of ``cfg.teachers`` for those envs; each plays on its ``env_kwargs``. The student takes the
+    teachers' common env kwargs (what a policy needs: observation, actions, decision delay); their
+    draws are the student's too where every teacher has the same, else ``distill.json`` lists each
+    task's. ``out_dir`` is written whole at the end (through a ``.partial`` directory beside it).
+
+    Raises:
+        DistillError: before anything is played or written: no teacher, a teacher's env id that is
+            not a task of the general env, teachers that need different env kwargs, a teacher whose
+            observation or decision delay is not the general env's, an ``out_dir`` that exists and is
+            not empty.
+    """
+    import shutil
+
     import gymnasium as gym
     import yaml
 
     import jerkadm_env  # noqa: F401  (registers the env ids)
-    from jerkadm_env.envs import ENV_IDS, TRAIN_SEED_LIMIT
+    from jerkadm_env.envs import TRAIN_SEED_LIMIT
 
     from ..common.provenance import git_commit
     from .config import OBS_LAYOUT_KEY, RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE, run_obs_layout
+    from .runs import ObservationLayoutError
 
-    given = dict(policies or {})
-    if not cfg.teachers and not given:
-        raise ValueError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
-    for env_id in {**cfg.teachers, **given}:
-        if env_id not in ENV_IDS or env_id == STUDENT_ENV:
-            raise ValueError(f"a teacher's env must be one task of {STUDENT_ENV}, got {env_id!r}")
+    _check_out(out_dir)
     t0 = time.time()
-    teachers = {env_id: given.get(env_id) or _load_teacher(run_dir) for env_id, run_dir in cfg.teachers.items()}
-    teachers.update(given)
+    teachers, records = _teachers(cfg, dict(policies or {}))
+    split = {env_id: _split_kwargs(teacher) for env_id, teacher in teachers.items()}
+    needs = {env_id: own for env_id, (own, _) in split.items()}
+    common = next(iter(needs.values()))
+    if any(own != common for own in needs.values()):
+        raise DistillError(f"the teachers need different env kwargs, so no one student can take them all: {needs}")
+    draws = {env_id: d for env_id, (_, d) in split.items()}
+    first_draws = next(iter(draws.values()))
+    shared = first_draws if all(d == first_draws for d in draws.values()) else {}
+    student = _Student(cfg, common)
     envs = {}
-    student = _Student(cfg)
-    for env_id, teacher in teachers.items():
-        trained = teacher.run_kwargs() if hasattr(teacher, "run_kwargs") else dict(teacher.env_kwargs)
-        envs[env_id] = gym.make(env_id, **trained)  # the draws it was trained on
-        if hasattr(teacher, "check_env"):  # a trained run: its observation and decision delay are the envs'
-            teacher.check_env(envs[env_id])
-            teacher.check_env(student.venv.envs[0])
+    try:
+        for env_id, teacher in teachers.items():
+            envs[env_id] = gym.make(env_id, **common, **draws[env_id])  # the draws it was trained on
+            if hasattr(teacher, "check_env"):  # a trained run: its observation and decision delay are the envs'
+                teacher.check_env(envs[env_id])
+                teacher.check_env(student.venv.envs[0])
+    except (ObservationLayoutError, ValueError) as exc:
+        for env in envs.values():
+            env.close()
+        student.venv.close()
+        raise DistillError(f"teacher {env_id}: {exc}") from exc
     rng = np.random.default_rng([cfg.seed, EPISODE_STREAM])
     fit_rng = np.random.default_rng(cfg.seed)
     data: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {env_id: [] for env_id in teachers}
@@ -246,7 +338,7 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
                 new.append((obs, labels))
                 returns.append(ret)
             task = {"mean_return": float(np.mean(returns)), "pairs": int(sum(len(o) for o, _ in new))}
-            if it > 0:  # how well the last fit imitates on the states the student reaches itself
+            if it > 0:  # how well the previous fit imitates on the states the student reaches itself
                 task["mse_on_student_states"] = student.mse(
                     np.concatenate([o for o, _ in new]), np.concatenate([y for _, y in new])
                 )
@@ -265,46 +357,43 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
                 for e, t in row["tasks"].items()
             )
             print(f"iteration {it} ({row['player']}): {tasks}; fit mse {row['fit_mse']:.4f} on {row['pairs']} pairs")
-    os.makedirs(out_dir, exist_ok=True)
-    student.model.save(os.path.join(out_dir, RUN_MODEL))
-    student.venv.save(os.path.join(out_dir, RUN_VECNORMALIZE))
-    name = os.path.basename(os.path.normpath(out_dir))
+    partial = os.path.normpath(out_dir) + ".partial"
+    shutil.rmtree(partial, ignore_errors=True)
+    os.makedirs(partial)
+    student.model.save(os.path.join(partial, RUN_MODEL))
+    student.venv.save(os.path.join(partial, RUN_VECNORMALIZE))
     run_cfg = {
         "env_id": STUDENT_ENV,
         "algo": "ppo",
-        "env_kwargs": {},
+        "env_kwargs": {**common, **shared},
         "seed": cfg.seed,
         "policy": "MlpPolicy",
         "policy_kwargs": {"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init},
         "normalize": True,
-        "name": name,
-        OBS_LAYOUT_KEY: run_obs_layout({}),
+        "name": os.path.basename(os.path.normpath(out_dir)),
+        OBS_LAYOUT_KEY: run_obs_layout(common),
     }
-    with open(os.path.join(out_dir, RUN_CONFIG), "w") as fh:
+    with open(os.path.join(partial, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(run_cfg, fh, sort_keys=False)
-    with open(os.path.join(out_dir, "git_commit.txt"), "w") as fh:
+    with open(os.path.join(partial, GIT_COMMIT_FILE), "w") as fh:
         fh.write(git_commit() + "\n")
     record = {
         "config": asdict(cfg),
-        "teachers": {
-            env_id: (
-                {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
-                if env_id in given
-                else {
-                    "run": cfg.teachers[env_id],
-                    "model_sha256": _sha256(os.path.join(cfg.teachers[env_id], RUN_MODEL)),
-                }
-            )
-            for env_id in teachers
-        },
+        "teachers": records,
+        "draws": draws,
         "history": history,
+        "history_note": "each row's returns and mse_on_student_states are of the fit before it (row 0: the "
+        "teachers'); fit_mse is of the row's own fit on every pair so far; mse in squared action units of [-1, 1]",
         "wall_seconds": round(time.time() - t0, 1),
     }
-    with open(os.path.join(out_dir, DISTILL_RECORD), "w") as fh:
+    with open(os.path.join(partial, DISTILL_RECORD), "w") as fh:
         json.dump(record, fh, indent=1)
     for env in envs.values():
         env.close()
     student.venv.close()
+    if os.path.isdir(out_dir):
+        os.rmdir(out_dir)  # empty (checked at the start)
+    os.replace(partial, out_dir)
     return out_dir
 
 
@@ -325,14 +414,22 @@ def load_distill_config(path: str | None) -> dict[str, Any]:
 
     import yaml
 
-    from ..common.errors import UsageError
+    from ..common.errors import UsageError, one_line
 
     if path is None:
         return {}
     with open(path) as fh:
-        doc = yaml.safe_load(fh) or {}
+        try:
+            doc = yaml.safe_load(fh) or {}
+        except yaml.YAMLError as exc:
+            raise UsageError(f"{path}: not valid YAML ({one_line(exc)})") from None
     if not isinstance(doc, dict):
         raise UsageError(f"{path}: a distillation config is a mapping of DistillConfig's keys")
+    teachers = doc.get("teachers", {})
+    if not isinstance(teachers, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in teachers.items()
+    ):
+        raise UsageError(f"{path}: teachers must map env ids to run directories, got {teachers!r}")
     known = {f.name for f in dataclasses.fields(DistillConfig)}
     unknown = sorted(set(doc) - known)
     if unknown:
@@ -364,15 +461,14 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("no teacher: give --teacher ENV_ID=RUN_DIR or a --config with teachers")
     try:
         cfg = DistillConfig(**doc)
-    except ValueError as exc:
+        _check_out(args.out)
+    except ValueError as exc:  # DistillConfig's checks and DistillError
         raise UsageError(str(exc)) from None
     for run_dir in cfg.teachers.values():
         check_run_dir(run_dir)
-    if os.path.exists(os.path.join(args.out, "model.zip")):
-        raise UsageError(f"--out {args.out} already holds a model")
     try:
         distill(cfg, args.out)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    except DistillError as exc:  # raised before anything is played or written
+        raise UsageError(str(exc)) from exc
     print(f"distilled into {args.out}")
     return 0
