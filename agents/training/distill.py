@@ -448,9 +448,21 @@ def main(argv: list[str] | None = None) -> int:
         "--teacher", type=_teacher, action="append", default=[], metavar="ENV_ID=RUN_DIR", help="a task's tuner"
     )
     parser.add_argument("--out", required=True, help="the distilled run's directory")
-    for key in ("seed", "iterations", "episodes", "epochs", "batch_size"):
-        parser.add_argument(f"--{key.replace('_', '-')}", type=int, default=None)
-    parser.add_argument("--learning-rate", type=float, default=None)
+    helps = {
+        "seed": "the network's and the episodes' seed",
+        "iterations": "DAgger iterations after the teachers' own episodes",
+        "episodes": "episodes of each task per iteration",
+        "epochs": "passes over the pairs at each fit",
+        "batch_size": "pairs per gradient step",
+    }
+    defaults = DistillConfig(teachers={})
+    for key, text in helps.items():
+        parser.add_argument(
+            f"--{key.replace('_', '-')}", type=int, default=None, help=f"{text} (default {getattr(defaults, key)})"
+        )
+    parser.add_argument(
+        "--learning-rate", type=float, default=None, help=f"Adam's step size (default {defaults.learning_rate})"
+    )
     args = parser.parse_args(argv)
     doc = load_distill_config(args.config)
     doc["teachers"] = {**(doc.get("teachers") or {}), **dict(args.teacher)}
