@@ -63,8 +63,6 @@ DEFAULT_TASKS = ["pole", "mixed"]
 SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 #: Beside them, from a run that chose its policy on the validation episodes: when and on which.
 SELECTION_FILE = "selection.json"
-#: Beside them, from a distilled run (jerkadm distill): its teachers with their hashes and its iterations.
-DISTILL_FILE = DISTILL_RECORD
 
 
 def tuner_dir(run_dir: str) -> str:
@@ -187,7 +185,7 @@ def ship(study: str, tasks: list[str] | None = None) -> None:
             shutil.rmtree(dst)  # nothing of an older model stays beside the new one
         os.makedirs(dst)
         extra = (SELECTION_FILE,) if src != run_dir else ()
-        extra += (DISTILL_FILE,) if os.path.exists(os.path.join(src, DISTILL_FILE)) else ()
+        extra += (DISTILL_RECORD,) if os.path.exists(os.path.join(src, DISTILL_RECORD)) else ()  # a distilled run's
         for name in SHIPPED_RUN_FILES + extra:
             shutil.copy2(os.path.join(src, name), os.path.join(dst, name))
         for env_id, bf in spec["best_fixed"].items():

@@ -95,17 +95,13 @@ def ensure_offscreen_backend() -> str | None:
 def load_policy(policy: str | None, params: str | None):
     """The policy to play: a run directory (SB3 model) or a constant parameter set."""
     from ..training.validate import check_file, check_run_dir
-    from .evaluate import load_run
     from .policies import BASELINES, BestFixed
 
     if policy is not None:
         check_run_dir(policy)
-        from ..training.integrity import MANIFEST_NAME
-        from ..training.runs import load_shipped
+        from ..training.runs import load_checked
 
-        if os.path.isfile(os.path.join(policy, MANIFEST_NAME)):  # a shipped model: its hashes are checked first
-            return load_shipped(policy)
-        return load_run(policy)
+        return load_checked(policy)  # a shipped model: its hashes are checked first
     assert params is not None  # the callers give exactly one of policy and params
     by_name = {name.lower(): make for name, make in BASELINES.items()}
     if params.lower() in by_name:

@@ -87,6 +87,8 @@ def algorithm_class(algo: str) -> type:
 RUN_CONFIG = "config.yaml"
 RUN_MODEL = "model.zip"
 RUN_VECNORMALIZE = "vecnormalize.pkl"
+#: Beside them, the commit the run was made at.
+RUN_GIT_COMMIT = "git_commit.txt"
 #: The key of config.yaml that records the observation layout the run was trained on.
 OBS_LAYOUT_KEY = "obs_layout"
 

@@ -26,7 +26,6 @@ the SHA-256 of each model), the iterations' imitation errors and the wall time.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import time
@@ -43,8 +42,6 @@ EPISODE_STREAM = 0x44495354
 STUDENT_ENV = "jerkadm/Mixed-v0"
 #: The file of a distilled run that records how it was made.
 DISTILL_RECORD = "distill.json"
-#: Beside a run's files, the commit it was made at (as jerkadm train writes it).
-GIT_COMMIT_FILE = "git_commit.txt"
 #: The action space's bound (the env's actions lie in [-1, 1]).
 ACTION_BOUND = 1.0
 
@@ -85,9 +82,8 @@ class DistillConfig:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ValueError(f"distill: {key} must be an integer >= {least}, got {value!r}")
-        if not (isinstance(self.learning_rate, (int, float)) and math.isfinite(self.learning_rate)):
-            raise ValueError(f"distill: learning_rate must be a finite number > 0, got {self.learning_rate!r}")
-        if self.learning_rate <= 0:
+        lr = self.learning_rate
+        if not (isinstance(lr, (int, float)) and math.isfinite(lr) and lr > 0):
             raise ValueError(f"distill: learning_rate must be a finite number > 0, got {self.learning_rate!r}")
         if not self.net_arch or not all(
             isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in self.net_arch
@@ -95,9 +91,8 @@ class DistillConfig:
             raise ValueError(f"distill: net_arch must list positive integers, got {self.net_arch!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
             raise ValueError(f"distill: seed must be an integer in [0, 2**32), got {self.seed!r}")
-        if isinstance(self.log_std_init, bool) or not isinstance(self.log_std_init, (int, float)):
-            raise ValueError(f"distill: log_std_init must be a finite number, got {self.log_std_init!r}")
-        if not math.isfinite(self.log_std_init):
+        std = self.log_std_init
+        if isinstance(std, bool) or not isinstance(std, (int, float)) or not math.isfinite(std):
             raise ValueError(f"distill: log_std_init must be a finite number, got {self.log_std_init!r}")
         if not isinstance(self.teachers, dict) or not all(
             isinstance(k, str) and isinstance(v, str) and k and v for k, v in self.teachers.items()
@@ -107,18 +102,6 @@ class DistillConfig:
 
 class DistillError(ValueError):
     """A distillation that cannot start: a teacher or an output directory it cannot take (nothing is written)."""
-
-
-def _sha256(path: str) -> str:
-    with open(path, "rb") as fh:
-        return hashlib.sha256(fh.read()).hexdigest()
-
-
-def _load_teacher(run_dir: str):
-    from .integrity import MANIFEST_NAME
-    from .runs import load_run, load_shipped
-
-    return load_shipped(run_dir) if os.path.isfile(os.path.join(run_dir, MANIFEST_NAME)) else load_run(run_dir)
 
 
 def _episode(env, seed: int, teacher, act) -> tuple[np.ndarray, np.ndarray, float]:
@@ -251,6 +234,8 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
     from jerkadm_env.envs import ENV_IDS
 
     from .config import RUN_MODEL
+    from .integrity import file_sha256
+    from .runs import load_checked
 
     if not cfg.teachers and not given:
         raise DistillError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
@@ -264,9 +249,9 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
             records[env_id] = {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
             continue
         run_dir = cfg.teachers[env_id]
-        sha = _sha256(os.path.join(run_dir, RUN_MODEL))  # the bytes that load_shipped checks next
+        sha = file_sha256(os.path.join(run_dir, RUN_MODEL))  # the bytes that load_shipped checks next
         try:
-            teachers[env_id] = _load_teacher(run_dir)
+            teachers[env_id] = load_checked(run_dir)
         except ValueError as exc:  # an older observation layout, an integrity failure
             raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
         records[env_id] = {"run": run_dir, "model_sha256": sha}
@@ -297,7 +282,7 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
     from jerkadm_env.envs import TRAIN_SEED_LIMIT
 
     from ..common.provenance import git_commit
-    from .config import OBS_LAYOUT_KEY, RUN_CONFIG, RUN_MODEL, RUN_VECNORMALIZE, run_obs_layout
+    from .config import OBS_LAYOUT_KEY, RUN_CONFIG, RUN_GIT_COMMIT, RUN_MODEL, RUN_VECNORMALIZE, run_obs_layout
     from .runs import ObservationLayoutError
 
     _check_out(out_dir)
@@ -375,7 +360,7 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
     }
     with open(os.path.join(partial, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(run_cfg, fh, sort_keys=False)
-    with open(os.path.join(partial, GIT_COMMIT_FILE), "w") as fh:
+    with open(os.path.join(partial, RUN_GIT_COMMIT), "w") as fh:
         fh.write(git_commit() + "\n")
     record = {
         "config": asdict(cfg),
@@ -473,14 +458,13 @@ def main(argv: list[str] | None = None) -> int:
         raise UsageError("no teacher: give --teacher ENV_ID=RUN_DIR or a --config with teachers")
     try:
         cfg = DistillConfig(**doc)
-        _check_out(args.out)
-    except ValueError as exc:  # DistillConfig's checks and DistillError
+    except ValueError as exc:
         raise UsageError(str(exc)) from None
     for run_dir in cfg.teachers.values():
         check_run_dir(run_dir)
     try:
         distill(cfg, args.out)
-    except DistillError as exc:  # raised before anything is played or written
+    except DistillError as exc:  # raised before anything is played or written (a busy --out first)
         raise UsageError(str(exc)) from exc
     print(f"distilled into {args.out}")
     return 0

@@ -20,7 +20,7 @@ from .integrity import MANIFEST_NAME, IntegrityError, read_manifest, verified_re
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
 
-__all__ = ["ObservationLayoutError", "TrainedPolicy", "load_run", "load_shipped"]
+__all__ = ["ObservationLayoutError", "TrainedPolicy", "load_checked", "load_run", "load_shipped"]
 
 
 class ObservationLayoutError(ValueError):
@@ -182,3 +182,14 @@ def load_shipped(run_dir: str, name: str | None = None):
     if not os.path.isfile(manifest):
         raise IntegrityError(f"{run_dir} has no {MANIFEST_NAME}: a shipped run must record its SHA-256 hashes")
     return load_run(run_dir, name=name, sha256=read_manifest(manifest))
+
+
+def load_checked(run_dir: str, name: str | None = None) -> TrainedPolicy:
+    """A run directory's tuner: through :func:`load_shipped` where it has a SHA256SUMS, else :func:`load_run`.
+
+    A shipped model's files are checked against its record before anything is unpickled; a run
+    without one is a run you trust.
+    """
+    if os.path.isfile(os.path.join(run_dir, MANIFEST_NAME)):
+        return load_shipped(run_dir, name=name)
+    return load_run(run_dir, name=name)

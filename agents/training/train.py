@@ -64,6 +64,7 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     INTERRUPTED_EXIT,
     OBS_LAYOUT_KEY,
     RUN_CONFIG,
+    RUN_GIT_COMMIT,
     RUN_MODEL,
     RUN_VECNORMALIZE,
     TORCH_THREADS,
@@ -163,7 +164,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
             fh,
             sort_keys=False,
         )
-    with open(os.path.join(run_dir, "git_commit.txt"), "w") as fh:
+    with open(os.path.join(run_dir, RUN_GIT_COMMIT), "w") as fh:
         fh.write(git_commit() + "\n")
 
     # Small MLPs: one torch thread, so the env workers keep the other cores.
@@ -356,12 +357,11 @@ def load_init(cfg: TrainConfig):
     Loaded once :func:`check_init_from` passes: through :func:`agents.training.runs.load_shipped` where it
     has a SHA256SUMS, else as a run you trust.
     """
-    from .runs import load_run, load_shipped
+    from .runs import load_checked
 
     check_init_from(cfg)
     assert cfg.init_from is not None
-    _, sha256 = _init_record(cfg.init_from)
-    return load_shipped(cfg.init_from) if sha256 is not None else load_run(cfg.init_from)
+    return load_checked(cfg.init_from)
 
 
 def start_from(model, venv, init, where: str) -> None:
