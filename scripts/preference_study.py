@@ -4,6 +4,7 @@ and ``results/<name>.png``.
 
     python scripts/preference_study.py --config configs/ppo_pole_fast.yaml --name preference_front
     python scripts/preference_study.py --table results/preference_front.json   # the README's table
+    python scripts/preference_study.py --write-bf results/preference_front_pole.json results/preference_bf
 
 The budgets may differ and the stages may run apart (two lanes on two cores): ``--bf-budget N``
 gives each w's search N env steps (default: the tuner's own budget, at each w); ``--search-only``
@@ -30,6 +31,8 @@ import json
 import os
 import sys
 import time
+
+import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from tuner_study import RESULTS_DIR  # noqa: E402
@@ -58,9 +61,48 @@ def table(path: str) -> str:
     return out
 
 
+def write_best_fixed(result: str, bf_dir: str) -> list[str]:
+    """Write each w's BestFixed JSON into ``bf_dir`` from the limiters an earlier study recorded.
+
+    A study's ``best_fixed_limiters`` (w -> the limiter its search found) become the files that
+    ``--bf-dir`` reuses and that ``init_action`` takes: the action is the codec's inverse of the
+    limiter (``ActionCodec.to_action``), so the search need not run again. Returns the paths.
+    """
+    from agents.evaluation.policies import action_codec
+    from jerkadm_env.control import LimiterParams
+
+    with open(result) as fh:
+        doc = json.load(fh)
+    os.makedirs(bf_dir, exist_ok=True)
+    codec = action_codec(per_joint=False)
+    paths = []
+    for w, limiter in doc["best_fixed_limiters"].items():
+        action = codec.to_action(LimiterParams(**limiter))
+        path = os.path.join(bf_dir, f"best_fixed_w{float(w):g}.json")
+        with open(path, "w") as fh:
+            json.dump(
+                {
+                    "name": "BestFixed",
+                    "env_id": doc["config"]["env_id"],
+                    "env_kwargs": {"preference": float(w)},
+                    "action": [float(a) for a in np.ravel(action)],
+                    "limiter": limiter,
+                    "from": f"{result}: best_fixed_limiters[{w!r}] (searched at commit {doc['commit']}, "
+                    f"{doc['best_fixed']['budget_steps_per_w']} env steps)",
+                },
+                fh,
+                indent=1,
+            )
+        paths.append(path)
+    return paths
+
+
 def main(argv: list[str] | None = None) -> int:
     if argv is None and len(sys.argv) == 3 and sys.argv[1] == "--table":
         print(table(sys.argv[2]), end="")
+        return 0
+    if argv is None and len(sys.argv) == 4 and sys.argv[1] == "--write-bf":
+        print("\n".join(write_best_fixed(sys.argv[2], sys.argv[3])))
         return 0
     from agents.evaluation.evaluate import FRONT_WEIGHTS, evaluate_front, load_run, plot_front, summarize
     from agents.evaluation.policies import BestFixed, SimpleJerk, Table1

@@ -34,6 +34,18 @@ def _teachers() -> dict:
     }
 
 
+def _assert_plays(student, env, obs, want: np.ndarray) -> None:
+    """Play ``env`` on from ``obs`` with the student's deterministic actions, each within
+    IMITATION_TOLERANCE of ``want``; close the env."""
+    for _ in range(10):
+        action = student.predict(obs, deterministic=True)[0]
+        assert np.max(np.abs(action - want)) < IMITATION_TOLERANCE, (env.spec.id, action, want)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    env.close()
+
+
 def test_the_student_plays_each_tasks_teacher_on_episodes_it_never_saw(tmp_path):
     out = distill(
         DistillConfig(teachers={}, seed=0, iterations=1, episodes=3, epochs=300),
@@ -51,13 +63,7 @@ def test_the_student_plays_each_tasks_teacher_on_episodes_it_never_saw(tmp_path)
     for env_id, want in (("jerkadm/PoleContact-v0", POLE_ACTION), ("jerkadm/Circle6D-v0", CIRCLE_ACTION)):
         env = gym.make(env_id, **SHORT)
         obs, _ = env.reset(seed=TRAIN_SEED_LIMIT - 1)  # a training seed the draws below it hardly reach
-        for _ in range(10):
-            action = student.predict(obs, deterministic=True)[0]
-            assert np.max(np.abs(action - want)) < IMITATION_TOLERANCE, (env_id, action, want)
-            obs, _, term, trunc, _ = env.step(action)
-            if term or trunc:
-                break
-        env.close()
+        _assert_plays(student, env, obs, want)
 
 
 def test_a_distillation_is_the_same_for_the_same_seed_and_never_plays_held_out_seeds(tmp_path, monkeypatch):
@@ -201,3 +207,49 @@ def test_a_teacher_flag_replaces_that_envs_teacher_of_the_config(tmp_path, monke
     }
     assert record["config"]["iterations"] == 0 and record["config"]["episodes"] == 1
     assert cli(argv) == 2  # an --out that holds a model is refused, not overwritten
+
+
+def test_a_preference_student_plays_each_trade_offs_teacher(tmp_path):
+    """Teachers keyed ``ENV_ID@W`` make one tuner of that task conditioned on the observed w: at each
+    teacher's w it plays that teacher's action, on episodes it never saw."""
+    out = distill(
+        DistillConfig(teachers={}, seed=0, iterations=1, episodes=3, epochs=300),
+        str(tmp_path / "student"),
+        verbose=False,
+        policies={
+            "jerkadm/PoleContact-v0@0": FixedPolicy(POLE_ACTION, env_kwargs=SHORT),
+            "jerkadm/PoleContact-v0@1": FixedPolicy(CIRCLE_ACTION, env_kwargs=SHORT),
+        },
+    )
+    student = load_run(out)
+    assert student.env_id == "jerkadm/PoleContact-v0" and student.trained_preference == "random"
+    for w, want in ((0.0, POLE_ACTION), (1.0, CIRCLE_ACTION)):
+        env = gym.make("jerkadm/PoleContact-v0", preference=w, **SHORT)
+        student.check_env(env)
+        obs, _ = env.reset(seed=TRAIN_SEED_LIMIT - 1)
+        assert obs[-1] == w  # the observed trade-off
+        _assert_plays(student, env, obs, want)
+
+
+@pytest.mark.parametrize(
+    "keys, message",
+    [
+        (["jerkadm/PoleContact-v0@0", "jerkadm/Circle6D-v0"], "must all be of one task"),
+        (["jerkadm/PoleContact-v0@0", "jerkadm/Circle6D-v0@1"], "must all be of one task"),
+        (["jerkadm/PoleContact-v0@1.5"], "must be a number in [0, 1]"),
+        (["jerkadm/PoleContact-v0@nan"], "must be a number in [0, 1]"),
+        (["jerkadm/Mixed-v0@0.5"], "one task of jerkadm/Mixed-v0"),
+    ],
+)
+def test_teachers_at_trade_offs_that_cannot_make_one_student_are_refused(tmp_path, keys, message):
+    policies = {key: FixedPolicy(POLE_ACTION, env_kwargs=SHORT) for key in keys}
+    with pytest.raises(DistillError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        distill(DistillConfig(teachers={}), str(tmp_path / "x"), verbose=False, policies=policies)
+    assert not os.path.exists(tmp_path / "x")
+
+
+def test_a_teacher_at_a_trade_off_it_was_not_trained_at_is_refused(tmp_path, tiny_run):
+    cfg = DistillConfig(teachers={"jerkadm/PoleContact-v0@0.5": tiny_run})
+    with pytest.raises(DistillError, match="trained at preference None, not at w = 0.5"):
+        distill(cfg, str(tmp_path / "x"), verbose=False)
+    assert not os.path.exists(tmp_path / "x")

@@ -21,6 +21,11 @@ the SHA-256 of each model), the iterations' imitation errors and the wall time.
 
     jerkadm distill --config configs/distill_general.yaml --seed 0 --out runs/general_s0
     jerkadm distill --teacher jerkadm/PoleContact-v0=models/pole --teacher jerkadm/HandGuide-v0=models/mixed --out runs/two
+
+A teacher's key may also name a trade-off w of one task's preference env, ``ENV_ID@W``: teachers
+each trained at one w (``env_kwargs: {preference: W}``) then make one preference-conditioned
+tuner of that task (its env with ``preference: random``, w observed), which answers each w as
+that w's teacher does (``configs/distill_preference_pole.yaml``).
 """
 
 from __future__ import annotations
@@ -42,6 +47,8 @@ EPISODE_STREAM = 0x44495354
 STUDENT_ENV = "jerkadm/Mixed-v0"
 #: The file of a distilled run that records how it was made.
 DISTILL_RECORD = "distill.json"
+#: Between a teacher key's env id and its trade-off w (``jerkadm/PoleContact-v0@0.25``).
+PREFERENCE_SEP = "@"
 #: The action space's bound (the env's actions lie in [-1, 1]).
 ACTION_BOUND = 1.0
 
@@ -52,7 +59,8 @@ class DistillConfig:
 
     Attributes:
         teachers: env id -> the run directory of that task's tuner (a shipped one is loaded through
-            ``load_shipped``, i.e. after its SHA256SUMS match).
+            ``load_shipped``, i.e. after its SHA256SUMS match); or ``ENV_ID@W`` -> the tuner of one
+            task at the trade-off w in [0, 1] (every key then names the same task with a w).
         seed: the network's seed and the episodes' (drawn below TRAIN_SEED_LIMIT).
         iterations: DAgger iterations after the teachers' own episodes (0: behaviour cloning only).
         episodes: episodes of each task per iteration.
@@ -124,7 +132,7 @@ def _episode(env, seed: int, teacher, act) -> tuple[np.ndarray, np.ndarray, floa
 class _Student:
     """The student: an SB3 PPO model on the general env, fitted by regression of its mean action."""
 
-    def __init__(self, cfg: DistillConfig, env_kwargs: dict[str, Any]) -> None:
+    def __init__(self, cfg: DistillConfig, env_id: str, env_kwargs: dict[str, Any]) -> None:
         import gymnasium as gym
         import torch
         from stable_baselines3 import PPO
@@ -135,7 +143,7 @@ class _Student:
         torch.set_num_threads(TORCH_THREADS)
         self.cfg = cfg
         self.venv = VecNormalize(
-            DummyVecEnv([lambda: gym.make(STUDENT_ENV, **env_kwargs)]), norm_obs=True, norm_reward=False, training=False
+            DummyVecEnv([lambda: gym.make(env_id, **env_kwargs)]), norm_obs=True, norm_reward=False, training=False
         )
         self.model = PPO(
             "MlpPolicy",
@@ -224,15 +232,59 @@ def _check_out(out_dir: str) -> None:
         raise DistillError(f"--out {out_dir}: its directory {parent} cannot be written")
 
 
-def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict]]:
-    """Each env's teacher, loaded (a shipped run through its SHA256SUMS), and its record for distill.json.
+def parse_task(key: str) -> tuple[str, float | None]:
+    """A teacher key's env id and trade-off w (None for a plain ``ENV_ID``).
 
     Raises:
-        DistillError: no teacher, an env id that is not a task of the general env, or a run that
-            cannot be loaded as a tuner.
+        DistillError: a w that is not a number in [0, 1].
+    """
+    env_id, sep, text = key.partition(PREFERENCE_SEP)
+    if not sep:
+        return key, None
+    try:
+        w = float(text)
+    except ValueError:
+        w = float("nan")
+    if not 0.0 <= w <= 1.0:  # NaN fails too
+        raise DistillError(f"teacher {key!r}: the w after {PREFERENCE_SEP!r} must be a number in [0, 1]")
+    return env_id, w
+
+
+def student_env(keys) -> tuple[str, dict[str, Any]]:
+    """The student's env id and its own kwargs for teacher ``keys``.
+
+    The general env for tasks; the task's env over random w (``preference: random``) for
+    ``ENV_ID@W`` keys.
+
+    Raises:
+        DistillError: keys that mix tasks with trade-offs, or name trade-offs of different tasks,
+            or an env id that is not a task of the general env.
     """
     from jerkadm_env.envs import ENV_IDS
+    from jerkadm_env.envs.tuning_env import PREFERENCE_RANDOM
 
+    tasks = [parse_task(k) for k in keys]
+    for key, (env_id, _) in zip(keys, tasks, strict=True):
+        if env_id not in ENV_IDS or env_id == STUDENT_ENV:
+            raise DistillError(f"a teacher's env must be one task of {STUDENT_ENV}, got {key!r}")
+    with_w = {w is not None for _, w in tasks}
+    if with_w == {False}:
+        return STUDENT_ENV, {}
+    envs = {env_id for env_id, _ in tasks}
+    if with_w != {True} or len(envs) != 1:
+        raise DistillError(
+            f"teachers at trade-offs ({PREFERENCE_SEP}W) must all be of one task, each with its w; got {sorted(keys)}"
+        )
+    return envs.pop(), {"preference": PREFERENCE_RANDOM}
+
+
+def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict]]:
+    """Each task's teacher, loaded (a shipped run through its SHA256SUMS), and its record for distill.json.
+
+    Raises:
+        DistillError: no teacher, an env id that is not a task of the general env, a teacher at a
+            trade-off it was not trained with, or a run that cannot be loaded as a tuner.
+    """
     from .config import RUN_MODEL
     from .integrity import file_sha256
     from .runs import load_checked
@@ -241,9 +293,8 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
         raise DistillError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
     teachers: dict[str, Any] = {}
     records: dict[str, dict] = {}
+    student_env(list({**cfg.teachers, **given}))  # the keys first: nothing is loaded for keys that cannot go together
     for env_id in {**cfg.teachers, **given}:
-        if env_id not in ENV_IDS or env_id == STUDENT_ENV:
-            raise DistillError(f"a teacher's env must be one task of {STUDENT_ENV}, got {env_id!r}")
         if env_id in given:
             teachers[env_id] = given[env_id]
             records[env_id] = {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
@@ -255,6 +306,10 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
         except ValueError as exc:  # an older observation layout, an integrity failure
             raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
         records[env_id] = {"run": run_dir, "model_sha256": sha}
+        w = parse_task(env_id)[1]
+        trained = getattr(teachers[env_id], "trained_preference", None)
+        if w is not None and (isinstance(trained, str) or trained is None or float(trained) != w):
+            raise DistillError(f"teacher {env_id}={run_dir}: trained at preference {trained!r}, not at w = {w:g}")
     return teachers, records
 
 
@@ -288,19 +343,24 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
     _check_out(out_dir)
     t0 = time.time()
     teachers, records = _teachers(cfg, dict(policies or {}))
+    student_id, student_own = student_env(list(teachers))
     split = {env_id: _split_kwargs(teacher) for env_id, teacher in teachers.items()}
     needs = {env_id: own for env_id, (own, _) in split.items()}
     common = next(iter(needs.values()))
     if any(own != common for own in needs.values()):
         raise DistillError(f"the teachers need different env kwargs, so no one student can take them all: {needs}")
     draws = {env_id: d for env_id, (_, d) in split.items()}
-    first_draws = next(iter(draws.values()))
-    shared = first_draws if all(d == first_draws for d in draws.values()) else {}
-    student = _Student(cfg, common)
+    for env_id in teachers:
+        w = parse_task(env_id)[1]
+        if w is not None:  # the episodes of a trade-off's teacher are at its w
+            draws[env_id] = {**draws[env_id], "preference": w}
+    unweighted = [{k: v for k, v in d.items() if k != "preference"} for d in draws.values()]
+    shared = unweighted[0] if all(d == unweighted[0] for d in unweighted) else {}
+    student = _Student(cfg, student_id, {**common, **student_own})
     envs = {}
     try:
         for env_id, teacher in teachers.items():
-            envs[env_id] = gym.make(env_id, **common, **draws[env_id])  # the draws it was trained on
+            envs[env_id] = gym.make(parse_task(env_id)[0], **common, **draws[env_id])  # the draws it was trained on
             if hasattr(teacher, "check_env"):  # a trained run: its observation and decision delay are the envs'
                 teacher.check_env(envs[env_id])
                 teacher.check_env(student.venv.envs[0])
@@ -348,15 +408,15 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
     student.model.save(os.path.join(partial, RUN_MODEL))
     student.venv.save(os.path.join(partial, RUN_VECNORMALIZE))
     run_cfg = {
-        "env_id": STUDENT_ENV,
+        "env_id": student_id,
         "algo": "ppo",
-        "env_kwargs": {**common, **shared},
+        "env_kwargs": {**common, **shared, **student_own},
         "seed": cfg.seed,
         "policy": "MlpPolicy",
         "policy_kwargs": {"net_arch": list(cfg.net_arch), "log_std_init": cfg.log_std_init},
         "normalize": True,
         "name": os.path.basename(os.path.normpath(out_dir)),
-        OBS_LAYOUT_KEY: run_obs_layout(common),
+        OBS_LAYOUT_KEY: run_obs_layout({**common, **student_own}),
     }
     with open(os.path.join(partial, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(run_cfg, fh, sort_keys=False)
