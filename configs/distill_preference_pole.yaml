@@ -3,14 +3,14 @@
 # w * vibration + (1 - w) * responsiveness; configs/preference_teachers/wW.yaml, the shipped pole
 # recipe started at the BestFixed searched at that w). The student observes w (PoleContact with
 # preference: random) and answers each w as that w's teacher does.
-#   for w in 0 0.25 0.5 0.75 1; do jerkadm train --config configs/preference_teachers/w$w.yaml --name pt_w$w; done
+# The teachers are kept in results/preference_runs/ (scripts/preference_distill.sh trains them anew).
 #   jerkadm distill --config configs/distill_preference_pole.yaml --seed S --out runs/preference_sS
 teachers:
-  jerkadm/PoleContact-v0@0: runs/pt_w0
-  jerkadm/PoleContact-v0@0.25: runs/pt_w0.25
-  jerkadm/PoleContact-v0@0.5: runs/pt_w0.5
-  jerkadm/PoleContact-v0@0.75: runs/pt_w0.75
-  jerkadm/PoleContact-v0@1: runs/pt_w1
+  jerkadm/PoleContact-v0@0: results/preference_runs/pt_w0
+  jerkadm/PoleContact-v0@0.25: results/preference_runs/pt_w0.25
+  jerkadm/PoleContact-v0@0.5: results/preference_runs/pt_w0.5
+  jerkadm/PoleContact-v0@0.75: results/preference_runs/pt_w0.75
+  jerkadm/PoleContact-v0@1: results/preference_runs/pt_w1
 iterations: 6
 episodes: 24
 epochs: 30

@@ -253,3 +253,35 @@ def test_a_teacher_at_a_trade_off_it_was_not_trained_at_is_refused(tmp_path, tin
     with pytest.raises(DistillError, match="trained at preference None, not at w = 0.5"):
         distill(cfg, str(tmp_path / "x"), verbose=False)
     assert not os.path.exists(tmp_path / "x")
+
+
+class _SeenAt(FixedPolicy):
+    """A constant teacher that says it was trained at the trade-off ``trained_preference`` and keeps
+    every observation it is asked about."""
+
+    def __init__(self, action, w: float) -> None:
+        super().__init__(action, env_kwargs=SHORT)
+        self.trained_preference = w
+        self.obs_layout = gym.make("jerkadm/PoleContact-v0", preference=w).unwrapped.obs_layout
+        self.seen: list[np.ndarray] = []
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        self.seen.append(np.array(obs))
+        return super().predict(obs, state, episode_start, deterministic)
+
+
+def test_a_teacher_trained_at_another_w_answers_a_key_only_when_retargeted(tmp_path):
+    """``retarget: true`` lets ``ENV_ID@0.2`` take a tuner trained at 0.7: its episodes are at 0.2 (the
+    env's reward and the student's observation), and the teacher is asked as at 0.7, its own w."""
+    key = "jerkadm/PoleContact-v0@0.2"
+    with pytest.raises(DistillError, match=r"trained at preference 0.7, not at w = 0.2 \(retarget: true"):
+        distill(
+            DistillConfig(teachers={}), str(tmp_path / "x"), verbose=False, policies={key: _SeenAt(POLE_ACTION, 0.7)}
+        )
+    teacher = _SeenAt(POLE_ACTION, 0.7)
+    cfg = DistillConfig(teachers={}, iterations=1, episodes=2, epochs=1, retarget=True)
+    out = distill(cfg, str(tmp_path / "student"), verbose=False, policies={key: teacher})
+    assert len(teacher.seen) == 2 * 2 * 10 and all(obs[-1] == np.float32(0.7) for obs in teacher.seen)
+    with open(os.path.join(out, DISTILL_RECORD)) as fh:
+        record = json.load(fh)
+    assert record["teachers"][key]["trained_at"] == 0.7 and record["draws"][key]["preference"] == 0.2

@@ -70,6 +70,9 @@ class DistillConfig:
         net_arch: hidden layers of the student's policy and value networks.
         log_std_init: the student's exploration noise (log of the std, action units), for a later
             PPO fine-tuning (``--init-from``); its deterministic actions do not use it.
+        retarget: let an ``ENV_ID@W`` key take a tuner trained at another trade-off w': it plays
+            the episodes at W and answers as it would at w' (it observes w'), so the student answers
+            W as that tuner answers w'. False refuses such a teacher.
     """
 
     teachers: dict[str, str]
@@ -81,6 +84,7 @@ class DistillConfig:
     learning_rate: float = 1e-3
     net_arch: list[int] = field(default_factory=lambda: [64, 64])
     log_std_init: float = -1.0
+    retarget: bool = False
 
     def __post_init__(self) -> None:
         """Raise ValueError, naming the key and its value, for a setting that cannot run."""
@@ -106,6 +110,8 @@ class DistillConfig:
             isinstance(k, str) and isinstance(v, str) and k and v for k, v in self.teachers.items()
         ):
             raise ValueError(f"distill: teachers must map env ids to run directories, got {self.teachers!r}")
+        if not isinstance(self.retarget, bool):
+            raise ValueError(f"distill: retarget must be true or false, got {self.retarget!r}")
 
 
 class DistillError(ValueError):
@@ -297,20 +303,51 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
     for env_id in {**cfg.teachers, **given}:
         if env_id in given:
             teachers[env_id] = given[env_id]
-            records[env_id] = {"policy": getattr(given[env_id], "name", type(given[env_id]).__name__)}
-            continue
-        run_dir = cfg.teachers[env_id]
-        sha = file_sha256(os.path.join(run_dir, RUN_MODEL))  # the bytes that load_shipped checks next
-        try:
-            teachers[env_id] = load_checked(run_dir)
-        except ValueError as exc:  # an older observation layout, an integrity failure
-            raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
-        records[env_id] = {"run": run_dir, "model_sha256": sha}
+            name = getattr(given[env_id], "name", type(given[env_id]).__name__)
+            where, records[env_id] = name, {"policy": name}
+        else:
+            where = run_dir = cfg.teachers[env_id]
+            sha = file_sha256(os.path.join(run_dir, RUN_MODEL))  # the bytes that load_shipped checks next
+            try:
+                teachers[env_id] = load_checked(run_dir)
+            except ValueError as exc:  # an older observation layout, an integrity failure
+                raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
+            records[env_id] = {"run": run_dir, "model_sha256": sha}
         w = parse_task(env_id)[1]
-        trained = getattr(teachers[env_id], "trained_preference", None)
-        if w is not None and (isinstance(trained, str) or trained is None or float(trained) != w):
-            raise DistillError(f"teacher {env_id}={run_dir}: trained at preference {trained!r}, not at w = {w:g}")
+        if w is None or not hasattr(teachers[env_id], "trained_preference"):  # a baseline: any w
+            continue
+        trained = teachers[env_id].trained_preference
+        if not isinstance(trained, str) and trained is not None and float(trained) == w:
+            continue
+        if not cfg.retarget or isinstance(trained, str) or trained is None:
+            raise DistillError(
+                f"teacher {env_id}={where}: trained at preference {trained!r}, not at w = {w:g}"
+                + ("" if cfg.retarget or trained is None else " (retarget: true lets it answer another w)")
+            )
+        teachers[env_id] = _Retargeted(teachers[env_id], float(trained))
+        records[env_id]["trained_at"] = float(trained)
     return teachers, records
+
+
+class _Retargeted:
+    """A tuner trained at the trade-off ``w`` that answers another.
+
+    It sees ``w`` as the observed w (the observation's entry before any plant tail) whatever the
+    episode's is, and is otherwise the tuner itself.
+    """
+
+    def __init__(self, policy, w: float) -> None:
+        layout = policy.obs_layout
+        self.policy, self.w = policy, w
+        self.w_index = int(layout["size"]) - 1 - len(layout.get("plant", ()))
+
+    def predict(self, obs, deterministic: bool = True):
+        seen = np.array(obs, dtype=np.float32, copy=True)
+        seen[..., self.w_index] = self.w
+        return self.policy.predict(seen, deterministic=deterministic)
+
+    def __getattr__(self, name: str):
+        return getattr(self.policy, name)
 
 
 def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: dict[str, Any] | None = None) -> str:
