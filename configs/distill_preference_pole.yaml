@@ -1,5 +1,5 @@
 # The preference-conditioned pole tuner (docs/studies.md, results/preference_distill_pole.json):
-# jerkadm distill (DAgger) from five pole tuners, each trained at one trade-off w (reward
+# jerkadm distill (DAgger) from seven pole tuners, each trained at one trade-off w (reward
 # w * vibration + (1 - w) * responsiveness; configs/preference_teachers/wW.yaml, the shipped pole
 # recipe started at the BestFixed searched at that w). The student observes w (PoleContact with
 # preference: random) and answers each w as that w's teacher does.
@@ -8,7 +8,9 @@
 teachers:
   jerkadm/PoleContact-v0@0: results/preference_runs/pt_w0
   jerkadm/PoleContact-v0@0.25: results/preference_runs/pt_w0.25
+  jerkadm/PoleContact-v0@0.4: results/preference_runs/pt_w0.4
   jerkadm/PoleContact-v0@0.5: results/preference_runs/pt_w0.5
+  jerkadm/PoleContact-v0@0.6: results/preference_runs/pt_w0.6
   jerkadm/PoleContact-v0@0.75: results/preference_runs/pt_w0.75
   jerkadm/PoleContact-v0@1: results/preference_runs/pt_w1
 iterations: 6

@@ -14,7 +14,17 @@ and whether both mean costs are <= BestFixed's (the issue's goal):
         runs/preference_s2 --name preference_distill_pole
     python scripts/preference_distill.py --table results/preference_distill_pole.json   # the README's table
 
-``--teachers`` gives the teacher of each w as W=RUN (default: the distillation config's).
+``--teachers`` gives the teacher of each w as W=RUN (default: the distillation config's); a
+teacher trained at another w' is asked as at w' (``AtTradeOff``, as ``retarget: true`` distils it).
+
+``--calibrate`` chooses which teacher answers each w, on the VALIDATION seeds: a policy's costs do
+not depend on the w it is played at (w only weighs them in the reward), so each teacher is played
+once at its own w' and each BestFixed once; the teacher of w is then, among those whose two mean
+costs are both <= BestFixed(w)'s, the one of the highest return at w (-(w vibration + (1 - w)
+responsiveness) per step); where none is, the teacher trained at w:
+
+    python scripts/preference_distill.py --calibrate --seeds validation --teachers 0=runs/pt_w0 \
+        0.25=runs/pt_w0.25 ... --name preference_calibration
 """
 
 from __future__ import annotations
@@ -67,12 +77,45 @@ def table(path: str) -> str:
     return out
 
 
+def calibrate(teachers: dict[float, str], weights: list[float], seeds: list[int], args, doc: dict) -> None:
+    """Each teacher's and each BestFixed's costs on ``seeds``, and each w's choice (module doc) into ``doc``."""
+    from agents.evaluation.evaluate import evaluate, summarize
+    from agents.evaluation.policies import BestFixed
+    from agents.training.runs import load_checked
+
+    costs: dict[str, dict] = {}
+    for w_own, run in sorted(teachers.items()):
+        pol = load_checked(run, name=f"teacher w'={w_own:g}")
+        (row,) = summarize(evaluate([pol], [args.env_id], seeds, env_kwargs={"preference": w_own}, verbose=False))
+        costs[f"teacher {w_own:g}"] = row
+    for w in weights:
+        bf = BestFixed.load(os.path.join(args.bf_dir, f"best_fixed_w{w:g}.json"))
+        bf.env_kwargs, bf.name = {}, f"BestFixed w={w:g}"
+        (row,) = summarize(evaluate([bf], [args.env_id], seeds, env_kwargs={"preference": w}, verbose=False))
+        costs[f"BestFixed {w:g}"] = row
+    doc["costs"] = costs
+    doc["choice"] = {}
+    for w in weights:
+        bf = costs[f"BestFixed {w:g}"]
+        fits = [w_own for w_own in teachers if all(costs[f"teacher {w_own:g}"][m] <= bf[m] for m in COSTS)]
+        score = {
+            w_own: -(
+                w * costs[f"teacher {w_own:g}"]["vibration"] + (1 - w) * costs[f"teacher {w_own:g}"]["responsiveness"]
+            )
+            for w_own in fits
+        }
+        chosen = max(fits, key=lambda x: score[x]) if fits else w
+        doc["choice"][f"{w:g}"] = {"teacher_trained_at": chosen, "dominating": sorted(fits)}
+        print(f"w={w:g}: BestFixed vib {bf['vibration']:.3f} resp {bf['responsiveness']:.3f}; dominated by the "
+              f"teachers at {sorted(fits)}; chosen: {chosen:g}", flush=True)  # fmt: skip
+    for name, r in costs.items():
+        print(f"{name:>16}: vibration {r['vibration']:.3f}, responsiveness {r['responsiveness']:.3f}")
+
+
 def main(argv: list[str] | None = None) -> int:
     if argv is None and len(sys.argv) == 3 and sys.argv[1] == "--table":
         print(table(sys.argv[2]), end="")
         return 0
-    from agents.evaluation.evaluate import evaluate, paired_differences, summarize
-    from agents.evaluation.policies import BestFixed
     from agents.training.runs import load_checked
     from jerkadm_env.envs import EVAL_SEEDS, VALIDATION_SEEDS
 
@@ -84,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bf-dir", default=BF_DIR)
     p.add_argument("--env-id", default="jerkadm/PoleContact-v0")
     p.add_argument("--name", required=True)
+    p.add_argument("--calibrate", action="store_true", help="choose each w's teacher (module doc)")
+    p.add_argument("--weights", type=float, nargs="+", default=[0.0, 0.25, 0.5, 0.75, 1.0])
     args = p.parse_args(argv)
     seeds = list(EVAL_SEEDS if args.seeds == "eval" else VALIDATION_SEEDS)[: args.episodes]
     teachers = _teachers(args)
@@ -97,13 +142,38 @@ def main(argv: list[str] | None = None) -> int:
         "students": list(args.students),
         "best_fixed_dir": args.bf_dir,
         "load_at_start": list(os.getloadavg()),
-        "by_w": {},
     }
     t0 = time.time()
+    if args.calibrate:
+        calibrate(teachers, args.weights, seeds, args, doc)
+    else:
+        doc["by_w"] = _front(teachers, students, seeds, args)
+    doc["seconds"] = round(time.time() - t0, 1)
+    doc["load_at_end"] = list(os.getloadavg())
+    os.makedirs(RESULTS_DIR, exist_ok=True)
+    path = os.path.join(RESULTS_DIR, f"{args.name}.json")
+    with open(path, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    print(f"wrote {path}")
+    return 0
+
+
+def _front(teachers: dict[float, str], students: list, seeds: list[int], args) -> dict[str, list]:
+    """At each w of ``teachers``: its teacher, the students and BestFixed(w), summarised (module doc)."""
+    from agents.evaluation.evaluate import evaluate, paired_differences, summarize
+    from agents.evaluation.policies import BestFixed
+    from agents.training.distill import AtTradeOff
+    from agents.training.runs import load_checked
+
+    by_w: dict[str, list] = {}
     for w, run in sorted(teachers.items()):
         bf = BestFixed.load(os.path.join(args.bf_dir, f"best_fixed_w{w:g}.json"))
         bf.env_kwargs = {}  # the episode's w is the evaluation's
-        pols = [load_checked(run, name="teacher"), *students, bf]
+        teacher = load_checked(run, name="teacher")
+        own = teacher.trained_preference
+        if not isinstance(own, str) and own is not None and float(own) != w:
+            teacher = AtTradeOff(teacher, float(own))  # asked as at its own w, as a retargeted distillation does
+        pols = [teacher, *students, bf]
         episodes = evaluate(pols, [args.env_id], seeds, env_kwargs={"preference": w}, verbose=False)
         rows = summarize(episodes)
         by = {r["policy"]: r for r in rows}
@@ -117,20 +187,13 @@ def main(argv: list[str] | None = None) -> int:
             for metric, by_policy in diffs.items():  # paired, seed by seed: policy - BestFixed
                 r[f"{metric}_minus_best_fixed"] = by_policy.get(r["policy"])
             r["both_costs_le_best_fixed"] = all(r[m] <= by[bf.name][m] for m in COSTS)
-        doc["by_w"][f"{w:g}"] = rows
+        by_w[f"{w:g}"] = rows
         print(f"w={w:g}: " + "; ".join(
             f"{r['policy']} vib {r['vibration']:.3f} resp {r['responsiveness']:.3f} ret {r['return']:.2f}"
             + (" BOTH<=" if r.get("both_costs_le_best_fixed") else "")
             for r in rows
         ), flush=True)  # fmt: skip
-    doc["seconds"] = round(time.time() - t0, 1)
-    doc["load_at_end"] = list(os.getloadavg())
-    os.makedirs(RESULTS_DIR, exist_ok=True)
-    path = os.path.join(RESULTS_DIR, f"{args.name}.json")
-    with open(path, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"wrote {path}")
-    return 0
+    return by_w
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ from typing import Any, cast
 
 import numpy as np
 
-__all__ = ["DistillConfig", "DistillError", "distill", "main"]
+__all__ = ["AtTradeOff", "DistillConfig", "DistillError", "distill", "main", "parse_task", "student_env"]
 
 #: Mixed into the distillation seed for the episodes' seeds (the network's own seed is the seed itself).
 EPISODE_STREAM = 0x44495354
@@ -324,12 +324,12 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
                 f"teacher {env_id}={where}: trained at preference {trained!r}, not at w = {w:g}"
                 + ("" if cfg.retarget or trained is None else " (retarget: true lets it answer another w)")
             )
-        teachers[env_id] = _Retargeted(teachers[env_id], float(trained))
+        teachers[env_id] = AtTradeOff(teachers[env_id], float(trained))
         records[env_id]["trained_at"] = float(trained)
     return teachers, records
 
 
-class _Retargeted:
+class AtTradeOff:
     """A tuner trained at the trade-off ``w`` that answers another.
 
     It sees ``w`` as the observed w (the observation's entry before any plant tail) whatever the
@@ -342,6 +342,7 @@ class _Retargeted:
         self.w_index = int(layout["size"]) - 1 - len(layout.get("plant", ()))
 
     def predict(self, obs, deterministic: bool = True):
+        """The tuner's ``predict`` on ``obs`` (one or a batch) with its own w as the observed w."""
         seen = np.array(obs, dtype=np.float32, copy=True)
         seen[..., self.w_index] = self.w
         return self.policy.predict(seen, deterministic=deterministic)
