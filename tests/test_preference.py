@@ -311,3 +311,36 @@ def test_quickstart_config_is_the_shipped_yaml():
     want = {k: v for k, v in vars(load_config(path)).items() if k != "progress_bar"}
     have = {k: v for k, v in vars(TrainConfig(**QUICKSTART_CONFIG)).items() if k != "progress_bar"}
     assert have == want
+
+
+def test_the_best_fixed_files_rebuilt_from_a_study_set_its_recorded_limiters_in_the_env(tmp_path, monkeypatch):
+    """``preference_study.py --write-bf`` turns a study's recorded limiters into BestFixed files: the
+    env, played with each file's action at its w, puts that limiter in force (the codec's inverse
+    checked through the env, which decodes the action itself), and the committed files are these."""
+    import importlib.util
+
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    monkeypatch.syspath_prepend(os.path.join(repo, "scripts"))  # its sibling tuner_study, as when run
+    spec = importlib.util.spec_from_file_location(
+        "preference_study", os.path.join(repo, "scripts", "preference_study.py")
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    study = os.path.join(repo, "results", "preference_front_pole.json")
+    with open(study) as fh:
+        recorded = json.load(fh)["best_fixed_limiters"]
+    paths = module.write_best_fixed(study, str(tmp_path))
+    assert len(paths) == len(recorded) == 5
+    for path in paths:
+        with open(path) as fh:
+            doc = json.load(fh)
+        w = doc["env_kwargs"]["preference"]
+        want = recorded[f"{w:g}"]
+        env = make(preference=w, episode_seconds=0.2)
+        _, _, info = play(env, np.asarray(doc["action"], dtype=np.float32), seed=0)[0]
+        for key in ("J", "Jy", "Js", "P", "H"):
+            assert info[key] == pytest.approx(want[key], rel=1e-6), (w, key)
+        with open(os.path.join(repo, "results", "preference_bf", os.path.basename(path))) as fh:
+            committed = json.load(fh)
+        assert committed["action"] == doc["action"] and committed["limiter"] == want
