@@ -10,7 +10,7 @@ set -uo pipefail
 out=${1:-runs/pref}
 mkdir -p "$out/logs"
 
-train() {  # train W
+train() {  # train W (or the name of a config in configs/preference_teachers/ after its "w")
     local name=pt_w$1
     if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
     local args=(--config "configs/preference_teachers/w$1.yaml" --seed 0 --name "$name" --runs-dir "$out")
@@ -19,13 +19,17 @@ train() {  # train W
     echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
 }
 
-(train 0; train 0.5; train 1; train 0.6) &
-(train 0.25; train 0.75; train 0.4) &
+(train 0; train 0.5; train 1; train 0.6; train 0.65) &
+(train 0.25; train 0.75; train 0.4; train 0.5_from_bf0.75) &
 wait
 all=(0 0.25 0.4 0.5 0.6 0.75 1)
 tw=(); teachers=()
 for w in "${all[@]}"; do tw+=("$w=$out/pt_w$w"); teachers+=(--teacher "jerkadm/PoleContact-v0@$w=$out/pt_w$w"); done
-python scripts/preference_distill.py --calibrate --seeds validation --teachers "${tw[@]}" --name preference_calibration
+# the calibration (the teacher at 0.65 too; the second one at 0.5 apart, as results/preference_calibration.json's other_teachers)
+python scripts/preference_distill.py --calibrate --seeds validation --teachers "${tw[@]}" "0.65=$out/pt_w0.65" \
+    --name preference_calibration
+python scripts/preference_distill.py --calibrate --seeds validation --teachers "0.5=$out/pt_w0.5_from_bf0.75" \
+    --weights 0.5 --name preference_calibration_w0.5_from_bf0.75
 for s in 0 1 2; do
     [ -f "$out/preference_s$s/model.zip" ] && continue
     jerkadm distill --config configs/distill_preference_pole.yaml --seed "$s" "${teachers[@]}" \
