@@ -57,6 +57,17 @@ def _teachers(args) -> dict[float, str]:
     return {float(parse_task(key)[1]): run for key, run in doc["teachers"].items()}
 
 
+def _best_fixed(args, w: float, name: str | None = None):
+    """The BestFixed searched at ``w`` (``--bf-dir``), to be played at the evaluation's own w."""
+    from agents.evaluation.policies import BestFixed
+
+    bf = BestFixed.load(os.path.join(args.bf_dir, f"best_fixed_w{w:g}.json"))
+    bf.env_kwargs = {}  # the episode's w is the evaluation's
+    if name is not None:
+        bf.name = name
+    return bf
+
+
 def table(path: str) -> str:
     """Per w and policy: the costs, the return's paired difference from BestFixed, the goal's verdict."""
     with open(path) as fh:
@@ -80,7 +91,6 @@ def table(path: str) -> str:
 def calibrate(teachers: dict[float, str], weights: list[float], seeds: list[int], args, doc: dict) -> None:
     """Each teacher's and each BestFixed's costs on ``seeds``, and each w's choice (module doc) into ``doc``."""
     from agents.evaluation.evaluate import evaluate, summarize
-    from agents.evaluation.policies import BestFixed
     from agents.training.runs import load_checked
 
     costs: dict[str, dict] = {}
@@ -89,21 +99,16 @@ def calibrate(teachers: dict[float, str], weights: list[float], seeds: list[int]
         (row,) = summarize(evaluate([pol], [args.env_id], seeds, env_kwargs={"preference": w_own}, verbose=False))
         costs[f"teacher {w_own:g}"] = row
     for w in weights:
-        bf = BestFixed.load(os.path.join(args.bf_dir, f"best_fixed_w{w:g}.json"))
-        bf.env_kwargs, bf.name = {}, f"BestFixed w={w:g}"
+        bf = _best_fixed(args, w, name=f"BestFixed w={w:g}")
         (row,) = summarize(evaluate([bf], [args.env_id], seeds, env_kwargs={"preference": w}, verbose=False))
         costs[f"BestFixed {w:g}"] = row
     doc["costs"] = costs
     doc["choice"] = {}
     for w in weights:
         bf = costs[f"BestFixed {w:g}"]
-        fits = [w_own for w_own in teachers if all(costs[f"teacher {w_own:g}"][m] <= bf[m] for m in COSTS)]
-        score = {
-            w_own: -(
-                w * costs[f"teacher {w_own:g}"]["vibration"] + (1 - w) * costs[f"teacher {w_own:g}"]["responsiveness"]
-            )
-            for w_own in fits
-        }
+        own = {w_own: costs[f"teacher {w_own:g}"] for w_own in teachers}
+        fits = [w_own for w_own, c in own.items() if all(c[m] <= bf[m] for m in COSTS)]
+        score = {w_own: -(w * own[w_own]["vibration"] + (1 - w) * own[w_own]["responsiveness"]) for w_own in fits}
         chosen = max(fits, key=lambda x: score[x]) if fits else w
         doc["choice"][f"{w:g}"] = {"teacher_trained_at": chosen, "dominating": sorted(fits)}
         print(f"w={w:g}: BestFixed vib {bf['vibration']:.3f} resp {bf['responsiveness']:.3f}; dominated by the "
@@ -161,19 +166,14 @@ def main(argv: list[str] | None = None) -> int:
 def _front(teachers: dict[float, str], students: list, seeds: list[int], args) -> dict[str, list]:
     """At each w of ``teachers``: its teacher, the students and BestFixed(w), summarised (module doc)."""
     from agents.evaluation.evaluate import evaluate, paired_differences, summarize
-    from agents.evaluation.policies import BestFixed
-    from agents.training.distill import AtTradeOff
+    from agents.training.distill import teacher_at
     from agents.training.runs import load_checked
 
     by_w: dict[str, list] = {}
     for w, run in sorted(teachers.items()):
-        bf = BestFixed.load(os.path.join(args.bf_dir, f"best_fixed_w{w:g}.json"))
-        bf.env_kwargs = {}  # the episode's w is the evaluation's
-        teacher = load_checked(run, name="teacher")
-        own = teacher.trained_preference
-        if not isinstance(own, str) and own is not None and float(own) != w:
-            teacher = AtTradeOff(teacher, float(own))  # asked as at its own w, as a retargeted distillation does
-        pols = [teacher, *students, bf]
+        bf = _best_fixed(args, w)
+        # a teacher trained at another w is asked as at its own, as a retargeted distillation asks it
+        pols = [teacher_at(load_checked(run, name="teacher"), w, retarget=True, where=run), *students, bf]
         episodes = evaluate(pols, [args.env_id], seeds, env_kwargs={"preference": w}, verbose=False)
         rows = summarize(episodes)
         by = {r["policy"]: r for r in rows}

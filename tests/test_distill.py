@@ -16,6 +16,7 @@ from agents.training import distill as distill_module
 from agents.training.distill import DISTILL_RECORD, DistillConfig, DistillError, distill
 from agents.training.runs import load_run
 from jerkadm_env.envs import EVAL_SEEDS, TRAIN_SEED_LIMIT, VALIDATION_SEEDS
+from jerkadm_env.envs.tuning_env import observation_layout
 
 #: Short episodes (10 env steps) keep the test to seconds; on the paper's nominal setting, so that a
 #: few episodes (which differ in their noise only) cover the states of a new one.
@@ -262,7 +263,7 @@ class _SeenAt(FixedPolicy):
     def __init__(self, action, w: float) -> None:
         super().__init__(action, env_kwargs=SHORT)
         self.trained_preference = w
-        self.obs_layout = gym.make("jerkadm/PoleContact-v0", preference=w).unwrapped.obs_layout
+        self.obs_layout = observation_layout(preference=w)
         self.seen: list[np.ndarray] = []
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):

@@ -39,7 +39,7 @@ from typing import Any, cast
 
 import numpy as np
 
-__all__ = ["AtTradeOff", "DistillConfig", "DistillError", "distill", "main", "parse_task", "student_env"]
+__all__ = ["AtTradeOff", "DistillConfig", "DistillError", "distill", "main", "parse_task", "student_env", "teacher_at"]
 
 #: Mixed into the distillation seed for the episodes' seeds (the network's own seed is the seed itself).
 EPISODE_STREAM = 0x44495354
@@ -284,8 +284,12 @@ def student_env(keys) -> tuple[str, dict[str, Any]]:
     return envs.pop(), {"preference": PREFERENCE_RANDOM}
 
 
-def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any], dict[str, dict]]:
-    """Each task's teacher, loaded (a shipped run through its SHA256SUMS), and its record for distill.json.
+def _teachers(
+    cfg: DistillConfig, given: dict[str, Any]
+) -> tuple[dict[str, Any], dict[str, dict], tuple[str, dict[str, Any]]]:
+    """Each task's teacher, its record for distill.json, and the student's env (:func:`student_env`).
+
+    A run is loaded through its SHA256SUMS where it has one.
 
     Raises:
         DistillError: no teacher, an env id that is not a task of the general env, a teacher at a
@@ -299,7 +303,7 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
         raise DistillError("distill needs at least one teacher (--teacher ENV_ID=RUN_DIR)")
     teachers: dict[str, Any] = {}
     records: dict[str, dict] = {}
-    student_env(list({**cfg.teachers, **given}))  # the keys first: nothing is loaded for keys that cannot go together
+    student = student_env(list({**cfg.teachers, **given}))  # first: nothing is loaded for keys that cannot go together
     for env_id in {**cfg.teachers, **given}:
         if env_id in given:
             teachers[env_id] = given[env_id]
@@ -314,37 +318,49 @@ def _teachers(cfg: DistillConfig, given: dict[str, Any]) -> tuple[dict[str, Any]
                 raise DistillError(f"teacher {env_id}={run_dir}: {exc}") from exc
             records[env_id] = {"run": run_dir, "model_sha256": sha}
         w = parse_task(env_id)[1]
-        if w is None or not hasattr(teachers[env_id], "trained_preference"):  # a baseline: any w
-            continue
-        trained = teachers[env_id].trained_preference
-        if not isinstance(trained, str) and trained is not None and float(trained) == w:
-            continue
-        if not cfg.retarget or isinstance(trained, str) or trained is None:
-            raise DistillError(
-                f"teacher {env_id}={where}: trained at preference {trained!r}, not at w = {w:g}"
-                + ("" if cfg.retarget or trained is None else " (retarget: true lets it answer another w)")
-            )
-        teachers[env_id] = AtTradeOff(teachers[env_id], float(trained))
-        records[env_id]["trained_at"] = float(trained)
-    return teachers, records
+        if w is not None:
+            teachers[env_id] = teacher_at(teachers[env_id], w, cfg.retarget, f"{env_id}={where}")
+            if isinstance(teachers[env_id], AtTradeOff):
+                records[env_id]["trained_at"] = teachers[env_id].w
+    return teachers, records, student
+
+
+def teacher_at(policy, w: float, retarget: bool, where: str):
+    """``policy`` as the teacher of the trade-off ``w``.
+
+    Itself where it was trained at ``w`` or is a baseline (which observes no w of its own); an
+    :class:`AtTradeOff` where it was trained at another w and ``retarget``.
+
+    Raises:
+        DistillError: a tuner trained at another w (without ``retarget``), over random w, or without one.
+    """
+    if not hasattr(policy, "trained_preference"):
+        return policy
+    trained = policy.trained_preference
+    own = float(trained) if isinstance(trained, (int, float)) else None
+    if own == w:
+        return policy
+    if retarget and own is not None:
+        return AtTradeOff(policy, own)
+    hint = " (retarget: true lets it answer another w)" if own is not None else ""
+    raise DistillError(f"teacher {where}: trained at preference {trained!r}, not at w = {w:g}{hint}")
 
 
 class AtTradeOff:
     """A tuner trained at the trade-off ``w`` that answers another.
 
-    It sees ``w`` as the observed w (the observation's entry before any plant tail) whatever the
-    episode's is, and is otherwise the tuner itself.
+    It sees ``w`` as the observed w (the observation's last entry: the env keeps it last, and
+    refuses ``observe_plant`` beside a preference) whatever the episode's is, and is otherwise the
+    tuner itself.
     """
 
     def __init__(self, policy, w: float) -> None:
-        layout = policy.obs_layout
         self.policy, self.w = policy, w
-        self.w_index = int(layout["size"]) - 1 - len(layout.get("plant", ()))
 
     def predict(self, obs, deterministic: bool = True):
         """The tuner's ``predict`` on ``obs`` (one or a batch) with its own w as the observed w."""
         seen = np.array(obs, dtype=np.float32, copy=True)
-        seen[..., self.w_index] = self.w
+        seen[..., -1] = self.w
         return self.policy.predict(seen, deterministic=deterministic)
 
     def __getattr__(self, name: str):
@@ -380,16 +396,15 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
 
     _check_out(out_dir)
     t0 = time.time()
-    teachers, records = _teachers(cfg, dict(policies or {}))
-    student_id, student_own = student_env(list(teachers))
+    teachers, records, (student_id, student_own) = _teachers(cfg, dict(policies or {}))
+    tasks = {key: parse_task(key) for key in teachers}  # (env id, w or None)
     split = {env_id: _split_kwargs(teacher) for env_id, teacher in teachers.items()}
     needs = {env_id: own for env_id, (own, _) in split.items()}
     common = next(iter(needs.values()))
     if any(own != common for own in needs.values()):
         raise DistillError(f"the teachers need different env kwargs, so no one student can take them all: {needs}")
     draws = {env_id: d for env_id, (_, d) in split.items()}
-    for env_id in teachers:
-        w = parse_task(env_id)[1]
+    for env_id, (_, w) in tasks.items():
         if w is not None:  # the episodes of a trade-off's teacher are at its w
             draws[env_id] = {**draws[env_id], "preference": w}
     unweighted = [{k: v for k, v in d.items() if k != "preference"} for d in draws.values()]
@@ -398,7 +413,7 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
     envs = {}
     try:
         for env_id, teacher in teachers.items():
-            envs[env_id] = gym.make(parse_task(env_id)[0], **common, **draws[env_id])  # the draws it was trained on
+            envs[env_id] = gym.make(tasks[env_id][0], **common, **draws[env_id])  # the draws it was trained on
             if hasattr(teacher, "check_env"):  # a trained run: its observation and decision delay are the envs'
                 teacher.check_env(envs[env_id])
                 teacher.check_env(student.venv.envs[0])
