@@ -449,12 +449,12 @@ def distill(cfg: DistillConfig, out_dir: str, verbose: bool = True, policies: di
         row["seconds"] = round(time.time() - t0, 1)
         history.append(row)
         if verbose:
-            tasks = ", ".join(
+            summary = ", ".join(
                 f"{e.split('/')[-1]} {t['mean_return']:+.1f}"
                 + (f" (mse {t['mse_on_student_states']:.4f})" if "mse_on_student_states" in t else "")
                 for e, t in row["tasks"].items()
             )
-            print(f"iteration {it} ({row['player']}): {tasks}; fit mse {row['fit_mse']:.4f} on {row['pairs']} pairs")
+            print(f"iteration {it} ({row['player']}): {summary}; fit mse {row['fit_mse']:.4f} on {row['pairs']} pairs")
     partial = os.path.normpath(out_dir) + ".partial"
     shutil.rmtree(partial, ignore_errors=True)
     os.makedirs(partial)
