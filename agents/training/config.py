@@ -52,6 +52,7 @@ class TrainConfig:
     init_from: str | None = None  # a run or shipped model (models/<name>) whose weights the run starts from
     plant_config: dict | None = None  # the plant config (jerkadm identify) whose draws env_kwargs holds, as read
     init_action: str | None = None  # a BestFixed JSON (tune-fixed) whose action the new policy's mean starts at
+    constraint: dict | None = None  # {cost, limit, rate}: keep that mean cost <= limit (agents.training.constraint)
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -67,6 +68,10 @@ class TrainConfig:
         if self.init_action is not None and self.init_from is not None:
             raise ValueError("init_action and init_from exclude each other: init_from brings its own weights")
         from jerkadm_env.envs import TRAIN_SEED_LIMIT
+
+        from .constraint import check_constraint
+
+        self.constraint = check_constraint(self.constraint, self.env_kwargs)
 
         if not 0 <= self.seed < TRAIN_SEED_LIMIT - 10_000:
             raise ValueError(f"seed must lie in [0, {TRAIN_SEED_LIMIT - 10_000}) to stay clear of the evaluation seeds")

@@ -23,6 +23,8 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     runs_dir: runs
     init_from: null             # models/<name> or runs/NAME: fine-tune its weights (and VecNormalize statistics)
     init_action: null           # a BestFixed JSON (jerkadm tune-fixed): the new policy's mean action starts there
+    constraint: null            # {cost: responsiveness, limit: 0.2}: keep that mean cost <= limit, minimise
+                                # the other (a run at one preference w; agents.training.constraint)
 
 ``jerkadm train --plant-config plant.json`` (from ``jerkadm identify``) centres
 the env's draws on the identified robot: each value +- 2 standard errors goes
@@ -75,6 +77,7 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     policy_kwargs,
     run_obs_layout,
 )
+from .constraint import constraint_callback
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -224,7 +227,10 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
         if ckpt:
             _restore_eval_history(eval_cb, ckpt, state, model.num_timesteps // cfg.n_envs)
     saver = _checkpoint_callback(run_dir, cfg.checkpoint_freq, eval_cb, resumes)
-    callbacks = [c for c in (eval_cb, saver) if c is not None]
+    keeper = None
+    if cfg.constraint is not None:  # the reward's weights move to keep it (checked with the config)
+        keeper = constraint_callback(cfg.constraint, float(cfg.env_kwargs["preference"]), run_dir, resume=bool(ckpt))
+    callbacks = [c for c in (keeper, eval_cb, saver) if c is not None]
     t0 = time.time()
     remaining = cfg.total_timesteps - model.num_timesteps
     try:

@@ -563,6 +563,24 @@ class JerkAdmittanceTuningEnv(gym.Env):
             raise RuntimeError("the env has no experiment yet")
         return self._exp
 
+    def set_reward_weights(self, vibration: float, responsiveness: float) -> None:
+        """Weigh the reward's vibration and responsiveness terms anew, from the next step on.
+
+        For training that moves the trade-off as it goes (:mod:`agents.training.constraint`); the
+        observation, and the w it carries, stay as they are. Both weights are dimensionless.
+
+        Raises:
+            ValueError: a weight that is not a finite number >= 0, or a ``preference="random"`` env
+                (each reset draws its weights from w).
+        """
+        if self.preference == PREFERENCE_RANDOM:
+            raise ValueError("set_reward_weights: a preference='random' env draws its weights from w at each reset")
+        weights = {"vibration": vibration, "responsiveness": responsiveness}
+        for name, value in weights.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not 0 <= value < math.inf:
+                raise ValueError(f"set_reward_weights: {name} must be a finite number >= 0, got {value!r}")
+        self.reward_weights = {k: float(v) for k, v in weights.items()}
+
     # ------------------------------------------------------------ mapping
     def action_to_params(self, action: np.ndarray) -> LimiterParams:
         """Map an action (clipped to [-1, 1]) to limiter parameters (:class:`ActionCodec`).

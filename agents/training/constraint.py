@@ -1,0 +1,152 @@
+"""Constrained training: keep one mean cost at or below a limit while the other is minimised.
+
+A run trained at a trade-off w (``env_kwargs: {preference: w}``) maximises the linear reward
+``-(w * vibration + (1 - w) * responsiveness)``. A linear reward reaches only the convex hull of
+what policies can achieve: where the front between the two costs bends inwards, the runs at
+every w in the bend end at one end of it or the other (``docs/studies.md``, round 12). A
+constraint instead asks for a point inside the bend: the least vibration whose mean
+responsiveness cost is at most a limit (or the other way round). It is the Lagrangian method:
+the reward's trade-off (the multiplier, as a weight) moves after each rollout by the relative
+amount the rollout's mean cost broke or kept its limit, so training settles where the cost
+meets its limit.
+
+The config key (``TrainConfig.constraint``)::
+
+    constraint: {cost: responsiveness, limit: 0.20, rate: 0.02}
+
+- ``cost``: ``vibration`` or ``responsiveness``, the mean per-step cost (as ``jerkadm evaluate``
+  writes it, the negated ``reward_<cost>`` of each step's info) kept at or below ``limit``.
+- ``limit``: the mean per-step cost allowed, > 0 (dimensionless, as the env's reward terms).
+- ``rate``: how far the weight moves per rollout, per unit of relative violation (default 0.02;
+  a violation counts at most 1, so the weight moves at most ``rate`` per rollout).
+
+The run must be trained at one trade-off w (``preference: w``): its observation then carries w,
+and the weight of the constrained cost starts at that w's. The observation keeps w throughout;
+only the training reward's weights move, so the trained tuner is a tuner of the task at w, as
+``jerkadm distill`` takes it (``ENV_ID@w``). Each rollout's mean costs and the weight after it go
+to ``constraint.json`` in the run directory; ``--resume`` continues from its last weight.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CONSTRAINT_COSTS", "CONSTRAINT_LOG", "DEFAULT_RATE", "check_constraint", "constraint_callback"]
+
+#: The costs a constraint can bound.
+CONSTRAINT_COSTS = ("vibration", "responsiveness")
+#: In a run directory: each rollout's mean costs and the constrained cost's weight after it.
+CONSTRAINT_LOG = "constraint.json"
+#: How far the constrained cost's weight moves per rollout, per unit of relative violation.
+DEFAULT_RATE = 0.02
+#: The constrained cost's weight stays in [WEIGHT_FLOOR, 1 - WEIGHT_FLOOR]: neither cost is ever dropped.
+WEIGHT_FLOOR = 0.01
+
+
+def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
+    """``constraint`` as a run keeps it ({cost, limit, rate}), or None; ValueError on anything else.
+
+    Raises:
+        ValueError: not a mapping; an unknown key or cost; a limit that is not a finite number > 0;
+            a rate that is not a finite number in (0, 1]; a run without one trade-off w
+            (``env_kwargs.preference`` a number).
+    """
+    if constraint is None:
+        return None
+    if not isinstance(constraint, dict):
+        raise ValueError(f"constraint must be a mapping {{cost, limit, rate}}, got {constraint!r}")
+    unknown = sorted(set(constraint) - {"cost", "limit", "rate"})
+    if unknown:
+        raise ValueError(f"constraint: unknown keys {unknown} (it takes cost, limit and rate)")
+    cost = constraint.get("cost")
+    if cost not in CONSTRAINT_COSTS:
+        raise ValueError(f"constraint: cost must be one of {CONSTRAINT_COSTS}, got {cost!r}")
+    limit, rate = constraint.get("limit"), constraint.get("rate", DEFAULT_RATE)
+    for name, value, hi in (("limit", limit, math.inf), ("rate", rate, 1.0)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= hi:
+            raise ValueError(f"constraint: {name} must be a number in (0, {hi}], got {value!r}")
+    w = env_kwargs.get("preference")
+    if isinstance(w, bool) or not isinstance(w, (int, float)):
+        raise ValueError(
+            "constraint: the run must be trained at one trade-off w (env_kwargs.preference a number in [0, 1]), "
+            f"got preference {w!r}"
+        )
+    assert isinstance(limit, (int, float))  # checked above
+    return {"cost": cost, "limit": float(limit), "rate": float(rate)}
+
+
+def _set_weights(venv, cost: str, weight: float) -> None:
+    """Every training env's reward weights: ``weight`` for the constrained ``cost``, the rest for the other."""
+    other = CONSTRAINT_COSTS[1 - CONSTRAINT_COSTS.index(cost)]
+    venv.env_method("set_reward_weights", **{cost: weight, other: 1.0 - weight})
+
+
+def constraint_callback(constraint: dict, preference: float, run_dir: str, resume: bool):
+    """An SB3 callback that keeps ``constraint`` (:func:`check_constraint`) by moving the reward's weights.
+
+    The constrained cost's weight starts at ``preference``'s (w for vibration, 1 - w for
+    responsiveness), or at the last one of ``run_dir``'s :data:`CONSTRAINT_LOG` with ``resume``.
+    After each rollout it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
+    within [:data:`WEIGHT_FLOOR`, 1 - :data:`WEIGHT_FLOOR`], and is set on every training env.
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    cost, limit, rate = constraint["cost"], constraint["limit"], constraint["rate"]
+    path = os.path.join(run_dir, CONSTRAINT_LOG)
+    history: list[dict[str, Any]] = []
+    weight = float(preference) if cost == "vibration" else 1.0 - float(preference)
+    if resume and os.path.exists(path):
+        with open(path) as fh:
+            history = json.load(fh)["rollouts"]
+        if history:
+            weight = float(history[-1]["weight_after"])
+    weight = float(np.clip(weight, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
+
+    class ConstraintKeeper(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.sums = np.zeros(len(CONSTRAINT_COSTS))
+            self.steps = 0
+            self.weight = weight
+
+        def _on_training_start(self) -> None:
+            _set_weights(self.training_env, cost, self.weight)
+
+        def _on_rollout_start(self) -> None:
+            self.sums[:] = 0.0
+            self.steps = 0
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "reward_vibration" in info:  # the first step after an autoreset has its reset's zeros
+                    self.sums -= (info["reward_vibration"], info["reward_responsiveness"])
+                    self.steps += 1
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if not self.steps:
+                return
+            means = self.sums / self.steps
+            mean = float(means[CONSTRAINT_COSTS.index(cost)])
+            before = self.weight
+            violation = float(np.clip((mean - limit) / limit, -1.0, 1.0))  # relative, at most 1 either way
+            self.weight = float(np.clip(before + rate * violation, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
+            _set_weights(self.training_env, cost, self.weight)
+            history.append(
+                {
+                    "num_timesteps": int(self.model.num_timesteps),
+                    **{name: float(m) for name, m in zip(CONSTRAINT_COSTS, means, strict=True)},
+                    "weight_before": before,
+                    "weight_after": self.weight,
+                }
+            )
+            with open(path + ".tmp", "w") as fh:
+                json.dump({"constraint": constraint, "preference": float(preference), "rollouts": history}, fh)
+            os.replace(path + ".tmp", path)
+
+    return ConstraintKeeper()

@@ -1,0 +1,89 @@
+"""Constrained training (agents.training.constraint): the reward's weights move to keep a mean cost at a limit."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import jerkadm_env  # noqa: F401  (registers the envs)
+from agents.training.constraint import CONSTRAINT_LOG, check_constraint
+from agents.training.train import load_config, train
+
+ENV = "jerkadm/PoleContact-v0"
+#: PPO rollouts of 2 robots x 32 steps of 0.1 s (each rollout reaches the pole).
+CONFIG = {
+    "env_id": ENV,
+    "env_kwargs": {"preference": 0.5},
+    "n_envs": 2,
+    "total_timesteps": 192,  # 3 rollouts
+    "seed": 0,
+    "policy_kwargs": {"net_arch": [16]},
+    "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+    "eval_freq": 0,
+    "progress_bar": False,
+}
+
+
+def test_the_env_rewards_with_the_weights_it_is_given():
+    """After set_reward_weights(a, b), each step's reward is a * its vibration term + b * its responsiveness term."""
+    env = gym.make(ENV, preference=0.5).unwrapped
+    env.reset(seed=3)
+    env.set_reward_weights(vibration=0.2, responsiveness=3.0)
+    rng = np.random.default_rng(0)
+    terms = []
+    term = trunc = False
+    while not (term or trunc):
+        _, reward, term, trunc, info = env.step(rng.uniform(-1, 1, 5))
+        assert reward == pytest.approx(0.2 * info["reward_vibration"] + 3.0 * info["reward_responsiveness"], abs=1e-12)
+        terms.append((info["reward_vibration"], info["reward_responsiveness"]))
+    assert np.all(np.min(terms, axis=0) < 0)  # both terms are there (responsiveness in contact), so both count
+    assert env.episode_preference == 0.5  # the observation's w stays
+    for bad in (-1.0, float("nan"), float("inf"), True):
+        with pytest.raises(ValueError, match="finite number >= 0"):
+            env.set_reward_weights(vibration=bad, responsiveness=1.0)
+    with pytest.raises(ValueError, match="draws its weights"):
+        gym.make(ENV, preference="random").unwrapped.set_reward_weights(vibration=1.0, responsiveness=0.0)
+
+
+@pytest.mark.parametrize(
+    "constraint, kwargs, match",
+    [
+        ({"cost": "stops", "limit": 0.1}, {"preference": 0.5}, "cost must be one of"),
+        ({"cost": "vibration", "limit": 0.0}, {"preference": 0.5}, "limit must be a number"),
+        ({"cost": "vibration", "limit": float("nan")}, {"preference": 0.5}, "limit must be a number"),
+        ({"cost": "vibration", "limit": 0.5, "rate": 2.0}, {"preference": 0.5}, "rate must be a number"),
+        ({"cost": "vibration", "limit": 0.5, "lr": 0.1}, {"preference": 0.5}, "unknown keys"),
+        ({"cost": "vibration", "limit": 0.5}, {}, "one trade-off w"),
+        ({"cost": "vibration", "limit": 0.5}, {"preference": "random"}, "one trade-off w"),
+        ([0.5], {"preference": 0.5}, "must be a mapping"),
+    ],
+)
+def test_a_bad_constraint_is_refused_with_the_config(constraint, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        check_constraint(constraint, kwargs)
+    with pytest.raises(ValueError, match=match):
+        load_config(None, env_kwargs=kwargs, constraint=constraint)
+
+
+@pytest.mark.parametrize("cost, limit, direction", [("responsiveness", 1e-6, +1), ("vibration", 1e6, -1)])
+def test_training_moves_the_weight_until_the_cost_keeps_its_limit(tmp_path, cost, limit, direction):
+    """A limit no rollout keeps raises the constrained cost's weight after every rollout; one every
+    rollout keeps lowers it; the log has each rollout's mean costs and the weights around it."""
+    cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="c", constraint={"cost": cost, "limit": limit})
+    run = train(cfg, verbose=0)
+    with open(os.path.join(run, CONSTRAINT_LOG)) as fh:
+        log = json.load(fh)
+    rollouts = log["rollouts"]
+    assert [r["num_timesteps"] for r in rollouts] == [64, 128, 192]
+    assert rollouts[0]["weight_before"] == 0.5  # w = 0.5: each cost starts at half
+    weights = [r["weight_before"] for r in rollouts] + [rollouts[-1]["weight_after"]]
+    steps = np.diff(weights)
+    np.testing.assert_allclose(steps, direction * 0.02, atol=1e-6)  # a violation counts at most 1: steps of rate
+    assert all(r["responsiveness"] > 0 and r["vibration"] > 0 for r in rollouts)
+    with open(os.path.join(run, "config.yaml")) as fh:
+        assert yaml.safe_load(fh)["constraint"] == {"cost": cost, "limit": limit, "rate": 0.02}
