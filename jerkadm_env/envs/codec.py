@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import limiter_coefficients
+from ..control.compiled import limiter_rows
+from ..control.layout import C_VV, N_COEFFS
 from ..control.params import CONTROL_PERIOD, TABLE1_A, TABLE1_V, DeferredLimiter, LimiterParams
 
 __all__ = [
@@ -84,31 +86,27 @@ def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_ar
     Args:
         codecs: each robot's codec (the same number of groups).
         u: (B, size) parameters in [0, 1] units.
-        joints: each robot's controlled joints.
+        joints: each robot's controlled joints (read for per-joint groups only).
         with_arrays: also return the batch's arrays: (the list, {J, Jy, Js (rad/s^3), P (s), H (1/s):
             (B,) floats}, the (B, 8, 1) coefficient rows), the arrays None for per-joint groups
             (the rows also where (28) fails); for one group, each limiter is then a
             :class:`DeferredLimiter` of the same numbers.
     """
-    groups = codecs[0].groups
-    if any(c.groups != groups for c in codecs):
-        raise ValueError("decode_batch needs codecs with the same number of groups")
+    groups, dt = codecs[0].groups, codecs[0].dt
+    if any(c.groups != groups or c.dt != dt for c in codecs):
+        raise ValueError("decode_batch needs codecs with the same number of groups and the same control period")
     actions = np.clip(2.0 * np.asarray(u, dtype=np.float64) - 1.0, -1.0, 1.0).reshape(-1, N_PARAMS)
-    dt = codecs[0].dt
-    if any(c.dt != dt for c in codecs):
-        raise ValueError("decode_batch needs codecs with the same control period")
-    A = np.repeat(np.array([c.A for c in codecs]), groups)
-    cols = _columns(actions, A, dt)
-    V = np.repeat(np.array([c.V for c in codecs]), groups)
-    coeffs: np.ndarray | None = np.ascontiguousarray(
-        np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1)
-    )
-    if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
-        coeffs = None  # a broken (28) somewhere: the controller's checked path names it
-    out: list[tuple[Any, np.ndarray | None]] = []
     if groups == 1:  # each robot's floats and its (8, 1) rows: views of the batch's arrays
+        A, V = np.array([c.A for c in codecs]), np.array([c.V for c in codecs])
+        cols = _columns(actions, A, dt)
+        per_robot: np.ndarray | None = np.empty((len(codecs), N_COEFFS - C_VV, 1))
+        assert per_robot is not None
+        # limiter_coefficients' operations, compiled, written robot by robot; and the test of (28)
+        broken = limiter_rows(V, A, cols["J"], cols["P"], cols["H"], cols["Js"], cols["Jy"], dt, per_robot[:, :, 0].T)
+        if broken:
+            per_robot = None  # a broken (28) somewhere: the controller's checked path names it
         floats = {k: v.tolist() for k, v in cols.items()}
-        per_robot = None if coeffs is None else coeffs.reshape(len(codecs), -1, 1)
+        out: list[tuple[Any, np.ndarray | None]] = []
         for b, codec in enumerate(codecs):
             rows = None if per_robot is None else per_robot[b]
             if with_arrays:  # made when read: the vector env's robots mostly never read theirs
@@ -117,6 +115,15 @@ def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_ar
             fields: dict[str, Any] = {k: v[b] for k, v in floats.items()}
             out.append((LimiterParams.trusted(V=codec.V, A=codec.A, **fields), rows))
         return (out, cols, per_robot) if with_arrays else out
+    A = np.repeat(np.array([c.A for c in codecs]), groups)
+    cols = _columns(actions, A, dt)
+    V = np.repeat(np.array([c.V for c in codecs]), groups)
+    coeffs: np.ndarray | None = np.ascontiguousarray(
+        np.moveaxis(limiter_coefficients(LimiterParams.trusted(V=V, A=A, **cols), dt, V.shape), 0, 1)
+    )
+    if np.any(A / cols["J"] - dt > cols["P"]) or np.any(1.0 / cols["P"] > cols["H"]):
+        coeffs = None  # a broken (28) somewhere: the controller's checked path names it
+    out = []
     for b, codec in enumerate(codecs):
         sel = b * groups + np.asarray(list(joints[b]), dtype=np.intp)
         rows = None if coeffs is None else np.ascontiguousarray(coeffs[sel].T)

@@ -773,16 +773,26 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if pending is not None:
             self.limiter = pending
 
-    def batch_end(self, k0: int, ran: int, code: int, empty: int, switched: bool, obs: np.ndarray) -> None:
+    def batch_end(
+        self, k0: int, ran: int, code: int, empty: int, switched: bool, obs: np.ndarray
+    ) -> tuple[int, float, float, float, str]:
         """The bookkeeping after :func:`.measure.batch_window` ran this robot's window (:meth:`batch_begin`'s plan).
 
         ``ran`` ticks from ``k0`` with status ``code``, ``empty`` of them by the empty-L_k rule,
         ``switched``: the decision took effect; ``obs``: the observation the call wrote, whose plant
         tail (``observe_plant``) is written here. The step's result is then the vector env's, or
         :meth:`finish_window`'s where the window stopped.
+
+        Returns:
+            What the vector env makes the step's result of: the episode's ticks, the reward's
+            weights (vibration, responsiveness), the control period (s) and the experiment's name.
         """
-        self.experiment.end_batch_window(k0, ran, code, empty, switched, self._pending)
-        self._plant_tail(obs)
+        exp = self.experiment
+        exp.end_batch_window(k0, ran, code, empty, switched, self._pending)
+        if self.observe_plant:
+            self._plant_tail(obs)
+        weights = self.reward_weights
+        return exp.ticks, weights["vibration"], weights["responsiveness"], self.control_period, exp.cfg.name
 
     def batch_item(self) -> tuple:
         """This robot's entry of :func:`.measure.batch_window`'s ``items``, for the plan :meth:`batch_begin` made.

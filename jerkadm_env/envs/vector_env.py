@@ -110,6 +110,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
         self._item_src: list[tuple | None] = [None] * self.num_envs  # the sub-env's entry each slot holds
         self._items_lock = threading.Lock()
+        self._every = np.ones(self.num_envs, dtype=bool)  # the step info's masks: one array, read-only
+        self._every.setflags(write=False)
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -171,7 +173,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         rows: list[tuple | None] = [None] * n_envs  # each robot's info values, in its info_keys order
         autoreset = self._autoreset
         stepping = np.flatnonzero(~autoreset).tolist()
-        decided, cols, coeff_rows = self._decide(actions, stepping)
+        decided, cols, coeff_rows, u = self._decide(actions, stepping)
         mine: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position; -1: reset)
         for i in range(n_envs):
             mine[i % self.num_threads].append((i, -1))
@@ -202,7 +204,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 env.begin_step(actions[i], decided[p])
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
             items = self._batch_items(order) if order else None
-            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, decided, obs)
+            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, obs)
             batch.run()
             batch.finish(rewards, terminated, truncated, rows)
 
@@ -216,16 +218,19 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, info
 
-    def _decide(self, actions: np.ndarray, indices: list[int]) -> tuple[list[tuple], dict | None, np.ndarray | None]:
+    def _decide(
+        self, actions: np.ndarray, indices: list[int]
+    ) -> tuple[list[tuple], dict | None, np.ndarray | None, np.ndarray]:
         """(u, limiter, coefficient rows) of each listed robot's action, decoded in one numpy pass.
 
         The same numbers as each sub-env's own :func:`next_u` and :meth:`ActionCodec.decode_u`
         (row by row, whatever the robots decoded beside it). Also the batch's limiter columns
-        ({J, Jy, Js, P, H}: (B,), None for the linear variant) and its (B, 8, 1) coefficient rows
-        (zeros for the linear variant; None for per-joint groups, whose robots take the separate calls).
+        ({J, Jy, Js, P, H}: (B,), None for the linear variant), its (B, 8, 1) coefficient rows
+        (zeros for the linear variant; None for per-joint groups, whose robots take the separate calls)
+        and its (B, size) parameters u in [0, 1] units.
         """
         if not indices:
-            return [], None, None
+            return [], None, None, np.zeros((0, *(self.single_action_space.shape or ())))
         envs = [self.envs[i] for i in indices]
         u = (np.clip(actions[indices], -1.0, 1.0) + 1.0) / 2.0
         rate = envs[0].max_param_rate
@@ -234,11 +239,11 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             prev = np.stack([e.u for e in envs])
             u = np.clip(u, prev - r, prev + r)
         if envs[0].variant == "linear":
-            return [(u[b], None, None) for b in range(len(envs))], None, np.zeros((len(envs), N_COEFFS - C_VV, 1))
-        decoded, cols, rows = decode_batch(
-            [e.codec for e in envs], u, [e.experiment.cfg.joints for e in envs], with_arrays=True
-        )
-        return [(u[b], lim, r) for b, (lim, r) in enumerate(decoded)], cols, rows
+            rows0 = np.zeros((len(envs), N_COEFFS - C_VV, 1))
+            return [(u[b], None, None) for b in range(len(envs))], None, rows0, u
+        joints = [e.experiment.cfg.joints for e in envs] if envs[0].per_joint else []  # for per-joint groups only
+        decoded, cols, rows = decode_batch([e.codec for e in envs], u, joints, with_arrays=True)
+        return [(u[b], lim, r) for b, (lim, r) in enumerate(decoded)], cols, rows, u
 
     def _batch_items(self, order: list[tuple]) -> Any:
         """:func:`.measure.batch_window`'s ``items`` (a numba typed List), each listed robot's entry current.
@@ -274,7 +279,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             for i in made:
                 arr[i] = rows[i][j]  # type: ignore[index]
             out[key] = arr
-            out["_" + key] = np.ones(self.num_envs, dtype=bool)
+            out["_" + key] = self._every  # every sub-env has every key here
         for batch in batches:
             fast = batch.fast
             if not len(fast):
@@ -364,10 +369,11 @@ _OK = int(Status.OK)
 class _Batch:
     """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
 
-    ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots).
+    ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots);
+    ``coeff_rows`` and ``u``: the decoding's coefficient rows and parameters, by position.
     """
 
-    def __init__(self, order: list[tuple], envs: list, items, coeff_rows, decided, obs) -> None:
+    def __init__(self, order: list[tuple], envs: list, items, coeff_rows, u, obs) -> None:
         m = len(order)
         self.order, self.envs, self.obs, self.items = order, envs, obs, items
         self.robots = np.array([i for i, _, _ in order], dtype=np.int64)
@@ -380,7 +386,7 @@ class _Batch:
         if not m:
             return
         self.rows = coeff_rows[self.positions]
-        self.u = np.stack([decided[p][0] for p in self.positions.tolist()])
+        self.u = u[self.positions]
         subs = [envs[i] for i in self.robots.tolist()]
         self.w = np.array([np.nan if e.episode_preference is None else e.episode_preference for e in subs])
         self.ran = np.zeros(m, dtype=np.int64)
@@ -408,30 +414,27 @@ class _Batch:
             return
         envs = self.envs
         ran, code, counts = self.ran.tolist(), self.code.tolist(), self.counts.tolist()
-        ok, ticks, weights, names, periods = [], [], [], [], []
+        ok, done = [], []
         for b, (i, _, plan) in enumerate(self.order):
             env = envs[i]
-            exp = env.experiment
-            env.batch_end(plan[0], ran[b], code[b], counts[b][0], bool(counts[b][1]), self.obs[i])
+            ended = env.batch_end(plan[0], ran[b], code[b], counts[b][0], counts[b][1] != 0, self.obs[i])
             if code[b] == _OK:
                 ok.append(b)
-                ticks.append(exp.ticks)
-                weights.append((env.reward_weights["vibration"], env.reward_weights["responsiveness"]))
-                names.append(exp.cfg.name)
-                periods.append(env.control_period)
+                done.append(ended)
                 continue
+            exp = env.experiment
             log = LoopLog(exp.log_buffer, ran[b], exp.loop.stop_reason, exp.loop.status)
             _, rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
                 log, bool(self.measured[b]), info_as_row=True, obs=self.obs[i]
             )
         fast = self.fast = np.array(ok, dtype=np.intp)
-        self.names, self.periods = names, periods  # of the fast positions, for the info
         if len(fast):
+            ticks, w_vib, w_resp, periods, names = zip(*done, strict=True)
+            self.names, self.periods = list(names), list(periods)  # of the fast positions, for the info
             robots = self.robots[fast]
             m = self.metrics[fast]
             truncated[robots] = self.k0[fast] + self.ran[fast] >= np.array(ticks)
-            w = np.array(weights)
-            rewards[robots] = w[:, 0] * m[:, 0] + w[:, 1] * m[:, 1] + 0.0  # finish_window's sum, stop 0
+            rewards[robots] = np.array(w_vib) * m[:, 0] + np.array(w_resp) * m[:, 1] + 0.0  # finish_window's sum
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:

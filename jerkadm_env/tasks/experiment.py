@@ -204,7 +204,6 @@ class Experiment:
         self.loop = AdmittanceLoop(plant, ctrl, self.estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
         self.ticks = self.task.ticks
         self.k = 0  # ticks run so far
-        self.phase = self.task.phase_names.copy()
         self.contact = np.zeros(self.ticks, dtype=bool)
         self.hand_force = np.zeros((self.ticks, 3))
         q0 = np.asarray(cfg.q0, dtype=float)
@@ -321,7 +320,6 @@ class Experiment:
                 break
         if not self.compiled:
             self.loop.classify_bounds(log, v0, a0, done, classified)
-        self.task.label_run(self.phase, self.contact, k0, done)
         return LoopLog(log, done, self.loop.stop_reason, self.loop.status)
 
     def _kernel_args(self) -> tuple:
@@ -517,6 +515,17 @@ class Experiment:
             self._batch = None
         return self._log_buffer
 
+    @property
+    def phase(self) -> np.ndarray:
+        """Each tick's phase label (an object array of str).
+
+        The task's script, with the labels that depend on the run (such as "contact" from the first
+        contact on) written over the ticks run so far.
+        """
+        phase = self.task.phase_names.copy()
+        self.task.label_run(phase, self.contact, self.k)
+        return phase
+
     def trace(self, log: LoopLog) -> Trace:
         """The :class:`Trace` of a log that covers the run from tick 0."""
         n = log.ticks
@@ -611,7 +620,6 @@ class Experiment:
         if switched and limiter is not None:
             self.controller.limiter = limiter  # the kernel wrote its coefficient rows
         self.k = k0 + ran
-        self.task.label_run(self.phase, self.contact, k0, ran)
 
 
 #: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).

@@ -393,8 +393,8 @@ class Task:
         """Whether the hand moves in a segment that starts at tick ``k0`` (:meth:`hand_targets` has rows)."""
         return False
 
-    def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
-        """Write the phase labels (``phase``) of ticks k0..k0+done-1 that depend on the run.
+    def label_run(self, phase: np.ndarray, contact: np.ndarray, done: int) -> None:
+        """Write the phase labels (``phase``) of ticks 0..done-1 that depend on the run.
 
         They depend on ``contact`` of each tick; the scripted ones are already there.
         """
@@ -463,10 +463,6 @@ class PoleContactTask(Task):
 
     name, scene, has_hand, contact_task, phase = "exp2", "pole", False, True, "approach"
 
-    def __init__(self, cfg: ExperimentConfig, dt: float) -> None:
-        super().__init__(cfg, dt)
-        self._touched = False  # contact made in an earlier run of the episode
-
     def _pd_rows(self, k0: int, n: int) -> np.ndarray:
         cfg, k = self.cfg, np.arange(k0, k0 + n)
         pd = cfg.pd0 + cfg.pd_rate * np.maximum(k * self.dt - cfg.ramp_start, 0.0)
@@ -483,16 +479,10 @@ class PoleContactTask(Task):
         q_contact[0] = cfg.pd0 + math.copysign(cfg.contact_offset, cfg.pd_rate)
         place_pole_for_contact(plant, q_contact)
 
-    def label_run(self, phase: np.ndarray, contact: np.ndarray, k0: int, done: int) -> None:
+    def label_run(self, phase: np.ndarray, contact: np.ndarray, done: int) -> None:
         """Label the ticks "approach" (the task's label) until the first contact, "contact" from it on."""
-        if not done:
-            return
-        if self._touched:
-            phase[k0 : k0 + done] = "contact"
-        elif contact[k0 : k0 + done].any():
-            first = k0 + int(np.argmax(contact[k0 : k0 + done]))
-            phase[first : k0 + done] = "contact"
-            self._touched = True
+        if done and contact[:done].any():
+            phase[int(np.argmax(contact[:done])) : done] = "contact"
 
 
 class CircleTask(Task):
