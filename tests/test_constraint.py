@@ -11,7 +11,9 @@ import pytest
 import yaml
 
 import jerkadm_env  # noqa: F401  (registers the envs)
-from agents.training.constraint import CONSTRAINT_LOG, check_constraint
+from agents.evaluation.evaluate import run_episode
+from agents.evaluation.policies import FixedPolicy
+from agents.training.constraint import CONSTRAINT_LOG, check_constraint, deterministic_costs
 from agents.training.train import load_config, train
 
 ENV = "jerkadm/PoleContact-v0"
@@ -58,6 +60,9 @@ def test_the_env_rewards_with_the_weights_it_is_given():
         ({"cost": "vibration", "limit": float("nan")}, {"preference": 0.5}, "limit must be a number"),
         ({"cost": "vibration", "limit": 0.5, "rate": 2.0}, {"preference": 0.5}, "rate must be a number"),
         ({"cost": "vibration", "limit": 0.5, "lr": 0.1}, {"preference": 0.5}, "unknown keys"),
+        ({"cost": "vibration", "limit": 0.5, "measure": "median"}, {"preference": 0.5}, "measure must be one of"),
+        ({"cost": "vibration", "limit": 0.5, "every": 0}, {"preference": 0.5}, "every must be an integer"),
+        ({"cost": "vibration", "limit": 0.5, "episodes": 1000}, {"preference": 0.5}, "episodes must be an integer"),
         ({"cost": "vibration", "limit": 0.5}, {}, "one trade-off w"),
         ({"cost": "vibration", "limit": 0.5}, {"preference": "random"}, "one trade-off w"),
         ([0.5], {"preference": 0.5}, "must be a mapping"),
@@ -70,20 +75,41 @@ def test_a_bad_constraint_is_refused_with_the_config(constraint, kwargs, match):
         load_config(None, env_kwargs=kwargs, constraint=constraint)
 
 
-@pytest.mark.parametrize("cost, limit, direction", [("responsiveness", 1e-6, +1), ("vibration", 1e6, -1)])
-def test_training_moves_the_weight_until_the_cost_keeps_its_limit(tmp_path, cost, limit, direction):
-    """A limit no rollout keeps raises the constrained cost's weight after every rollout; one every
-    rollout keeps lowers it; the log has each rollout's mean costs and the weights around it."""
-    cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="c", constraint={"cost": cost, "limit": limit})
+def test_the_deterministic_measurement_is_what_evaluate_measures():
+    """deterministic_costs plays the episodes side by side; each one's mean costs are those of
+    jerkadm evaluate's episode from the same seed, and it returns their average."""
+    policy = FixedPolicy(np.array([0.3, -0.5, 0.1, 0.8, -0.2]))
+    seeds = [11, 12, 13]
+    kwargs = {"preference": 0.5}
+    got = deterministic_costs(policy.predict, ENV, kwargs, seeds)
+    episodes = [run_episode(policy, ENV, s, env_kwargs=kwargs).values for s in seeds]
+    for cost in ("vibration", "responsiveness"):
+        assert got[cost] == pytest.approx(np.mean([e[cost] for e in episodes]), rel=1e-12, abs=1e-15)
+    assert got["responsiveness"] > 0 and got["vibration"] > 0
+
+
+@pytest.mark.parametrize(
+    "measure, cost, limit, direction",
+    [
+        ("rollouts", "responsiveness", 1e-6, +1),
+        ("rollouts", "vibration", 1e6, -1),
+        ("deterministic", "responsiveness", 1e-6, +1),
+    ],
+)
+def test_training_moves_the_weight_until_the_cost_keeps_its_limit(tmp_path, measure, cost, limit, direction):
+    """A limit no measurement keeps raises the constrained cost's weight at every measurement; one
+    every measurement keeps lowers it; the log has each measurement's mean costs and the weights around it."""
+    constraint = {"cost": cost, "limit": limit, "measure": measure, "every": 1, "episodes": 2}
+    cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="c", constraint=constraint)
     run = train(cfg, verbose=0)
     with open(os.path.join(run, CONSTRAINT_LOG)) as fh:
         log = json.load(fh)
-    rollouts = log["rollouts"]
-    assert [r["num_timesteps"] for r in rollouts] == [64, 128, 192]
-    assert rollouts[0]["weight_before"] == 0.5  # w = 0.5: each cost starts at half
-    weights = [r["weight_before"] for r in rollouts] + [rollouts[-1]["weight_after"]]
+    measured = log["measurements"]
+    assert [r["num_timesteps"] for r in measured] == [64, 128, 192]
+    assert measured[0]["weight_before"] == 0.5  # w = 0.5: each cost starts at half
+    weights = [r["weight_before"] for r in measured] + [measured[-1]["weight_after"]]
     steps = np.diff(weights)
     np.testing.assert_allclose(steps, direction * 0.02, atol=1e-6)  # a violation counts at most 1: steps of rate
-    assert all(r["responsiveness"] > 0 and r["vibration"] > 0 for r in rollouts)
+    assert all(r["responsiveness"] > 0 and r["vibration"] > 0 for r in measured)
     with open(os.path.join(run, "config.yaml")) as fh:
-        assert yaml.safe_load(fh)["constraint"] == {"cost": cost, "limit": limit, "rate": 0.02}
+        assert yaml.safe_load(fh)["constraint"] == {**constraint, "rate": 0.02}

@@ -12,13 +12,18 @@ meets its limit.
 
 The config key (``TrainConfig.constraint``)::
 
-    constraint: {cost: responsiveness, limit: 0.20, rate: 0.02}
+    constraint: {cost: responsiveness, limit: 0.20, rate: 0.02, measure: deterministic, every: 4, episodes: 16}
 
 - ``cost``: ``vibration`` or ``responsiveness``, the mean per-step cost (as ``jerkadm evaluate``
   writes it, the negated ``reward_<cost>`` of each step's info) kept at or below ``limit``.
 - ``limit``: the mean per-step cost allowed, > 0 (dimensionless, as the env's reward terms).
-- ``rate``: how far the weight moves per rollout, per unit of relative violation (default 0.02;
-  a violation counts at most 1, so the weight moves at most ``rate`` per rollout).
+- ``rate``: how far the weight moves per measurement, per unit of relative violation (default
+  0.02; a violation counts at most 1, so the weight moves at most ``rate`` at a time).
+- ``measure``: ``deterministic`` (default): the cost of the tuner as it is deployed, its mean
+  action, on ``episodes`` episodes of :data:`CONSTRAINT_SEEDS` (training seeds, the same ones at
+  each measurement, played side by side in one native vector env), every ``every`` rollouts;
+  ``rollouts``: the cost of each rollout's steps, exploration noise included, after every rollout
+  (free, but that noise raises both costs well above the deployed tuner's).
 
 The run must be trained at one trade-off w (``preference: w``): its observation then carries w,
 and the weight of the constrained cost starts at that w's. The observation keeps w throughout;
@@ -36,7 +41,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CONSTRAINT_COSTS", "CONSTRAINT_LOG", "DEFAULT_RATE", "check_constraint", "constraint_callback"]
+from jerkadm_env.envs import TRAIN_SEED_LIMIT
+
+__all__ = [
+    "CONSTRAINT_COSTS",
+    "CONSTRAINT_LOG",
+    "CONSTRAINT_SEEDS",
+    "DEFAULT_RATE",
+    "check_constraint",
+    "constraint_callback",
+    "deterministic_costs",
+]
 
 #: The costs a constraint can bound.
 CONSTRAINT_COSTS = ("vibration", "responsiveness")
@@ -46,6 +61,12 @@ CONSTRAINT_LOG = "constraint.json"
 DEFAULT_RATE = 0.02
 #: The constrained cost's weight stays in [WEIGHT_FLOOR, 1 - WEIGHT_FLOOR]: neither cost is ever dropped.
 WEIGHT_FLOOR = 0.01
+#: How a constraint measures its cost: the deployed (mean-action) tuner, or the rollouts themselves.
+MEASURES = ("deterministic", "rollouts")
+#: The deterministic measurement's defaults: every how many rollouts, on how many episodes.
+DEFAULT_EVERY, DEFAULT_EPISODES = 4, 16
+#: Training seeds (below TRAIN_SEED_LIMIT, apart from EVAL and VALIDATION) of the deterministic measurement.
+CONSTRAINT_SEEDS = tuple(range(TRAIN_SEED_LIMIT - 1000, TRAIN_SEED_LIMIT - 900))
 
 
 def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
@@ -60,9 +81,9 @@ def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
         return None
     if not isinstance(constraint, dict):
         raise ValueError(f"constraint must be a mapping {{cost, limit, rate}}, got {constraint!r}")
-    unknown = sorted(set(constraint) - {"cost", "limit", "rate"})
+    unknown = sorted(set(constraint) - {"cost", "limit", "rate", "measure", "every", "episodes"})
     if unknown:
-        raise ValueError(f"constraint: unknown keys {unknown} (it takes cost, limit and rate)")
+        raise ValueError(f"constraint: unknown keys {unknown} (it takes cost, limit, rate, measure, every, episodes)")
     cost = constraint.get("cost")
     if cost not in CONSTRAINT_COSTS:
         raise ValueError(f"constraint: cost must be one of {CONSTRAINT_COSTS}, got {cost!r}")
@@ -70,14 +91,56 @@ def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
     for name, value, hi in (("limit", limit, math.inf), ("rate", rate, 1.0)):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= hi:
             raise ValueError(f"constraint: {name} must be a number in (0, {hi}], got {value!r}")
+    measure = constraint.get("measure", MEASURES[0])
+    if measure not in MEASURES:
+        raise ValueError(f"constraint: measure must be one of {MEASURES}, got {measure!r}")
+    counts = {"every": constraint.get("every", DEFAULT_EVERY), "episodes": constraint.get("episodes", DEFAULT_EPISODES)}
+    for name, value in counts.items():
+        top = len(CONSTRAINT_SEEDS) if name == "episodes" else math.inf
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= top:
+            raise ValueError(f"constraint: {name} must be an integer in [1, {top}], got {value!r}")
     w = env_kwargs.get("preference")
     if isinstance(w, bool) or not isinstance(w, (int, float)):
         raise ValueError(
             "constraint: the run must be trained at one trade-off w (env_kwargs.preference a number in [0, 1]), "
             f"got preference {w!r}"
         )
-    assert isinstance(limit, (int, float))  # checked above
-    return {"cost": cost, "limit": float(limit), "rate": float(rate)}
+    assert isinstance(limit, (int, float)) and isinstance(rate, (int, float))  # checked above
+    return {"cost": cost, "limit": float(limit), "rate": float(rate), "measure": measure, **counts}
+
+
+def deterministic_costs(predict, env_id: str, env_kwargs: dict, seeds, normalize=None) -> dict[str, float]:
+    """The mean per-step costs of a policy's mean action on one episode per seed, played side by side.
+
+    Args:
+        predict: SB3's ``predict(obs, deterministic=True)`` of the policy (a batch of observations).
+        env_id, env_kwargs: the env, as the run trains on it.
+        seeds: one episode from ``reset(seed=s)`` of each.
+        normalize: the observations' normalisation (VecNormalize's ``normalize_obs``), or None.
+
+    Returns:
+        {vibration, responsiveness}: each episode's mean per-step cost (as ``jerkadm evaluate`` writes
+        it), averaged over the episodes.
+    """
+    import gymnasium as gym
+
+    seeds = [int(s) for s in seeds]
+    n = len(seeds)
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **env_kwargs)
+    try:
+        obs, _ = venv.reset(seed=seeds)
+        sums, steps = np.zeros((n, len(CONSTRAINT_COSTS))), np.zeros(n)
+        playing = np.ones(n, dtype=bool)
+        while playing.any():
+            action, _ = predict(obs if normalize is None else normalize(obs), deterministic=True)
+            obs, _, terminated, truncated, info = venv.step(action)
+            sums[playing] -= np.stack([info["reward_" + c] for c in CONSTRAINT_COSTS], axis=1)[playing]
+            steps[playing] += 1
+            playing &= ~(terminated | truncated)  # each sub-env's first episode only
+    finally:
+        venv.close()
+    means = (sums / steps[:, None]).mean(axis=0)
+    return {c: float(m) for c, m in zip(CONSTRAINT_COSTS, means, strict=True)}
 
 
 def _set_weights(venv, cost: str, weight: float) -> None:
@@ -86,32 +149,36 @@ def _set_weights(venv, cost: str, weight: float) -> None:
     venv.env_method("set_reward_weights", **{cost: weight, other: 1.0 - weight})
 
 
-def constraint_callback(constraint: dict, preference: float, run_dir: str, resume: bool):
+def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir: str, resume: bool):
     """An SB3 callback that keeps ``constraint`` (:func:`check_constraint`) by moving the reward's weights.
 
-    The constrained cost's weight starts at ``preference``'s (w for vibration, 1 - w for
-    responsiveness), or at the last one of ``run_dir``'s :data:`CONSTRAINT_LOG` with ``resume``.
-    After each rollout it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
+    The constrained cost's weight starts at the trade-off w's (``env_kwargs["preference"]``: w for
+    vibration, 1 - w for responsiveness), or at the last one of ``run_dir``'s :data:`CONSTRAINT_LOG`
+    with ``resume``. At each measurement (after each rollout, or every ``every`` rollouts for the
+    deterministic one) it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
     within [:data:`WEIGHT_FLOOR`, 1 - :data:`WEIGHT_FLOOR`], and is set on every training env.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
-    cost, limit, rate = constraint["cost"], constraint["limit"], constraint["rate"]
+    cost, limit, rate, measure = constraint["cost"], constraint["limit"], constraint["rate"], constraint["measure"]
+    preference = float(env_kwargs["preference"])
     path = os.path.join(run_dir, CONSTRAINT_LOG)
     history: list[dict[str, Any]] = []
-    weight = float(preference) if cost == "vibration" else 1.0 - float(preference)
+    weight = preference if cost == "vibration" else 1.0 - preference
     if resume and os.path.exists(path):
         with open(path) as fh:
-            history = json.load(fh)["rollouts"]
+            history = json.load(fh)["measurements"]
         if history:
             weight = float(history[-1]["weight_after"])
     weight = float(np.clip(weight, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
+    seeds = CONSTRAINT_SEEDS[: constraint["episodes"]]
 
     class ConstraintKeeper(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.sums = np.zeros(len(CONSTRAINT_COSTS))
             self.steps = 0
+            self.rollouts = 0
             self.weight = weight
 
         def _on_training_start(self) -> None:
@@ -122,31 +189,38 @@ def constraint_callback(constraint: dict, preference: float, run_dir: str, resum
             self.steps = 0
 
         def _on_step(self) -> bool:
-            for info in self.locals["infos"]:
-                if "reward_vibration" in info:  # the first step after an autoreset has its reset's zeros
+            if measure == "rollouts":
+                for info in self.locals["infos"]:
                     self.sums -= (info["reward_vibration"], info["reward_responsiveness"])
                     self.steps += 1
             return True
 
         def _on_rollout_end(self) -> None:
-            if not self.steps:
-                return
-            means = self.sums / self.steps
-            mean = float(means[CONSTRAINT_COSTS.index(cost)])
+            self.rollouts += 1
+            if measure == "rollouts":
+                if not self.steps:
+                    return
+                costs = dict(zip(CONSTRAINT_COSTS, (self.sums / self.steps).tolist(), strict=True))
+            else:
+                if self.rollouts % constraint["every"]:
+                    return
+                normalize = getattr(self.training_env, "normalize_obs", None)  # VecNormalize's, where it is
+                costs = deterministic_costs(self.model.predict, env_id, env_kwargs, seeds, normalize)
             before = self.weight
-            violation = float(np.clip((mean - limit) / limit, -1.0, 1.0))  # relative, at most 1 either way
+            violation = float(np.clip((costs[cost] - limit) / limit, -1.0, 1.0))  # relative, at most 1 either way
             self.weight = float(np.clip(before + rate * violation, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
             _set_weights(self.training_env, cost, self.weight)
             history.append(
                 {
                     "num_timesteps": int(self.model.num_timesteps),
-                    **{name: float(m) for name, m in zip(CONSTRAINT_COSTS, means, strict=True)},
+                    **costs,
                     "weight_before": before,
                     "weight_after": self.weight,
                 }
             )
+            doc = {"constraint": constraint, "preference": preference, "seeds": list(seeds), "measurements": history}
             with open(path + ".tmp", "w") as fh:
-                json.dump({"constraint": constraint, "preference": float(preference), "rollouts": history}, fh)
+                json.dump(doc, fh)
             os.replace(path + ".tmp", path)
 
     return ConstraintKeeper()

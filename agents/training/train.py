@@ -23,8 +23,9 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     runs_dir: runs
     init_from: null             # models/<name> or runs/NAME: fine-tune its weights (and VecNormalize statistics)
     init_action: null           # a BestFixed JSON (jerkadm tune-fixed): the new policy's mean action starts there
-    constraint: null            # {cost: responsiveness, limit: 0.2}: keep that mean cost <= limit, minimise
-                                # the other (a run at one preference w; agents.training.constraint)
+    constraint: null            # {cost: responsiveness, limit: 0.2}: keep the deployed tuner's mean cost
+                                # <= limit, minimise the other (a run at one preference w;
+                                # agents.training.constraint)
 
 ``jerkadm train --plant-config plant.json`` (from ``jerkadm identify``) centres
 the env's draws on the identified robot: each value +- 2 standard errors goes
@@ -229,7 +230,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     saver = _checkpoint_callback(run_dir, cfg.checkpoint_freq, eval_cb, resumes)
     keeper = None
     if cfg.constraint is not None:  # the reward's weights move to keep it (checked with the config)
-        keeper = constraint_callback(cfg.constraint, float(cfg.env_kwargs["preference"]), run_dir, resume=bool(ckpt))
+        keeper = constraint_callback(cfg.constraint, cfg.env_id, cfg.env_kwargs, run_dir, resume=bool(ckpt))
     callbacks = [c for c in (keeper, eval_cb, saver) if c is not None]
     t0 = time.time()
     remaining = cfg.total_timesteps - model.num_timesteps

@@ -1,7 +1,7 @@
 # A constrained teacher of the preference-conditioned pole tuner (agents/training/constraint.py,
 # docs/studies.md round 13): the shipped pole recipe at the one trade-off w = 0.5 (w observed), trained to
-# keep its mean responsiveness cost at most 0.19 while it lowers vibration; the reward's weights move after
-# each rollout to keep it. BestFixed(0.5) has (0.939, 0.234) on the VALIDATION seeds, and BestFixed(0.75), where it starts, (0.703, 0.187) (results/preference_calibration.json).
+# keep its deployed tuner's (its mean action's) mean responsiveness cost at most 0.19 while it lowers vibration; the reward's weights move after
+# every fourth rollout, as measured on 16 training episodes, to keep it. BestFixed(0.5) has (0.939, 0.234) on the VALIDATION seeds, and BestFixed(0.75), where it starts, (0.703, 0.187) (results/preference_calibration.json).
 # Its policy's mean action starts at BestFixed(0.75) (results/preference_bf/).
 #   jerkadm train --config configs/preference_teachers/c0.5.yaml --seed S
 algo: ppo
@@ -29,4 +29,4 @@ n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
 init_action: results/preference_bf/best_fixed_w0.75.json
-constraint: {cost: responsiveness, limit: 0.19, rate: 0.02}
+constraint: {cost: responsiveness, limit: 0.19, rate: 0.02, measure: deterministic, every: 4, episodes: 16}
