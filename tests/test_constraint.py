@@ -66,6 +66,15 @@ def test_the_env_rewards_with_the_weights_it_is_given():
         ({"cost": "vibration", "limit": 0.5}, {}, "one trade-off w"),
         ({"cost": "vibration", "limit": 0.5}, {"preference": "random"}, "one trade-off w"),
         ([0.5], {"preference": 0.5}, "must be a mapping"),
+        ({"cost": "vibration"}, {"preference": 0.5}, "either limit or reference"),
+        ({"cost": "vibration", "limit": 0.5, "reference": "bf.json"}, {"preference": 0.5}, "either limit or reference"),
+        ({"cost": "vibration", "limit": 0.5, "ratio": 0.9}, {"preference": 0.5}, "ratio goes with reference"),
+        ({"cost": "vibration", "reference": "bf.json", "ratio": -1}, {"preference": 0.5}, "ratio must be a number"),
+        (
+            {"cost": "vibration", "reference": "bf.json", "measure": "rollouts"},
+            {"preference": 0.5},
+            "measured deterministically",
+        ),
     ],
 )
 def test_a_bad_constraint_is_refused_with_the_config(constraint, kwargs, match):
@@ -113,3 +122,27 @@ def test_training_moves_the_weight_until_the_cost_keeps_its_limit(tmp_path, meas
     assert all(r["responsiveness"] > 0 and r["vibration"] > 0 for r in measured)
     with open(os.path.join(run, "config.yaml")) as fh:
         assert yaml.safe_load(fh)["constraint"] == {**constraint, "rate": 0.02}
+
+
+def test_a_reference_sets_the_limit_from_its_own_cost_on_the_same_episodes(tmp_path):
+    """reference + ratio: the limit is ratio x the BestFixed's cost on the measurement's episodes, measured
+    as jerkadm evaluate measures it; a limit below what the tuner keeps raises the cost's weight."""
+    action = [0.3, -0.5, 0.1, 0.8, -0.2]
+    ref = tmp_path / "bf.json"
+    ref.write_text(json.dumps({"action": action, "env_id": ENV}))
+    constraint = {"cost": "responsiveness", "reference": str(ref), "ratio": 0.001, "every": 1, "episodes": 2}
+    cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="r", constraint=constraint)
+    run = train(cfg, verbose=0)
+    with open(os.path.join(run, CONSTRAINT_LOG)) as fh:
+        log = json.load(fh)
+    episodes = [
+        run_episode(FixedPolicy(np.array(action)), ENV, s, env_kwargs=CONFIG["env_kwargs"]) for s in log["seeds"]
+    ]
+    resp = np.mean([e.values["responsiveness"] for e in episodes])
+    assert log["reference_costs"]["responsiveness"] == pytest.approx(resp, rel=1e-12)
+    assert log["limit"] == pytest.approx(0.001 * resp, rel=1e-12)
+    assert [m["weight_after"] for m in log["measurements"]] == pytest.approx([0.52, 0.54, 0.56])
+    missing = dict(constraint, reference=str(tmp_path / "none.json"))
+    with pytest.raises(ValueError, match="none.json"):
+        train(load_config(None, **CONFIG, runs_dir=str(tmp_path), name="m", constraint=missing), verbose=0)
+    assert not (tmp_path / "m").exists()  # refused before the run directory is made

@@ -13,10 +13,15 @@ meets its limit.
 The config key (``TrainConfig.constraint``)::
 
     constraint: {cost: responsiveness, limit: 0.20, rate: 0.02, measure: deterministic, every: 4, episodes: 16}
+    constraint: {cost: responsiveness, reference: results/preference_bf/best_fixed_w0.5.json, ratio: 0.85}
 
 - ``cost``: ``vibration`` or ``responsiveness``, the mean per-step cost (as ``jerkadm evaluate``
-  writes it, the negated ``reward_<cost>`` of each step's info) kept at or below ``limit``.
-- ``limit``: the mean per-step cost allowed, > 0 (dimensionless, as the env's reward terms).
+  writes it, the negated ``reward_<cost>`` of each step's info) kept at or below the limit.
+- ``limit``: the mean per-step cost allowed, > 0 (dimensionless, as the env's reward terms); or
+- ``reference`` and ``ratio`` (default 1): a BestFixed JSON (``jerkadm tune-fixed``) and the
+  fraction of its cost allowed, its cost measured on the same episodes as the tuner's at the
+  start of training (the deterministic measurement's), so that episodes harder or easier than
+  average move both alike.
 - ``rate``: how far the weight moves per measurement, per unit of relative violation (default
   0.02; a violation counts at most 1, so the weight moves at most ``rate`` at a time).
 - ``measure``: ``deterministic`` (default): the cost of the tuner as it is deployed, its mean
@@ -51,6 +56,7 @@ __all__ = [
     "check_constraint",
     "constraint_callback",
     "deterministic_costs",
+    "load_reference",
 ]
 
 #: The costs a constraint can bound.
@@ -61,6 +67,10 @@ CONSTRAINT_LOG = "constraint.json"
 DEFAULT_RATE = 0.02
 #: The constrained cost's weight stays in [WEIGHT_FLOOR, 1 - WEIGHT_FLOOR]: neither cost is ever dropped.
 WEIGHT_FLOOR = 0.01
+#: The keys of a constraint.
+CONSTRAINT_KEYS = ("cost", "limit", "reference", "ratio", "rate", "measure", "every", "episodes")
+#: The largest ratio of a reference's cost that a constraint may allow.
+MAX_RATIO = 10.0
 #: How a constraint measures its cost: the deployed (mean-action) tuner, or the rollouts themselves.
 MEASURES = ("deterministic", "rollouts")
 #: The deterministic measurement's defaults: every how many rollouts, on how many episodes.
@@ -81,19 +91,29 @@ def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
         return None
     if not isinstance(constraint, dict):
         raise ValueError(f"constraint must be a mapping {{cost, limit, rate}}, got {constraint!r}")
-    unknown = sorted(set(constraint) - {"cost", "limit", "rate", "measure", "every", "episodes"})
+    unknown = sorted(set(constraint) - set(CONSTRAINT_KEYS))
     if unknown:
-        raise ValueError(f"constraint: unknown keys {unknown} (it takes cost, limit, rate, measure, every, episodes)")
+        raise ValueError(f"constraint: unknown keys {unknown} (it takes {', '.join(CONSTRAINT_KEYS)})")
     cost = constraint.get("cost")
     if cost not in CONSTRAINT_COSTS:
         raise ValueError(f"constraint: cost must be one of {CONSTRAINT_COSTS}, got {cost!r}")
-    limit, rate = constraint.get("limit"), constraint.get("rate", DEFAULT_RATE)
-    for name, value, hi in (("limit", limit, math.inf), ("rate", rate, 1.0)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= hi:
-            raise ValueError(f"constraint: {name} must be a number in (0, {hi}], got {value!r}")
+    limit, reference = constraint.get("limit"), constraint.get("reference")
+    if (limit is None) == (reference is None):
+        raise ValueError("constraint: give either limit or reference (a BestFixed JSON, with its ratio)")
     measure = constraint.get("measure", MEASURES[0])
     if measure not in MEASURES:
         raise ValueError(f"constraint: measure must be one of {MEASURES}, got {measure!r}")
+    if reference is not None and (not isinstance(reference, str) or measure != "deterministic"):
+        raise ValueError("constraint: reference must be a BestFixed JSON's path, measured deterministically")
+    rate, ratio = constraint.get("rate", DEFAULT_RATE), constraint.get("ratio", 1.0)
+    numbers = [("rate", rate, 1.0), ("ratio", ratio, MAX_RATIO)] + (
+        [("limit", limit, math.inf)] if limit is not None else []
+    )
+    for name, value, hi in numbers:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= hi:
+            raise ValueError(f"constraint: {name} must be a number in (0, {hi}], got {value!r}")
+    if limit is not None and "ratio" in constraint:
+        raise ValueError("constraint: ratio goes with reference, not with limit")
     counts = {"every": constraint.get("every", DEFAULT_EVERY), "episodes": constraint.get("episodes", DEFAULT_EPISODES)}
     for name, value in counts.items():
         top = len(CONSTRAINT_SEEDS) if name == "episodes" else math.inf
@@ -105,8 +125,9 @@ def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
             "constraint: the run must be trained at one trade-off w (env_kwargs.preference a number in [0, 1]), "
             f"got preference {w!r}"
         )
-    assert isinstance(limit, (int, float)) and isinstance(rate, (int, float))  # checked above
-    return {"cost": cost, "limit": float(limit), "rate": float(rate), "measure": measure, **counts}
+    assert isinstance(rate, (int, float)) and isinstance(ratio, (int, float))  # checked above
+    bound: dict[str, Any] = {"limit": float(limit)} if limit is not None else {"reference": reference, "ratio": ratio}
+    return {"cost": cost, **bound, "rate": float(rate), "measure": measure, **counts}
 
 
 def deterministic_costs(predict, env_id: str, env_kwargs: dict, seeds, normalize=None) -> dict[str, float]:
@@ -149,6 +170,20 @@ def _set_weights(venv, cost: str, weight: float) -> None:
     venv.env_method("set_reward_weights", **{cost: weight, other: 1.0 - weight})
 
 
+def load_reference(constraint: dict):
+    """The BestFixed policy of a constraint's ``reference`` (:class:`agents.evaluation.policies.BestFixed`).
+
+    Raises:
+        ValueError: the file cannot be read as a BestFixed JSON (its path named).
+    """
+    from agents.evaluation.policies import BestFixed
+
+    try:
+        return BestFixed.load(constraint["reference"])
+    except (OSError, ValueError, KeyError) as exc:
+        raise ValueError(f"constraint: reference {constraint['reference']}: {exc}") from exc
+
+
 def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir: str, resume: bool):
     """An SB3 callback that keeps ``constraint`` (:func:`check_constraint`) by moving the reward's weights.
 
@@ -160,18 +195,28 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
-    cost, limit, rate, measure = constraint["cost"], constraint["limit"], constraint["rate"], constraint["measure"]
+    cost, rate, measure = constraint["cost"], constraint["rate"], constraint["measure"]
     preference = float(env_kwargs["preference"])
     path = os.path.join(run_dir, CONSTRAINT_LOG)
+    seeds = CONSTRAINT_SEEDS[: constraint["episodes"]]
     history: list[dict[str, Any]] = []
+    doc: dict[str, Any] = {"constraint": constraint, "preference": preference, "seeds": list(seeds)}
     weight = preference if cost == "vibration" else 1.0 - preference
     if resume and os.path.exists(path):
         with open(path) as fh:
-            history = json.load(fh)["measurements"]
+            doc = json.load(fh)
+        history = doc["measurements"]
         if history:
             weight = float(history[-1]["weight_after"])
+    elif "reference" in constraint:  # the reference's costs on the measurement's episodes
+        reference = load_reference(constraint)
+        doc["reference_costs"] = deterministic_costs(reference.predict, env_id, env_kwargs, seeds)
+        doc["limit"] = constraint["ratio"] * doc["reference_costs"][cost]
+    else:
+        doc["limit"] = constraint["limit"]
+    doc["measurements"] = history
+    limit = float(doc["limit"])
     weight = float(np.clip(weight, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
-    seeds = CONSTRAINT_SEEDS[: constraint["episodes"]]
 
     class ConstraintKeeper(BaseCallback):
         def __init__(self) -> None:
@@ -218,7 +263,6 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
                     "weight_after": self.weight,
                 }
             )
-            doc = {"constraint": constraint, "preference": preference, "seeds": list(seeds), "measurements": history}
             with open(path + ".tmp", "w") as fh:
                 json.dump(doc, fh)
             os.replace(path + ".tmp", path)

@@ -78,7 +78,7 @@ from .config import (  # noqa: F401  (re-exported: the config's public names)
     policy_kwargs,
     run_obs_layout,
 )
-from .constraint import constraint_callback
+from .constraint import constraint_callback, load_reference
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -161,6 +161,8 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     init = load_init(cfg) if cfg.init_from and not ckpt else None  # refused before the run directory is made
     start_action = read_init_action(cfg) if cfg.init_action and not ckpt else None  # likewise
+    if cfg.constraint is not None and "reference" in cfg.constraint and not ckpt:
+        load_reference(cfg.constraint)  # likewise
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(

@@ -1,7 +1,8 @@
 # A constrained teacher of the preference-conditioned pole tuner (agents/training/constraint.py,
-# docs/studies.md round 13): the shipped pole recipe at the one trade-off w = 0.75 (w observed), trained to
-# keep its deployed tuner's (its mean action's) mean responsiveness cost at most 0.17 while it lowers vibration; the reward's weights move after
-# every fourth rollout, as measured on 16 training episodes, to keep it. BestFixed(0.75) has (0.703, 0.187) on the VALIDATION seeds (results/preference_calibration.json).
+# docs/studies.md round 13): the shipped pole recipe at the one trade-off w = 0.75 (w observed). It keeps
+# its deployed tuner's mean responsiveness cost at most 0.9 x BestFixed(0.75)'s, both measured on the same
+# 16 training episodes (every fourth rollout), while it lowers vibration: the reward's weights move to
+# keep it. The goal: both costs at or below BestFixed(0.75)'s.
 # Its policy's mean action starts at BestFixed(0.75) (results/preference_bf/).
 #   jerkadm train --config configs/preference_teachers/c0.75.yaml --seed S
 algo: ppo
@@ -29,4 +30,4 @@ n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
 init_action: results/preference_bf/best_fixed_w0.75.json
-constraint: {cost: responsiveness, limit: 0.17, rate: 0.02, measure: deterministic, every: 4, episodes: 16}
+constraint: {cost: responsiveness, reference: results/preference_bf/best_fixed_w0.75.json, ratio: 0.9, rate: 0.02, measure: deterministic, every: 4, episodes: 16}
