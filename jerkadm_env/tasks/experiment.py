@@ -558,8 +558,10 @@ class Experiment:
         n = self._begin_segment(ticks)
         if n == 0 or limiter_tick < 0 or self.task.moves_hand(k0):
             return None
-        self._reused_log(n)
-        self.batch_item()
+        log = self._log_buffer
+        if log is None or len(log["q"]) != n or self._batch is None:  # the log's and the item's arrays, anew
+            self._reused_log(n)
+            self.batch_item()
         block, scratch = self._batch_noise_rows
         taken = self.estimator.noise_in_block(n)
         if taken is None:

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The preference-conditioned pole tuner from constrained teachers (round 13): the four constrained
+# teachers (configs/preference_teachers/cW.yaml, side by side on 2 cores), their calibration on the
+# VALIDATION seeds beside the linear teachers, jerkadm distill with seeds 0-2
+# (configs/distill_preference_constrained.yaml, the w = 1 teacher from results/preference_runs/), then
+# the comparison with the BestFixed searched at each w on the EVAL seeds. Long runs are not tests; this
+# is how results/preference_constrained_calibration.json and results/preference_constrained_pole.json
+# are made:
+#
+#   scripts/preference_constrained.sh runs/prefc    # about 60 minutes on 2 cores; a finished run is skipped
+set -uo pipefail
+out=${1:-runs/prefc}
+mkdir -p "$out/logs"
+
+train() {  # train W: configs/preference_teachers/cW.yaml
+    local name=pc_w$1
+    if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
+    local args=(--config "configs/preference_teachers/c$1.yaml" --seed 0 --name "$name" --runs-dir "$out")
+    [ -d "$out/$name" ] && args=(--resume "$out/$name")  # an interrupted run goes on from its checkpoint
+    jerkadm train "${args[@]}" >>"$out/logs/$name.log" 2>&1
+    echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
+}
+
+for w in 0 0.25 0.5 0.75; do train "$w" & done
+wait
+linear=results/preference_runs
+python scripts/preference_distill.py --calibrate --seeds validation \
+    --teachers 0="$out/pc_w0" 0.25="$out/pc_w0.25" 0.5="$out/pc_w0.5" 0.75="$out/pc_w0.75" 1="$linear/pt_w1" \
+    --name preference_constrained_calibration
+teachers=(); front=()
+for w in 0 0.25 0.5 0.75; do
+    teachers+=(--teacher "jerkadm/PoleContact-v0@$w=$out/pc_w$w"); front+=("$w=$out/pc_w$w")
+done
+teachers+=(--teacher "jerkadm/PoleContact-v0@1=$linear/pt_w1"); front+=("1=$linear/pt_w1")
+for s in 0 1 2; do
+    [ -f "$out/preference_c$s/model.zip" ] && continue
+    jerkadm distill --config configs/distill_preference_constrained.yaml --seed "$s" "${teachers[@]}" \
+        --out "$out/preference_c$s" >>"$out/logs/preference_c$s.log" 2>&1
+    echo "preference_c$s exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
+done
+python scripts/preference_distill.py --seeds eval --teachers "${front[@]}" \
+    --students "$out"/preference_c{0,1,2} --name preference_constrained_pole
