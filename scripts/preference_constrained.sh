@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # The preference-conditioned pole tuner from constrained teachers (round 13): the four constrained
-# teachers (configs/preference_teachers/cW.yaml, side by side on 2 cores), their calibration on the
+# teachers (configs/preference_teachers/cW.yaml, side by side on 2 cores; then two more at 0.75), their calibration on the
 # VALIDATION seeds beside the linear teachers, jerkadm distill with seeds 0-2
 # (configs/distill_preference_constrained.yaml, the w = 1 teacher from results/preference_runs/), then
 # the comparison with the BestFixed searched at each w on the EVAL seeds. Long runs are not tests; this
 # is how results/preference_constrained_calibration.json and results/preference_constrained_pole.json
 # are made:
 #
-#   scripts/preference_constrained.sh runs/prefc    # about 60 minutes on 2 cores; a finished run is skipped
+#   scripts/preference_constrained.sh runs/prefc    # about 90 minutes on 2 cores; a finished run is skipped
 set -uo pipefail
 out=${1:-runs/prefc}
 mkdir -p "$out/logs"
@@ -23,13 +23,20 @@ train() {  # train W: configs/preference_teachers/cW.yaml
 
 for w in 0 0.25 0.5 0.75; do train "$w" & done
 wait
+train 0.75_vibration & train 0.75_local &
+wait
 linear=results/preference_runs
 python scripts/preference_distill.py --calibrate --seeds validation \
     --teachers 0="$out/pc_w0" 0.25="$out/pc_w0.25" 0.5="$out/pc_w0.5" 0.75="$out/pc_w0.75" 1="$linear/pt_w1" \
     --name preference_constrained_calibration
+for v in vibration local; do
+    python scripts/preference_distill.py --calibrate --seeds validation --teachers 0.75="$out/pc_w0.75_$v" \
+        --weights 0.75 --name "preference_constrained_calibration_w0.75_$v"
+done
+# each w's teacher as the calibration chose it (configs/distill_preference_constrained.yaml): at 0.25 the one at 0
 teachers=(); front=()
-for w in 0 0.25 0.5 0.75; do
-    teachers+=(--teacher "jerkadm/PoleContact-v0@$w=$out/pc_w$w"); front+=("$w=$out/pc_w$w")
+for key in 0=pc_w0 0.25=pc_w0 0.5=pc_w0.5 0.75=pc_w0.75; do
+    teachers+=(--teacher "jerkadm/PoleContact-v0@${key%%=*}=$out/${key#*=}"); front+=("${key%%=*}=$out/${key#*=}")
 done
 teachers+=(--teacher "jerkadm/PoleContact-v0@1=$linear/pt_w1"); front+=("1=$linear/pt_w1")
 for s in 0 1 2; do
