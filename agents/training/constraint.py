@@ -171,17 +171,24 @@ def _set_weights(venv, cost: str, weight: float) -> None:
 
 
 def load_reference(constraint: dict):
-    """The BestFixed policy of a constraint's ``reference`` (:class:`agents.evaluation.policies.BestFixed`).
+    """A constant policy's ``predict`` playing the action of the constraint's ``reference`` (a BestFixed JSON).
 
     Raises:
         ValueError: the file cannot be read as a BestFixed JSON (its path named).
     """
-    from agents.evaluation.policies import BestFixed
+    from ..common.errors import UsageError
+    from ..common.parsing import best_fixed_action
 
     try:
-        return BestFixed.load(constraint["reference"])
-    except (OSError, ValueError, KeyError) as exc:
-        raise ValueError(f"constraint: reference {constraint['reference']}: {exc}") from exc
+        action = np.asarray(best_fixed_action(constraint["reference"], "reference"), dtype=np.float32)
+    except UsageError as exc:
+        raise ValueError(f"constraint: {constraint['reference']}: {exc}") from None
+
+    def predict(obs, deterministic: bool = True):
+        """The reference's action for every observation of the batch ``obs``."""
+        return np.broadcast_to(action, (len(obs), len(action))).copy(), None
+
+    return predict
 
 
 def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir: str, resume: bool):
@@ -210,7 +217,7 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
             weight = float(history[-1]["weight_after"])
     elif "reference" in constraint:  # the reference's costs on the measurement's episodes
         reference = load_reference(constraint)
-        doc["reference_costs"] = deterministic_costs(reference.predict, env_id, env_kwargs, seeds)
+        doc["reference_costs"] = deterministic_costs(reference, env_id, env_kwargs, seeds)
         doc["limit"] = constraint["ratio"] * doc["reference_costs"][cost]
     else:
         doc["limit"] = constraint["limit"]

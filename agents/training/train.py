@@ -412,22 +412,10 @@ def read_init_action(cfg: TrainConfig) -> list[float]:
     Raises:
         UsageError: the file cannot be read, or its action is not finite numbers in [-1, 1].
     """
-    import json
-    import math
-
-    from ..common.errors import UsageError
+    from ..common.parsing import best_fixed_action
 
     assert cfg.init_action is not None
-    where = f"init_action {cfg.init_action}"
-    try:
-        with open(cfg.init_action) as fh:
-            doc = json.load(fh)
-        action = [float(x) for x in doc["action"]]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise UsageError(f"{where}: not a BestFixed JSON with an action ({exc})") from None
-    if not action or not all(math.isfinite(a) and -1.0 <= a <= 1.0 for a in action):
-        raise UsageError(f"{where}: its action must be finite numbers in [-1, 1], got {action}")
-    return action
+    return best_fixed_action(cfg.init_action, f"init_action {cfg.init_action}")
 
 
 def start_at_action(model, action: list[float]) -> None:
