@@ -147,6 +147,7 @@ def test_training_with_worker_processes_opens_no_network_port(tmp_path):
 
     cfg = TrainConfig(
         n_envs=2,
+        vec_env="subproc",  # the worker processes the claim is about (each starts in about a second)
         total_timesteps=256,
         algo_kwargs={"n_steps": 128, "batch_size": 64},
         eval_freq=128,
