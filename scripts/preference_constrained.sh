@@ -47,3 +47,19 @@ for s in 0 1 2; do
 done
 python scripts/preference_distill.py --seeds eval --teachers "${front[@]}" \
     --students "$out"/preference_c{0,1,2} --name preference_constrained_pole
+# the whole stack again with training seed 1 (the teachers at 0 and 0.5, round 12's at 1; the one at 0.75 of seed 0)
+for w in 0 0.5; do
+    name=pc_w${w}_s1
+    [ -f "$out/$name/model.zip" ] || jerkadm train --config "configs/preference_teachers/c$w.yaml" --seed 1 \
+        --name "$name" --runs-dir "$out" >>"$out/logs/$name.log" 2>&1 &
+done
+wait
+python scripts/preference_distill.py --calibrate --seeds validation --teachers 0="$out/pc_w0_s1" 0.5="$out/pc_w0.5_s1" \
+    --weights 0 0.25 0.5 --name preference_constrained_calibration_s1
+[ -f "$out/preference_cstack_s1/model.zip" ] || jerkadm distill --config configs/distill_preference_constrained.yaml \
+    --seed 1 --teacher "jerkadm/PoleContact-v0@0=$out/pc_w0_s1" --teacher "jerkadm/PoleContact-v0@0.25=$out/pc_w0_s1" \
+    --teacher "jerkadm/PoleContact-v0@0.5=$out/pc_w0.5_s1" --teacher "jerkadm/PoleContact-v0@0.75=$out/pc_w0.75" \
+    --teacher "jerkadm/PoleContact-v0@1=$linear/pt_w1_s1" --out "$out/preference_cstack_s1" >>"$out/logs/cstack_s1.log" 2>&1
+python scripts/preference_distill.py --seeds eval --teachers 0="$out/pc_w0_s1" 0.25="$out/pc_w0_s1" \
+    0.5="$out/pc_w0.5_s1" 0.75="$out/pc_w0.75" 1="$linear/pt_w1_s1" --students "$out/preference_cstack_s1" \
+    --name preference_constrained_stack_s1
