@@ -25,10 +25,13 @@ for w in 0 0.25 0.5 0.75; do train "$w" & done
 wait
 train 0.75_vibration & train 0.75_local &
 wait
+train 0.25_fast
 linear=results/preference_runs
 python scripts/preference_distill.py --calibrate --seeds validation \
     --teachers 0="$out/pc_w0" 0.25="$out/pc_w0.25" 0.5="$out/pc_w0.5" 0.75="$out/pc_w0.75" 1="$linear/pt_w1" \
     --name preference_constrained_calibration
+python scripts/preference_distill.py --calibrate --seeds validation --teachers 0="$out/pc_w0" 0.25="$out/pc_w0.25_fast" \
+    --weights 0.25 --name preference_constrained_calibration_w0.25_fast
 for v in vibration local; do
     python scripts/preference_distill.py --calibrate --seeds validation --teachers 0.75="$out/pc_w0.75_$v" \
         --weights 0.75 --name "preference_constrained_calibration_w0.75_$v"
