@@ -12,14 +12,8 @@ set -uo pipefail
 out=${1:-runs/prefc}
 mkdir -p "$out/logs"
 
-train() {  # train W: configs/preference_teachers/cW.yaml
-    local name=pc_w$1
-    if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
-    local args=(--config "configs/preference_teachers/c$1.yaml" --seed 0 --name "$name" --runs-dir "$out")
-    [ -d "$out/$name" ] && args=(--resume "$out/$name")  # an interrupted run goes on from its checkpoint
-    jerkadm train "${args[@]}" >>"$out/logs/$name.log" 2>&1
-    echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
-}
+. "$(dirname "$0")/preference_teachers.sh"
+train() { train_teacher "configs/preference_teachers/c$1.yaml" "pc_w$1"; }  # train W: configs/preference_teachers/cW.yaml
 
 for w in 0 0.25 0.5 0.75; do train "$w" & done
 wait
@@ -51,11 +45,7 @@ done
 python scripts/preference_distill.py --seeds eval --teachers "${front[@]}" \
     --students "$out"/preference_c{0,1,2} --name preference_constrained_pole
 # the whole stack again with training seed 1 (the teachers at 0 and 0.5, round 12's at 1; the one at 0.75 of seed 0)
-for w in 0 0.5; do
-    name=pc_w${w}_s1
-    [ -f "$out/$name/model.zip" ] || jerkadm train --config "configs/preference_teachers/c$w.yaml" --seed 1 \
-        --name "$name" --runs-dir "$out" >>"$out/logs/$name.log" 2>&1 &
-done
+for w in 0 0.5; do train_teacher "configs/preference_teachers/c$w.yaml" "pc_w${w}_s1" 1 & done
 wait
 python scripts/preference_distill.py --calibrate --seeds validation --teachers 0="$out/pc_w0_s1" 0.5="$out/pc_w0.5_s1" \
     --weights 0 0.25 0.5 --name preference_constrained_calibration_s1

@@ -10,14 +10,8 @@ set -uo pipefail
 out=${1:-runs/pref}
 mkdir -p "$out/logs"
 
-train() {  # train W (or the name of a config in configs/preference_teachers/ after its "w")
-    local name=pt_w$1
-    if [ -f "$out/$name/model.zip" ]; then echo "skip $name (done)"; return 0; fi
-    local args=(--config "configs/preference_teachers/w$1.yaml" --seed 0 --name "$name" --runs-dir "$out")
-    [ -d "$out/$name" ] && args=(--resume "$out/$name")  # an interrupted run goes on from its checkpoint
-    jerkadm train "${args[@]}" >>"$out/logs/$name.log" 2>&1
-    echo "$name exit $? at $(date +%T), load $(cut -d' ' -f1-3 /proc/loadavg)"
-}
+. "$(dirname "$0")/preference_teachers.sh"
+train() { train_teacher "configs/preference_teachers/w$1.yaml" "pt_w$1"; }  # train W (or the name of a config in configs/preference_teachers/ after its "w")
 
 (train 0; train 0.5; train 1; train 0.6; train 0.65) &
 (train 0.25; train 0.75; train 0.4; train 0.5_from_bf0.75) &

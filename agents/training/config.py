@@ -52,7 +52,7 @@ class TrainConfig:
     init_from: str | None = None  # a run or shipped model (models/<name>) whose weights the run starts from
     plant_config: dict | None = None  # the plant config (jerkadm identify) whose draws env_kwargs holds, as read
     init_action: str | None = None  # a BestFixed JSON (tune-fixed) whose action the new policy's mean starts at
-    constraint: dict | None = None  # {cost, limit, rate}: keep that mean cost <= limit (agents.training.constraint)
+    constraint: dict | None = None  # {cost, limit or reference, ...}: keep that mean cost <= it (training.constraint)
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:

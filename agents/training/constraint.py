@@ -80,12 +80,12 @@ CONSTRAINT_SEEDS = tuple(range(TRAIN_SEED_LIMIT - 1000, TRAIN_SEED_LIMIT - 900))
 
 
 def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
-    """``constraint`` as a run keeps it ({cost, limit, rate}), or None; ValueError on anything else.
+    """``constraint`` as a run keeps it (every key of the module doc, defaults filled in), or None.
 
     Raises:
-        ValueError: not a mapping; an unknown key or cost; a limit that is not a finite number > 0;
-            a rate that is not a finite number in (0, 1]; a run without one trade-off w
-            (``env_kwargs.preference`` a number).
+        ValueError: not a mapping; an unknown key, cost or measure; neither or both of limit and
+            reference; a limit, ratio or rate out of its range; every or episodes not an integer in
+            its range; a run without one trade-off w (``env_kwargs.preference`` a number).
     """
     if constraint is None:
         return None
@@ -191,7 +191,7 @@ def load_reference(constraint: dict):
     return predict
 
 
-def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir: str, resume: bool):
+def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir: str, resume: bool, reference=None):
     """An SB3 callback that keeps ``constraint`` (:func:`check_constraint`) by moving the reward's weights.
 
     The constrained cost's weight starts at the trade-off w's (``env_kwargs["preference"]``: w for
@@ -199,6 +199,7 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
     with ``resume``. At each measurement (after each rollout, or every ``every`` rollouts for the
     deterministic one) it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
     within [:data:`WEIGHT_FLOOR`, 1 - :data:`WEIGHT_FLOOR`], and is set on every training env.
+    ``reference``: :func:`load_reference`'s policy where the caller has loaded it already.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -216,7 +217,7 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
         if history:
             weight = float(history[-1]["weight_after"])
     elif "reference" in constraint:  # the reference's costs on the measurement's episodes
-        reference = load_reference(constraint)
+        reference = reference if reference is not None else load_reference(constraint)
         doc["reference_costs"] = deterministic_costs(reference, env_id, env_kwargs, seeds)
         doc["limit"] = constraint["ratio"] * doc["reference_costs"][cost]
     else:
@@ -243,7 +244,7 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
         def _on_step(self) -> bool:
             if measure == "rollouts":
                 for info in self.locals["infos"]:
-                    self.sums -= (info["reward_vibration"], info["reward_responsiveness"])
+                    self.sums -= [info["reward_" + c] for c in CONSTRAINT_COSTS]
                     self.steps += 1
             return True
 

@@ -161,8 +161,9 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     state = _read_json(os.path.join(ckpt, CHECKPOINT_STATE)) if ckpt else {}
     init = load_init(cfg) if cfg.init_from and not ckpt else None  # refused before the run directory is made
     start_action = read_init_action(cfg) if cfg.init_action and not ckpt else None  # likewise
+    reference = None
     if cfg.constraint is not None and "reference" in cfg.constraint and not ckpt:
-        load_reference(cfg.constraint)  # likewise
+        reference = load_reference(cfg.constraint)  # likewise
     os.makedirs(run_dir, exist_ok=True)
     with open(os.path.join(run_dir, RUN_CONFIG), "w") as fh:
         yaml.safe_dump(
@@ -232,7 +233,7 @@ def train(cfg: TrainConfig, verbose: int = 1, resume: bool = False) -> str:
     saver = _checkpoint_callback(run_dir, cfg.checkpoint_freq, eval_cb, resumes)
     keeper = None
     if cfg.constraint is not None:  # the reward's weights move to keep it (checked with the config)
-        keeper = constraint_callback(cfg.constraint, cfg.env_id, cfg.env_kwargs, run_dir, resume=bool(ckpt))
+        keeper = constraint_callback(cfg.constraint, cfg.env_id, cfg.env_kwargs, run_dir, bool(ckpt), reference)
     callbacks = [c for c in (keeper, eval_cb, saver) if c is not None]
     t0 = time.time()
     remaining = cfg.total_timesteps - model.num_timesteps

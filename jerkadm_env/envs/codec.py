@@ -99,12 +99,10 @@ def decode_batch(codecs: list[ActionCodec], u: np.ndarray, joints: list, with_ar
     if groups == 1:  # each robot's floats and its (8, 1) rows: views of the batch's arrays
         A, V = np.array([c.A for c in codecs]), np.array([c.V for c in codecs])
         cols = _columns(actions, A, dt)
-        per_robot: np.ndarray | None = np.empty((len(codecs), N_COEFFS - C_VV, 1))
-        assert per_robot is not None
+        written = np.empty((len(codecs), N_COEFFS - C_VV, 1))
         # limiter_coefficients' operations, compiled, written robot by robot; and the test of (28)
-        broken = limiter_rows(V, A, cols["J"], cols["P"], cols["H"], cols["Js"], cols["Jy"], dt, per_robot[:, :, 0].T)
-        if broken:
-            per_robot = None  # a broken (28) somewhere: the controller's checked path names it
+        broken = limiter_rows(V, A, cols["J"], cols["P"], cols["H"], cols["Js"], cols["Jy"], dt, written[:, :, 0].T)
+        per_robot = None if broken else written  # a broken (28) somewhere: the controller's checked path names it
         floats = {k: v.tolist() for k, v in cols.items()}
         out: list[tuple[Any, np.ndarray | None]] = []
         for b, codec in enumerate(codecs):
