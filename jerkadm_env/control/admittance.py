@@ -413,15 +413,13 @@ class JerkLimitedAdmittance:
                 a_{k-1} = a0 (rad/s^2) (default 0: at rest).
         """
         q0 = np.asarray(q0, dtype=np.float64)
-        shape = np.broadcast_shapes(q0.shape, (self.n_dof,))
+        shape = q0.shape if q0.shape[-1:] == (self.n_dof,) else np.broadcast_shapes(q0.shape, (self.n_dof,))
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
         v_start = np.zeros(shape) if v0 is None else np.broadcast_to(np.asarray(v0, dtype=np.float64), shape)
         a_start = np.zeros(shape) if a0 is None else np.broadcast_to(np.asarray(a0, dtype=np.float64), shape)
-        if not all(np.all(np.isfinite(x)) for x in (q0, pd0, v_start, a_start)):
+        given = [x for x in (q0, pd0, v0, a0) if x is not None]  # the zeros of v0 and a0 None are finite
+        if not all(np.isfinite(x).all() for x in given):
             raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
-        adm = self.admittance
-        _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
-        _check_broadcast("limiter", self.limiter.as_dict(), shape)
         state = np.zeros((N_STATE,) + shape)
         state[S_Q] = q0
         state[S_V], state[S_A] = v_start, a_start
@@ -429,7 +427,10 @@ class JerkLimitedAdmittance:
         state[S_PD] = pd0
         state[S_LO], state[S_HI] = -np.inf, np.inf
         self.state = state
-        if self.coeffs.shape[1:] != shape:  # the first reset, or a new batch shape
+        if self.coeffs.shape[1:] != shape:  # the first reset, or a new batch shape: the coefficients for it
+            adm = self.admittance
+            _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
+            _check_broadcast("limiter", self.limiter.as_dict(), shape)
             self.coeffs = np.concatenate(
                 [admittance_coefficients(adm, self.dt, shape), limiter_coefficients(self.limiter, self.dt, shape)]
             )

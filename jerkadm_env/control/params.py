@@ -151,8 +151,8 @@ class LimiterParams:
     Jy: ArrayLike
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            object.__setattr__(self, field.name, _as_param(field.name, getattr(self, field.name)))
+        for name in _LIMITER_FIELDS:
+            object.__setattr__(self, name, _as_param(name, getattr(self, name)))
         if np.any(self.Jy > self.J):
             raise ValueError(
                 f"Jy must not exceed J (ERRATA item 1: J_y <= J), got Jy={_fmt(self.Jy)}, J={_fmt(self.J)}"
@@ -194,7 +194,7 @@ class LimiterParams:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """The fields by name."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return {name: getattr(self, name) for name in _LIMITER_FIELDS}
 
 
 #: LimiterParams' fields, in order.

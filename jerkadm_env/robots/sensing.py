@@ -70,15 +70,15 @@ class ForceEstimator:
             ("current_noise_std", self.current_noise_std),
             ("gravity_scale", self.gravity_scale),
         ):
-            if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            if not (np.isfinite(arr).all() and (arr >= 0).all()):
                 raise ValueError(f"{name} must be finite and non-negative, got {arr!r}")
-        if np.any(self.torque_constants == 0):
+        if (self.torque_constants == 0).any():
             raise ValueError("torque_constants must be positive")
         self.gravity = gravity
         self.rng = rng if rng is not None else np.random.default_rng(0)
-        self._noisy = bool(np.any(self.current_noise_std > 0))
+        self._noisy = bool((self.current_noise_std > 0).any())
         self._noise = np.zeros((0, n))
-        self._scaled = bool(np.any(self.gravity_scale != 1.0))
+        self._scaled = bool((self.gravity_scale != 1.0).any())
         self._noise_next = 0
 
     def measured_current(self, current: np.ndarray) -> np.ndarray:

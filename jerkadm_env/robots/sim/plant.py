@@ -381,14 +381,17 @@ class URPlant:
         Each a scalar or (6,), finite and >= 0. Takes effect at once (the integrators keep their state).
         """
         kp, kv, ki = (_per_joint(g, name) for g, name in ((kp, "servo_kp"), (kv, "servo_kv"), (ki, "servo_ki")))
-        if np.any(kp < 0) or np.any(kv < 0) or np.any(ki < 0):
+        if min(kp.min(), kv.min(), ki.min()) < 0:
             raise ValueError("servo gains must be >= 0")
-        m, zeros = self.model, np.zeros(N_JOINTS)
+        m = self.model
         self.servo_kp, self.servo_kv, self.servo_ki = kp, kv, ki
-        m.actuator_gainprm[self._act_p, 0] = kp
-        m.actuator_biasprm[self._act_p, :3] = np.stack([zeros, -kp, zeros], 1)
-        m.actuator_gainprm[self._act_v, 0] = kv
-        m.actuator_biasprm[self._act_v, :3] = np.stack([zeros, zeros, -kv], 1)
+        gain, bias = m.actuator_gainprm, m.actuator_biasprm
+        gain[self._act_p, 0] = kp
+        bias[self._act_p, :3] = 0.0
+        bias[self._act_p, 1] = -kp  # the position servo's bias: -kp q
+        gain[self._act_v, 0] = kv
+        bias[self._act_v, :3] = 0.0
+        bias[self._act_v, 2] = -kv  # the velocity servo's bias: -kv q'
         self._ki_T[:] = ki * self.control_period  # in place: the kernels hold this array
 
     def set_servo_bandwidth(self, bandwidth_hz: float) -> None:
