@@ -7,7 +7,7 @@
 # is how results/preference_constrained_calibration.json and results/preference_constrained_pole.json
 # are made:
 #
-#   scripts/preference_constrained.sh runs/prefc    # about 90 minutes on 2 cores; a finished run is skipped
+#   scripts/preference_constrained.sh runs/prefc    # about 2 hours on 2 cores; a finished run is skipped
 set -uo pipefail
 out=${1:-runs/prefc}
 mkdir -p "$out/logs"
@@ -56,3 +56,15 @@ python scripts/preference_distill.py --calibrate --seeds validation --teachers 0
 python scripts/preference_distill.py --seeds eval --teachers 0="$out/pc_w0_s1" 0.25="$out/pc_w0_s1" \
     0.5="$out/pc_w0.5_s1" 0.75="$out/pc_w0.75" 1="$linear/pt_w1_s1" --students "$out/preference_cstack_s1" \
     --name preference_constrained_stack_s1
+# round 14: a local teacher at 0, and three more at 0.75 fine-tuned from trained teachers (init_from), each
+# calibrated alone on the VALIDATION seeds (none changed the calibration's choice: see docs/studies.md)
+train 0_local & train 0.75_from_c0.5 &
+wait
+train 0.75_from_w1 & train 0.75_from_c0.5_tight &
+wait
+python scripts/preference_distill.py --calibrate --seeds validation --teachers 0="$out/pc_w0_local" --weights 0 \
+    --name preference_constrained_calibration_w0_local
+for v in from_c0.5 from_w1 from_c0.5_tight; do
+    python scripts/preference_distill.py --calibrate --seeds validation --teachers 0.75="$out/pc_w0.75_$v" \
+        --weights 0.75 --name "preference_constrained_calibration_w0.75_$v"
+done

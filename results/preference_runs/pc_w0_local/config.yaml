@@ -1,0 +1,52 @@
+env_id: jerkadm/PoleContact-v0
+algo: ppo
+env_kwargs:
+  preference: 0
+  randomization:
+    servo_bandwidth:
+    - 10.0
+    - 40.0
+    coulomb_scale:
+    - 0.5
+    - 3.0
+n_envs: 16
+vec_env: native
+total_timesteps: 200000
+seed: 0
+policy: MlpPolicy
+policy_kwargs:
+  net_arch:
+  - 64
+  - 64
+  log_std_init: -2.6
+algo_kwargs:
+  n_steps: 64
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 6.0e-05
+  ent_coef: 0.0
+normalize: true
+eval_freq: 0
+n_eval_episodes: 5
+checkpoint_freq: 50000
+progress_bar: false
+runs_dir: runs
+name: pc_w0_local
+init_from: null
+plant_config: null
+init_action: results/preference_bf/best_fixed_w0.json
+constraint:
+  cost: vibration
+  reference: results/preference_bf/best_fixed_w0.json
+  ratio: 1.0
+  rate: 0.02
+  measure: deterministic
+  every: 4
+  episodes: 16
+obs_layout:
+  version: 1
+  size: 90
+  preference: true
+  decision_delay: 10
