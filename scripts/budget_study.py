@@ -2,6 +2,7 @@
 
     python scripts/budget_study.py --run 400k=DIR --run 800k=DIR --out results/budget_pole.json
     python scripts/budget_study.py --table results/budget_pole.json   # the markdown table, with the oracle
+    python scripts/budget_study.py --by-plant results/wide_robot_pole.json results/wide_robot_pole_s2.json
     python scripts/budget_study.py --run s0=runs/sel/sel_s0/best ... --out results/selection_pole.json
 
 The last form evaluates the policies a run chose on the VALIDATION_SEEDS during training
@@ -87,11 +88,44 @@ def table(path: str, headroom: str = HEADROOM) -> str:
     return "\n".join(lines) + "\n\n" + "\n".join(f"- {n}" for n in notes) + "\n"
 
 
+def by_plant(paths: list[str], headroom: str = HEADROOM) -> str:
+    """Markdown: each EVAL seed's drawn servo bandwidth (Hz) and pole stiffness scale, slowest servo
+    first, with every run's tuner − oracle return on it (the runs of the written studies at ``paths``)."""
+    import gymnasium as gym
+
+    import jerkadm_env  # noqa: F401  (registers the envs)
+
+    with open(headroom) as fh:
+        oracle = {r["seed"]: r["oracle"] for r in json.load(fh)["per_seed"]}
+    runs = {}
+    for path in paths:
+        with open(path) as fh:
+            for run in json.load(fh)["runs"]:
+                eps = run["randomised"]["episodes"]
+                runs[run["label"]] = {e["seed"]: e["return"] for e in eps if e["policy"] == TUNER}
+    env = gym.make(ENV_ID).unwrapped  # the standard draws, as the studies evaluate
+    plant = {}
+    for seed in oracle:
+        env.reset(seed=seed)
+        cfg = env.experiment.cfg
+        plant[seed] = (cfg.servo_bandwidth, cfg.pole_stiffness_scale)
+    env.close()
+    lines = [
+        "| seed | servo (Hz) | pole stiffness | " + " | ".join(f"{label} − oracle" for label in runs) + " |",
+        "|---|---|---|" + "---|" * len(runs),
+    ]
+    for seed in sorted(oracle, key=lambda s: plant[s][0]):
+        diffs = " | ".join(f"{r[seed] - oracle[seed]:+.2f}" if seed in r else "" for r in runs.values())
+        lines.append(f"| {seed} | {plant[seed][0]:.1f} | {plant[seed][1]:.2f} | {diffs} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Evaluate each ``--run LABEL=DIR`` and write the JSON (or print the table of one)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--table", metavar="JSON", help="print the markdown table of a written study and stop")
-    p.add_argument("--headroom", default=HEADROOM, help="the oracle's headroom.json for --table")
+    p.add_argument("--by-plant", nargs="+", metavar="JSON", help="print each seed's plant and tuner − oracle, and stop")
+    p.add_argument("--headroom", default=HEADROOM, help="the oracle's headroom.json for --table and --by-plant")
     p.add_argument("--run", action="append", help="LABEL=DIR (a run directory or a checkpoint)")
     p.add_argument("--best-fixed", default=BEST_FIXED)
     p.add_argument("--episodes", type=int, default=20)
@@ -99,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.table:
         print(table(args.table, args.headroom), end="")
+        return 0
+    if args.by_plant:
+        print(by_plant(args.by_plant, args.headroom), end="")
         return 0
     if not args.run:
         p.error("give --run LABEL=DIR (one or more), or --table JSON")
