@@ -14,7 +14,7 @@ import jerkadm_env  # noqa: F401  (registers the envs)
 from agents.evaluation.evaluate import run_episode
 from agents.evaluation.policies import FixedPolicy
 from agents.training.constraint import CONSTRAINT_LOG, check_constraint, deterministic_costs
-from agents.training.train import load_config, train
+from agents.training.train import load_config, resume, train
 
 ENV = "jerkadm/PoleContact-v0"
 #: PPO rollouts of 2 robots x 32 steps of 0.1 s (each rollout reaches the pole).
@@ -56,9 +56,14 @@ def test_the_env_rewards_with_the_weights_it_is_given():
     "constraint, kwargs, match",
     [
         ({"cost": "stops", "limit": 0.1}, {"preference": 0.5}, "cost must be one of"),
-        ({"cost": "vibration", "limit": 0.0}, {"preference": 0.5}, "limit must be a number"),
-        ({"cost": "vibration", "limit": float("nan")}, {"preference": 0.5}, "limit must be a number"),
-        ({"cost": "vibration", "limit": 0.5, "rate": 2.0}, {"preference": 0.5}, "rate must be a number"),
+        ({"cost": "vibration", "limit": 0.0}, {"preference": 0.5}, "limit must be a finite number"),
+        ({"cost": "vibration", "limit": float("nan")}, {"preference": 0.5}, "limit must be a finite number"),
+        (
+            {"cost": "vibration", "limit": float("inf")},
+            {"preference": 0.5},
+            r"limit must be a finite number in \(0, inf\)",
+        ),
+        ({"cost": "vibration", "limit": 0.5, "rate": 2.0}, {"preference": 0.5}, "rate must be a finite number"),
         ({"cost": "vibration", "limit": 0.5, "lr": 0.1}, {"preference": 0.5}, "unknown keys"),
         ({"cost": "vibration", "limit": 0.5, "measure": "median"}, {"preference": 0.5}, "measure must be one of"),
         ({"cost": "vibration", "limit": 0.5, "every": 0}, {"preference": 0.5}, "every must be an integer"),
@@ -69,7 +74,17 @@ def test_the_env_rewards_with_the_weights_it_is_given():
         ({"cost": "vibration"}, {"preference": 0.5}, "either limit or reference"),
         ({"cost": "vibration", "limit": 0.5, "reference": "bf.json"}, {"preference": 0.5}, "either limit or reference"),
         ({"cost": "vibration", "limit": 0.5, "ratio": 0.9}, {"preference": 0.5}, "ratio goes with reference"),
-        ({"cost": "vibration", "reference": "bf.json", "ratio": -1}, {"preference": 0.5}, "ratio must be a number"),
+        ({"cost": "vibration", "limit": 0.5, "ratio": 20}, {"preference": 0.5}, "ratio goes with reference"),
+        (
+            {"cost": "vibration", "reference": "bf.json", "ratio": -1},
+            {"preference": 0.5},
+            "ratio must be a finite number",
+        ),
+        (
+            {"cost": "vibration", "limit": 0.5, "measure": "rollouts", "every": 2},
+            {"preference": 0.5},
+            "every and episodes go with measure: deterministic",
+        ),
         (
             {"cost": "vibration", "reference": "bf.json", "measure": "rollouts"},
             {"preference": 0.5},
@@ -82,6 +97,12 @@ def test_a_bad_constraint_is_refused_with_the_config(constraint, kwargs, match):
         check_constraint(constraint, kwargs)
     with pytest.raises(ValueError, match=match):
         load_config(None, env_kwargs=kwargs, constraint=constraint)
+
+
+def test_a_constraint_is_refused_for_an_algorithm_other_than_ppo():
+    """PPO's rollouts schedule the measurements; SAC's one-step "rollouts" would measure at every step."""
+    with pytest.raises(ValueError, match="PPO only.*'sac'"):
+        load_config(None, algo="sac", env_kwargs={"preference": 0.5}, constraint={"cost": "vibration", "limit": 0.5})
 
 
 def test_the_deterministic_measurement_is_what_evaluate_measures():
@@ -108,7 +129,8 @@ def test_the_deterministic_measurement_is_what_evaluate_measures():
 def test_training_moves_the_weight_until_the_cost_keeps_its_limit(tmp_path, measure, cost, limit, direction):
     """A limit no measurement keeps raises the constrained cost's weight at every measurement; one
     every measurement keeps lowers it; the log has each measurement's mean costs and the weights around it."""
-    constraint = {"cost": cost, "limit": limit, "measure": measure, "every": 1, "episodes": 2}
+    counts = {"every": 1, "episodes": 2} if measure == "deterministic" else {}
+    constraint = {"cost": cost, "limit": limit, "measure": measure, **counts}
     cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="c", constraint=constraint)
     run = train(cfg, verbose=0)
     with open(os.path.join(run, CONSTRAINT_LOG)) as fh:
@@ -146,3 +168,95 @@ def test_a_reference_sets_the_limit_from_its_own_cost_on_the_same_episodes(tmp_p
     with pytest.raises(ValueError, match="none.json"):
         train(load_config(None, **CONFIG, runs_dir=str(tmp_path), name="m", constraint=missing), verbose=0)
     assert not (tmp_path / "m").exists()  # refused before the run directory is made
+
+
+def _measurements(run: str) -> list[dict]:
+    with open(os.path.join(run, CONSTRAINT_LOG)) as fh:
+        return json.load(fh)["measurements"]
+
+
+@pytest.mark.parametrize("cost", ["vibration", "responsiveness"])
+def test_each_step_of_the_weight_is_the_rate_times_the_constrained_costs_relative_violation(tmp_path, cost):
+    """With a limit near the constrained cost, each step follows that cost, not the other: the
+    weight moves by rate x (cost - limit) / limit (clipped to +-1) and stays in [0.01, 0.99]."""
+    counts = {"every": 1, "episodes": 2}
+    probe = train(
+        load_config(
+            None, **CONFIG, runs_dir=str(tmp_path), name="probe", constraint={"cost": cost, "limit": 1e6, **counts}
+        ),
+        verbose=0,
+    )
+    first = _measurements(probe)[0]
+    assert abs(first["vibration"] - first["responsiveness"]) > 0.05 * first[cost]  # apart: a step tells them apart
+    limit = 1.2 * first[cost]  # near the constrained cost: steps inside the clip
+    rate = 0.3
+    constraint = {"cost": cost, "limit": limit, "rate": rate, **counts}
+    run = train(load_config(None, **CONFIG, runs_dir=str(tmp_path), name="c", constraint=constraint), verbose=0)
+    measured = _measurements(run)
+    assert len(measured) == 3
+    for m in measured:
+        relative = (m[cost] - limit) / limit
+        assert abs(relative) < 1  # the proportional region
+        expected = min(max(m["weight_before"] + rate * relative, 0.01), 0.99)
+        assert m["weight_after"] == pytest.approx(expected, abs=1e-12)
+    assert len({round(m["weight_after"] - m["weight_before"], 9) for m in measured}) > 1  # not a fixed step
+
+
+def test_the_training_envs_reward_with_the_weights_the_log_ends_at(tmp_path):
+    """The constrained cost's weight reaches every training env; the other cost gets the rest."""
+    from stable_baselines3 import PPO
+
+    from agents.training.constraint import constraint_callback
+    from agents.training.train import make_train_env
+
+    constraint = {"cost": "vibration", "limit": 1e-6, "measure": "rollouts"}
+    cfg = load_config(None, **CONFIG, runs_dir=str(tmp_path), name="w", constraint=constraint)
+    venv = make_train_env(cfg)
+    model = PPO("MlpPolicy", venv, seed=0, policy_kwargs=CONFIG["policy_kwargs"], **CONFIG["algo_kwargs"], device="cpu")
+    keeper = constraint_callback(cfg.constraint, ENV, cfg.env_kwargs, str(tmp_path), resume=False)
+    model.learn(128, callback=keeper)
+    last = _measurements(str(tmp_path))[-1]["weight_after"]
+    assert last == pytest.approx(0.54)  # 0.5, raised twice by the rate
+    for weights in venv.get_attr("reward_weights"):
+        assert weights == pytest.approx({"vibration": 0.54, "responsiveness": 0.46}, abs=1e-12)
+    venv.close()
+
+
+def test_a_resumed_run_measures_on_the_uninterrupted_runs_schedule(tmp_path):
+    """every: 2 over six rollouts, straight and stopped after three then resumed: the same measurements."""
+    base = {**CONFIG, "checkpoint_freq": 64, "runs_dir": str(tmp_path)}
+    del base["total_timesteps"]
+    constraint = {"cost": "responsiveness", "limit": 1e-6, "every": 2, "episodes": 2}
+    straight = train(load_config(None, **base, total_timesteps=384, name="straight", constraint=constraint), verbose=0)
+    stopped = train(load_config(None, **base, total_timesteps=192, name="resumed", constraint=constraint), verbose=0)
+    resumed = resume(stopped, verbose=0, total_timesteps=384)
+    got, want = _measurements(resumed), _measurements(straight)
+    assert [m["num_timesteps"] for m in got] == [m["num_timesteps"] for m in want] == [128, 256, 384]
+    assert [m["weight_after"] for m in got] == pytest.approx([0.52, 0.54, 0.56])
+
+
+def test_a_measurement_after_the_checkpoint_is_dropped_and_made_again_on_resume(tmp_path, monkeypatch):
+    """A Ctrl-C during PPO's update: its rollout was measured, but the checkpoint goes back to the
+    rollout's start. The resumed run measures that rollout once, and ends at the uninterrupted weight."""
+    from stable_baselines3 import PPO
+
+    base = {**CONFIG, "checkpoint_freq": 64, "runs_dir": str(tmp_path)}
+    constraint = {"cost": "responsiveness", "limit": 1e-6, "measure": "rollouts"}
+    update, calls = PPO.train, [0]
+
+    def interrupted_update(self):
+        calls[0] += 1
+        if calls[0] == 2:
+            raise KeyboardInterrupt
+        return update(self)
+
+    monkeypatch.setattr(PPO, "train", interrupted_update)
+    with pytest.raises(KeyboardInterrupt):
+        train(load_config(None, **base, name="r", constraint=constraint), verbose=0)
+    run = str(tmp_path / "r")
+    assert [m["num_timesteps"] for m in _measurements(run)] == [64, 128]  # the second ran ahead of the checkpoint
+    monkeypatch.setattr(PPO, "train", update)
+    resume(run, verbose=0)
+    measured = _measurements(run)
+    assert [m["num_timesteps"] for m in measured] == [64, 128, 192]
+    assert [m["weight_after"] for m in measured] == pytest.approx([0.52, 0.54, 0.56])

@@ -474,3 +474,32 @@ def test_a_limiter_parameter_of_another_shape_than_the_joints_is_refused_by_name
         JerkLimitedAdmittance(
             AdmittanceParams.table1(), table1.replace(J=np.array([300.0, 400.0, 500.0])), 0.002, n_dof=2
         )
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_a_refused_reset_leaves_the_controller_as_it_was(backend):
+    """A reset refused for its values or for a parameter that does not fit its shape changes nothing.
+
+    The controller keeps its state, and a step after the refusal is the step without it. A misfit
+    limiter set directly (not through set_limiter) is refused by the next reset, at the same shape too.
+    """
+    ctrl = JerkLimitedAdmittance(TABLE1_ADM, TABLE1_LIM, T, n_dof=6, backend=backend)
+    twin = JerkLimitedAdmittance(TABLE1_ADM, TABLE1_LIM, T, n_dof=6, backend=backend)
+    for c in (ctrl, twin):
+        c.reset(np.zeros(6))
+        for _ in range(20):
+            c.step(np.full(6, 5.0), np.zeros(6))  # 5 Nm on every joint: moving
+    with pytest.raises(ValueError, match="must be finite"):
+        ctrl.reset(np.zeros(6), v0=np.full(6, np.nan))
+    with pytest.raises(ValueError, match="must be finite"):
+        ctrl.reset(np.zeros((4, 6)), a0=np.inf)
+    misfit = TABLE1_LIM.replace(V=np.array([1.0, 1.5, 2.0]))
+    ctrl.limiter = misfit
+    for shape in ((6,), (4, 6)):
+        with pytest.raises(ValueError, match=r"limiter parameter V of shape \(3,\) does not broadcast"):
+            ctrl.reset(np.zeros(shape))
+    ctrl.limiter = TABLE1_LIM
+    assert ctrl.shape == (6,) and ctrl.steps == twin.steps == 20
+    for _ in range(30):
+        np.testing.assert_array_equal(ctrl.step(np.full(6, 5.0), np.zeros(6)), twin.step(np.full(6, 5.0), np.zeros(6)))
+    assert np.abs(ctrl.velocity).max() > 0.0  # still moving: the comparison is of a live state

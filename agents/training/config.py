@@ -71,7 +71,7 @@ class TrainConfig:
 
         from .constraint import check_constraint
 
-        self.constraint = check_constraint(self.constraint, self.env_kwargs)
+        self.constraint = check_constraint(self.constraint, self.env_kwargs, self.algo)
 
         if not 0 <= self.seed < TRAIN_SEED_LIMIT - 10_000:
             raise ValueError(f"seed must lie in [0, {TRAIN_SEED_LIMIT - 10_000}) to stay clear of the evaluation seeds")

@@ -6,9 +6,10 @@ what policies can achieve: where the front between the two costs bends inwards, 
 every w in the bend end at one end of it or the other (``docs/studies.md``, round 12). A
 constraint instead asks for a point inside the bend: the least vibration whose mean
 responsiveness cost is at most a limit (or the other way round). It is the Lagrangian method:
-the reward's trade-off (the multiplier, as a weight) moves after each rollout by the relative
-amount the rollout's mean cost broke or kept its limit, so training settles where the cost
-meets its limit.
+the reward's trade-off (the multiplier, as a weight) moves after each measurement of the cost
+(every ``every`` rollouts) by the relative amount the mean cost broke or kept its limit, so
+training settles where the cost meets its limit. PPO only: its rollouts are what the
+measurements are scheduled by.
 
 The config key (``TrainConfig.constraint``)::
 
@@ -17,7 +18,7 @@ The config key (``TrainConfig.constraint``)::
 
 - ``cost``: ``vibration`` or ``responsiveness``, the mean per-step cost (as ``jerkadm evaluate``
   writes it, the negated ``reward_<cost>`` of each step's info) kept at or below the limit.
-- ``limit``: the mean per-step cost allowed, > 0 (dimensionless, as the env's reward terms); or
+- ``limit``: the mean per-step cost allowed, finite and > 0 (dimensionless, as the env's reward terms); or
 - ``reference`` and ``ratio`` (default 1): a BestFixed JSON (``jerkadm tune-fixed``) and the
   fraction of its cost allowed, its cost measured on the same episodes as the tuner's at the
   start of training (the deterministic measurement's), so that episodes harder or easier than
@@ -28,13 +29,19 @@ The config key (``TrainConfig.constraint``)::
   action, on ``episodes`` episodes of :data:`CONSTRAINT_SEEDS` (training seeds, the same ones at
   each measurement, played side by side in one native vector env), every ``every`` rollouts;
   ``rollouts``: the cost of each rollout's steps, exploration noise included, after every rollout
-  (free, but that noise raises both costs well above the deployed tuner's).
+  (free, but that noise raises both costs well above the deployed tuner's; it takes no ``every``
+  or ``episodes``).
 
 The run must be trained at one trade-off w (``preference: w``): its observation then carries w,
-and the weight of the constrained cost starts at that w's. The observation keeps w throughout;
-only the training reward's weights move, so the trained tuner is a tuner of the task at w, as
-``jerkadm distill`` takes it (``ENV_ID@w``). Each rollout's mean costs and the weight after it go
-to ``constraint.json`` in the run directory; ``--resume`` continues from its last weight.
+and the weight of the constrained cost starts at that w's (w for vibration, 1 - w for
+responsiveness), kept within [0.01, 0.99] (:data:`WEIGHT_FLOOR`): at w = 0 or 1 it starts at 0.01
+or 0.99. The observation keeps w throughout; only the training reward's weights move, so the
+trained tuner is a tuner of the task at w, as ``jerkadm distill`` takes it (``ENV_ID@w``). Each
+measurement's mean costs and the weight after it go to ``constraint.json`` in the run directory.
+``--resume`` continues from the checkpoint: measurements logged after it (a run killed between
+checkpoints, or stopped during an update) are dropped and made again, and the measurements stay
+on the uninterrupted run's schedule. With ``eval_freq``, the run's ``best/`` is ranked by the
+return at w, which does not see the constraint.
 """
 
 from __future__ import annotations
@@ -42,11 +49,14 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from jerkadm_env.envs import TRAIN_SEED_LIMIT
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 __all__ = [
     "CONSTRAINT_COSTS",
@@ -79,16 +89,20 @@ DEFAULT_EVERY, DEFAULT_EPISODES = 4, 16
 CONSTRAINT_SEEDS = tuple(range(TRAIN_SEED_LIMIT - 1000, TRAIN_SEED_LIMIT - 900))
 
 
-def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
+def check_constraint(constraint: Any, env_kwargs: dict, algo: str = "ppo") -> dict | None:
     """``constraint`` as a run keeps it (every key of the module doc, defaults filled in), or None.
 
     Raises:
-        ValueError: not a mapping; an unknown key, cost or measure; neither or both of limit and
-            reference; a limit, ratio or rate out of its range; every or episodes not an integer in
-            its range; a run without one trade-off w (``env_kwargs.preference`` a number).
+        ValueError: an algorithm other than PPO; not a mapping; an unknown key, cost or measure;
+            neither or both of limit and reference, or a ratio with a limit; a limit that is not
+            finite, or a limit, ratio or rate out of its range; every or episodes with the rollouts'
+            measurement, or not an integer in its range; a run without one trade-off w
+            (``env_kwargs.preference`` a number).
     """
     if constraint is None:
         return None
+    if algo != "ppo":
+        raise ValueError(f"constraint: PPO only (its rollouts schedule the measurements), got algo {algo!r}")
     if not isinstance(constraint, dict):
         raise ValueError(f"constraint must be a mapping {{cost, limit, rate}}, got {constraint!r}")
     unknown = sorted(set(constraint) - set(CONSTRAINT_KEYS))
@@ -105,16 +119,24 @@ def check_constraint(constraint: Any, env_kwargs: dict) -> dict | None:
         raise ValueError(f"constraint: measure must be one of {MEASURES}, got {measure!r}")
     if reference is not None and (not isinstance(reference, str) or measure != "deterministic"):
         raise ValueError("constraint: reference must be a BestFixed JSON's path, measured deterministically")
+    if limit is not None and "ratio" in constraint:
+        raise ValueError("constraint: ratio goes with reference, not with limit")
     rate, ratio = constraint.get("rate", DEFAULT_RATE), constraint.get("ratio", 1.0)
     numbers = [("rate", rate, 1.0), ("ratio", ratio, MAX_RATIO)] + (
         [("limit", limit, math.inf)] if limit is not None else []
     )
     for name, value, hi in numbers:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= hi:
-            raise ValueError(f"constraint: {name} must be a number in (0, {hi}], got {value!r}")
-    if limit is not None and "ratio" in constraint:
-        raise ValueError("constraint: ratio goes with reference, not with limit")
-    counts = {"every": constraint.get("every", DEFAULT_EVERY), "episodes": constraint.get("episodes", DEFAULT_EPISODES)}
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value <= hi and value < math.inf):
+            span = f"(0, {hi}]" if hi < math.inf else "(0, inf)"
+            raise ValueError(f"constraint: {name} must be a finite number in {span}, got {value!r}")
+    if measure == "rollouts" and ("every" in constraint or "episodes" in constraint):
+        raise ValueError("constraint: every and episodes go with measure: deterministic, not with rollouts")
+    counts = {}  # the deterministic measurement's schedule and episodes
+    if measure == "deterministic":
+        counts = {
+            "every": constraint.get("every", DEFAULT_EVERY),
+            "episodes": constraint.get("episodes", DEFAULT_EPISODES),
+        }
     for name, value in counts.items():
         top = len(CONSTRAINT_SEEDS) if name == "episodes" else math.inf
         if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= top:
@@ -195,46 +217,68 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
     """An SB3 callback that keeps ``constraint`` (:func:`check_constraint`) by moving the reward's weights.
 
     The constrained cost's weight starts at the trade-off w's (``env_kwargs["preference"]``: w for
-    vibration, 1 - w for responsiveness), or at the last one of ``run_dir``'s :data:`CONSTRAINT_LOG`
-    with ``resume``. At each measurement (after each rollout, or every ``every`` rollouts for the
-    deterministic one) it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
+    vibration, 1 - w for responsiveness). With ``resume`` it starts at the last one of ``run_dir``'s
+    :data:`CONSTRAINT_LOG` that the resumed model's env steps reach: later ones (logged after the
+    checkpoint) are dropped, to be measured again. At each measurement (after each rollout, or for
+    the deterministic one after the rollouts whose count, from the run's start, is a multiple of
+    ``every``) it becomes ``weight + rate * clip((mean cost - limit) / limit, -1, 1)``, kept
     within [:data:`WEIGHT_FLOOR`, 1 - :data:`WEIGHT_FLOOR`], and is set on every training env.
     ``reference``: :func:`load_reference`'s policy where the caller has loaded it already.
+
+    Raises:
+        ValueError: a reference whose cost is 0 (or not finite) on the measurement's episodes.
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
     cost, rate, measure = constraint["cost"], constraint["rate"], constraint["measure"]
     preference = float(env_kwargs["preference"])
     path = os.path.join(run_dir, CONSTRAINT_LOG)
-    seeds = CONSTRAINT_SEEDS[: constraint["episodes"]]
+    seeds = CONSTRAINT_SEEDS[: constraint.get("episodes", DEFAULT_EPISODES)]  # the deterministic measurement's
     history: list[dict[str, Any]] = []
-    doc: dict[str, Any] = {"constraint": constraint, "preference": preference, "seeds": list(seeds)}
-    weight = preference if cost == "vibration" else 1.0 - preference
+    doc: dict[str, Any] = {
+        "constraint": constraint,
+        "preference": preference,
+        "seeds": list(seeds) if measure == "deterministic" else None,  # the rollouts' measurement has none
+    }
+    start = float(np.clip(preference if cost == "vibration" else 1.0 - preference, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
     if resume and os.path.exists(path):
         with open(path) as fh:
             doc = json.load(fh)
         history = doc["measurements"]
-        if history:
-            weight = float(history[-1]["weight_after"])
     elif "reference" in constraint:  # the reference's costs on the measurement's episodes
         reference = reference if reference is not None else load_reference(constraint)
         doc["reference_costs"] = deterministic_costs(reference, env_id, env_kwargs, seeds)
-        doc["limit"] = constraint["ratio"] * doc["reference_costs"][cost]
+        allowed = doc["reference_costs"][cost]
+        if not (math.isfinite(allowed) and allowed > 0.0):
+            raise ValueError(
+                f"constraint: the reference {constraint['reference']}'s {cost} cost on the measurement's "
+                f"episodes is {allowed!r}; a limit must be a ratio of a cost above 0"
+            )
+        doc["limit"] = constraint["ratio"] * allowed
     else:
         doc["limit"] = constraint["limit"]
     doc["measurements"] = history
     limit = float(doc["limit"])
-    weight = float(np.clip(weight, WEIGHT_FLOOR, 1.0 - WEIGHT_FLOOR))
+
+    def write_log() -> None:
+        with open(path + ".tmp", "w") as fh:
+            json.dump(doc, fh)
+        os.replace(path + ".tmp", path)
 
     class ConstraintKeeper(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.sums = np.zeros(len(CONSTRAINT_COSTS))
             self.steps = 0
-            self.rollouts = 0
-            self.weight = weight
+            self.weight = start
 
         def _on_training_start(self) -> None:
+            reached = [m for m in history if m["num_timesteps"] <= self.model.num_timesteps]
+            if len(reached) < len(history):  # logged after the checkpoint: measured again on the way
+                history[:] = reached
+                write_log()
+            if history:
+                self.weight = float(history[-1]["weight_after"])
             _set_weights(self.training_env, cost, self.weight)
 
         def _on_rollout_start(self) -> None:
@@ -249,13 +293,13 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
             return True
 
         def _on_rollout_end(self) -> None:
-            self.rollouts += 1
             if measure == "rollouts":
                 if not self.steps:
                     return
                 costs = dict(zip(CONSTRAINT_COSTS, (self.sums / self.steps).tolist(), strict=True))
             else:
-                if self.rollouts % constraint["every"]:
+                model = cast("OnPolicyAlgorithm", self.model)  # PPO: checkpoints fall on its rollouts' boundaries
+                if (model.num_timesteps // (model.n_steps * model.n_envs)) % constraint["every"]:
                     return
                 normalize = getattr(self.training_env, "normalize_obs", None)  # VecNormalize's, where it is
                 costs = deterministic_costs(self.model.predict, env_id, env_kwargs, seeds, normalize)
@@ -271,8 +315,6 @@ def constraint_callback(constraint: dict, env_id: str, env_kwargs: dict, run_dir
                     "weight_after": self.weight,
                 }
             )
-            with open(path + ".tmp", "w") as fh:
-                json.dump(doc, fh)
-            os.replace(path + ".tmp", path)
+            write_log()
 
     return ConstraintKeeper()

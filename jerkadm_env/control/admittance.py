@@ -417,9 +417,12 @@ class JerkLimitedAdmittance:
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
         v_start = np.zeros(shape) if v0 is None else np.broadcast_to(np.asarray(v0, dtype=np.float64), shape)
         a_start = np.zeros(shape) if a0 is None else np.broadcast_to(np.asarray(a0, dtype=np.float64), shape)
-        given = [x for x in (q0, pd0, v0, a0) if x is not None]  # the zeros of v0 and a0 None are finite
-        if not all(np.isfinite(x).all() for x in given):
+        given = [q0, pd0] + [x for x, raw in ((v_start, v0), (a_start, a0)) if raw is not None]
+        if not all(np.isfinite(x).all() for x in given):  # the zeros of v0 and a0 None are finite
             raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
+        adm = self.admittance
+        _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
+        _check_broadcast("limiter", self.limiter.as_dict(), shape)
         state = np.zeros((N_STATE,) + shape)
         state[S_Q] = q0
         state[S_V], state[S_A] = v_start, a_start
@@ -427,10 +430,7 @@ class JerkLimitedAdmittance:
         state[S_PD] = pd0
         state[S_LO], state[S_HI] = -np.inf, np.inf
         self.state = state
-        if self.coeffs.shape[1:] != shape:  # the first reset, or a new batch shape: the coefficients for it
-            adm = self.admittance
-            _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
-            _check_broadcast("limiter", self.limiter.as_dict(), shape)
+        if self.coeffs.shape[1:] != shape:  # the first reset, or a new batch shape
             self.coeffs = np.concatenate(
                 [admittance_coefficients(adm, self.dt, shape), limiter_coefficients(self.limiter, self.dt, shape)]
             )
