@@ -14,7 +14,7 @@ For each EVAL seed of PoleContact-v0 (the standard draws), this plays the shippe
 
 It also writes the tuner's own median J, J_s, H (and P) before and after the first contact, with
 the seed's servo bandwidth (Hz) and pole stiffness scale. Long runs are not tests; this one takes
-about a minute.
+about 10 s.
 """
 
 from __future__ import annotations
@@ -27,6 +27,9 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from tuner_study import write_result  # noqa: E402  (a sibling script)
 
 from agents.common.provenance import environment, git_commit  # noqa: E402
 
@@ -105,9 +108,7 @@ def main() -> int:
         )
     doc["seconds"] = round(time.time() - t0, 1)
     doc["load_at_end"] = os.getloadavg()
-    with open(OUT, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"wrote {OUT}")
+    write_result(OUT, doc)
     return 0
 
 

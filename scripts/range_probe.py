@@ -13,13 +13,15 @@ A setting that beat Table 1 beyond the corner would argue for wider ranges; none
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from tuner_study import write_result  # noqa: E402  (a sibling script)
 
 from agents.common.provenance import git_commit  # noqa: E402
 
@@ -80,9 +82,7 @@ def main() -> int:
         "mean_return": {k: float(np.mean(v)) for k, v in rows.items()},
         "returns": rows,
     }
-    with open(OUT, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"wrote {OUT}")
+    write_result(OUT, doc)
     return 0
 
 

@@ -31,6 +31,13 @@ RESULTS_DIR = "results"
 TUNER = "PPO tuner"
 
 
+def write_result(path: str, doc: dict) -> None:
+    """Write a study's JSON record ``doc`` to ``path`` (indented, as results/ keeps them) and say so."""
+    with open(path, "w") as fh:
+        json.dump(doc, fh, indent=1)
+    print(f"wrote {path}")
+
+
 def run_study(args: argparse.Namespace) -> dict:
     from agents.evaluation.evaluate import evaluate, load_run, paired_differences, summarize
     from agents.evaluation.policies import BASELINES, BestFixed
