@@ -24,7 +24,7 @@ A config (all keys optional except ``env_id``; unknown keys are an error)::
     init_from: null             # models/<name> or runs/NAME: fine-tune its weights (and VecNormalize statistics)
     init_action: null           # a BestFixed JSON (jerkadm tune-fixed): the new policy's mean action starts there
     constraint: null            # {cost: responsiveness, limit: 0.2}: keep the deployed tuner's mean cost
-                                # <= limit, minimise the other (a run at one preference w;
+                                # <= limit, minimise the other (PPO, a run at one preference w;
                                 # agents.training.constraint)
 
 ``jerkadm train --plant-config plant.json`` (from ``jerkadm identify``) centres
