@@ -30,6 +30,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from ship_results import TUNER, compare  # noqa: E402  (a sibling script)
+from tuner_study import write_result  # noqa: E402  (a sibling script)
 
 #: The shipped PoleContact BestFixed: the constant the tuner must beat.
 BEST_FIXED = os.path.join("models", "pole", "best_fixed_PoleContact-v0.json")
@@ -138,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         print(by_plant(args.by_plant, args.headroom), end="")
         return 0
     if not args.run:
-        p.error("give --run LABEL=DIR (one or more), or --table JSON")
+        p.error("give --run LABEL=DIR (one or more), --table JSON or --by-plant JSON ...")
 
     from agents.common.provenance import environment, git_commit
     from agents.evaluation.evaluate import load_run
@@ -183,9 +184,7 @@ def main(argv: list[str] | None = None) -> int:
                     )
     doc["load_at_end"] = os.getloadavg()
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"wrote {args.out}")
+    write_result(args.out, doc)
     return 0
 
 

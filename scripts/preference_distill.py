@@ -36,7 +36,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from tuner_study import RESULTS_DIR  # noqa: E402
+from tuner_study import RESULTS_DIR, write_result  # noqa: E402
 
 from agents.common.provenance import git_commit  # noqa: E402
 
@@ -156,10 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     doc["seconds"] = round(time.time() - t0, 1)
     doc["load_at_end"] = list(os.getloadavg())
     os.makedirs(RESULTS_DIR, exist_ok=True)
-    path = os.path.join(RESULTS_DIR, f"{args.name}.json")
-    with open(path, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"wrote {path}")
+    write_result(os.path.join(RESULTS_DIR, f"{args.name}.json"), doc)
     return 0
 
 

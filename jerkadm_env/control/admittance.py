@@ -417,8 +417,7 @@ class JerkLimitedAdmittance:
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
         v_start = np.zeros(shape) if v0 is None else np.broadcast_to(np.asarray(v0, dtype=np.float64), shape)
         a_start = np.zeros(shape) if a0 is None else np.broadcast_to(np.asarray(a0, dtype=np.float64), shape)
-        given = [q0, pd0] + [x for x, raw in ((v_start, v0), (a_start, a0)) if raw is not None]
-        if not all(np.isfinite(x).all() for x in given):  # the zeros of v0 and a0 None are finite
+        if not all(np.isfinite(x).all() for x in (q0, pd0, v_start, a_start)):
             raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
         adm = self.admittance
         _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)
