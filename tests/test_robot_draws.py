@@ -19,7 +19,7 @@ from jerkadm_env.robots.sim.plant import (
     UR3E_VISCOUS_FRICTION,
     URPlant,
 )
-from jerkadm_env.tasks.task import HOME_POSE, RANDOMIZATION, check_ranges, draw_config
+from jerkadm_env.tasks.task import HOME_POSE, RANDOMIZATION, check_mixture, check_ranges, draw_config
 
 T = 0.002  # s
 ROBOT_FIELDS = tuple(RANDOMIZATION["robot"])
@@ -151,6 +151,60 @@ def test_ranges_replace_the_draws_and_bad_ranges_are_refused():
         check_ranges({"servo_bandwidth": (0.0, 10.0)})
     with pytest.raises(ValueError, match="finite"):
         gym.make("jerkadm/PoleContact-v0", randomization={"deadtime": (0.004, math.nan)})
+
+
+SLOW_STIFF = {"servo_bandwidth": (12.0, 12.0), "pole_stiffness_scale": (1.8, 1.8)}
+
+
+def test_a_mixture_draws_each_component_at_its_weight_and_it_reaches_the_plant():
+    """Weights 3:1; the components' ranges replace only their own fields (the friction stays in
+    the env's ``randomization``); each episode's servo is its component's, in the plant too; the
+    same seed gives the same episode, in the vector env's sub-envs as in single envs."""
+    mix = [{"weight": 3, "randomization": SLOW_STIFF}, {"weight": 1.0, "randomization": {"servo_bandwidth": [30, 30]}}]
+    kwargs = {"randomization": {"coulomb_scale": (1.5, 1.6)}, "randomization_mix": mix}
+    env = gym.make("jerkadm/PoleContact-v0", **kwargs).unwrapped
+    n, slow = 400, 0
+    for seed in range(n):
+        env.reset(seed=seed)
+        cfg = env.experiment.cfg
+        assert 1.5 <= cfg.coulomb_scale <= 1.6
+        if cfg.servo_bandwidth == pytest.approx(12.0):
+            slow += 1
+            assert cfg.pole_stiffness_scale == pytest.approx(1.8)
+        else:
+            assert cfg.servo_bandwidth == pytest.approx(30.0) and cfg.pole_stiffness_scale != pytest.approx(1.8)
+    sigma = math.sqrt(0.75 * 0.25 / n)
+    assert abs(slow / n - 0.75) < 4.0 * sigma
+    reference = URPlant("robot")
+    for seed in range(6):
+        env.reset(seed=seed)
+        reference.set_servo_bandwidth(env.experiment.cfg.servo_bandwidth)
+        np.testing.assert_array_equal(env.experiment.plant.servo_kp, reference.servo_kp)
+    vec = gym.make_vec("jerkadm/PoleContact-v0", num_envs=3, vectorization_mode="vector_entry_point", **kwargs)
+    vec.reset(seed=7)
+    for i, sub in enumerate(vec.unwrapped.envs):
+        env.reset(seed=7 + i)
+        assert sub.experiment.cfg == env.experiment.cfg
+    vec.close()
+
+
+def test_bad_mixtures_are_refused_by_name():
+    assert check_mixture(None) == ()
+    assert [p for p, _ in check_mixture([{"weight": 1}, {"weight": 3}])] == [0.25, 0.75]
+    for bad, match in (
+        ({"weight": 1}, "non-empty list"),
+        ([], "non-empty list"),
+        ([{"randomization": {}}], r"randomization_mix\[0\]"),
+        ([{"weight": 1}, {"weight": 0.0}], r"randomization_mix\[1\].weight"),
+        ([{"weight": math.nan}], "finite"),
+        ([{"weight": "heavy"}], "number"),
+        ([{"weight": 1, "ranges": {}}], r"randomization_mix\[0\]"),
+        ([{"weight": 1, "randomization": {"servo_bandwith": (10, 20)}}], r"randomization_mix\[0\]: .*not a drawn"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            check_mixture(bad)
+    with pytest.raises(ValueError, match="low <= high"):
+        gym.make("jerkadm/PoleContact-v0", randomization_mix=[{"weight": 1, "randomization": {"deadtime": (2, 1)}}])
 
 
 def test_plant_setters_refuse_bad_values():

@@ -34,6 +34,7 @@ class ObservationLayoutError(ValueError):
 EPISODE_KWARGS = (
     "randomize",
     "randomization",
+    "randomization_mix",
     "overrides",
     "deadtime",
     "episode_seconds",

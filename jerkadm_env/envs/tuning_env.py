@@ -21,7 +21,7 @@ from ..control.params import LimiterSlot, resolved
 from ..control.status import Status
 from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
-from ..tasks.task import RANDOMIZATION, check_ranges, draw_config
+from ..tasks.task import RANDOMIZATION, check_mixture, check_ranges, draw_config, pick_component
 from .measure import (  # noqa: F401  (re-exported)
     ACC_VIB_SCALE,
     METRIC_ROWS,
@@ -411,6 +411,11 @@ class JerkAdmittanceTuningEnv(gym.Env):
             deadtime randomisation.
         randomization: field -> (low, high) replacing the range of that drawn field
             (:func:`jerkadm_env.tasks.task.check_ranges`; low == high pins it).
+        randomization_mix: a mixture of draws, ``[{"weight": w, "randomization": ranges}, ...]``
+            (:func:`jerkadm_env.tasks.task.check_mixture`): each episode first takes one
+            component (probability w over the weights' sum, from the env's generator), whose
+            ranges then replace those of ``randomization`` for that episode (e.g. more episodes
+            on slow servos and stiff poles). None: every episode draws from ``randomization``.
         decision_delay: ticks into each window at which the step's parameters take
             effect, 0 <= decision_delay < ticks_per_step (default: ``DEFAULT_DECISION_DELAY``,
             or the window's last tick for a shorter window).
@@ -451,6 +456,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         overrides: dict[str, Any] | None = None,
         deadtime: float | None = None,
         randomization: dict[str, Any] | None = None,
+        randomization_mix: list[dict[str, Any]] | None = None,
         decision_delay: int | None = None,
         observe_plant: bool = False,
         record_trace: bool = False,
@@ -486,6 +492,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             )
         self._plant_obs = np.zeros(len(PLANT_OBSERVATION))
         self.randomization = check_ranges(randomization)
+        self.randomization_mix = check_mixture(randomization_mix)
         self.scenario = scenario
         self.ticks_per_step = int(ticks_per_step)
         self.control_period = CONTROL_PERIOD  # s; replaced by the plant's own when the first one exists
@@ -609,11 +616,14 @@ class JerkAdmittanceTuningEnv(gym.Env):
         scenario = self.scenario
         if scenario == "mixed":
             scenario = list(SCENARIOS)[int(rng.integers(len(SCENARIOS)))]
+        ranges = self.randomization
+        if self.randomization_mix and self.randomize:  # the component drawn first; no draw without a mixture
+            ranges = {**ranges, **pick_component(self.randomization_mix, rng)}
         return draw_config(
             SCENARIOS[scenario],
             rng,
             randomize=self.randomize,
-            ranges=self.randomization,
+            ranges=ranges,
             **{"duration": self.episode_seconds, **self.overrides},
         )
 

@@ -54,6 +54,8 @@ __all__ = [
     "draw_config",
     "drawn_fields",
     "check_ranges",
+    "check_mixture",
+    "pick_component",
     "HOME_POSE",
 ]
 
@@ -259,6 +261,59 @@ def check_ranges(ranges: dict[str, Any] | None) -> dict[str, tuple[float, float]
             raise ValueError(f"randomization[{key!r}] is drawn log-uniformly and needs low > 0, got {value!r}")
         out[key] = (lo, hi)
     return out
+
+
+def check_mixture(mixture: Any) -> tuple[tuple[float, dict[str, tuple[float, float]]], ...]:
+    """A mixture of draws checked: ``[{"weight": w, "randomization": ranges}, ...]``.
+
+    Each episode takes one component, with probability its weight over the weights' sum, and
+    draws with that component's ranges (:func:`check_ranges`) in place of the others'. Returns
+    ((probability, ranges), ...); an empty tuple for None.
+
+    Raises:
+        ValueError: not a non-empty list of such dicts, an unknown key, a weight that is not a
+            finite number > 0, or a range :func:`check_ranges` refuses (named with its component).
+    """
+    if mixture is None:
+        return ()
+    if isinstance(mixture, dict) or not isinstance(mixture, (list, tuple)) or not mixture:
+        raise ValueError(f"randomization_mix must be a non-empty list of {{weight, randomization}}, got {mixture!r}")
+    weights: list[float] = []
+    parts: list[dict[str, tuple[float, float]]] = []
+    for i, part in enumerate(mixture):
+        if not isinstance(part, dict) or not set(part) <= {"weight", "randomization"} or "weight" not in part:
+            raise ValueError(f"randomization_mix[{i}] must be {{weight, randomization}}, got {part!r}")
+        try:
+            weight = float(part["weight"])
+        except (TypeError, ValueError):
+            raise ValueError(f"randomization_mix[{i}].weight must be a number > 0, got {part['weight']!r}") from None
+        if not (math.isfinite(weight) and weight > 0.0):
+            raise ValueError(f"randomization_mix[{i}].weight must be a finite number > 0, got {part['weight']!r}")
+        try:
+            parts.append(check_ranges(part.get("randomization")))
+        except ValueError as err:
+            raise ValueError(f"randomization_mix[{i}]: {err}") from None
+        weights.append(weight)
+    total = math.fsum(weights)
+    return tuple((w / total, ranges) for w, ranges in zip(weights, parts, strict=True))
+
+
+def pick_component(
+    mixture: tuple[tuple[float, dict[str, tuple[float, float]]], ...], rng: np.random.Generator
+) -> dict[str, tuple[float, float]]:
+    """The ranges of one component of a checked mixture (:func:`check_mixture`), drawn from ``rng``.
+
+    One uniform draw, compared with the cumulative probabilities; {} for an empty mixture (no draw).
+    """
+    if not mixture:
+        return {}
+    u = float(rng.uniform(0.0, 1.0))
+    cumulative = 0.0
+    for probability, ranges in mixture:
+        cumulative += probability
+        if u < cumulative:
+            return ranges
+    return mixture[-1][1]  # u within the last bits of 1
 
 
 def draw_config(
