@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from jerkadm_env.control.admittance import AdmittanceParams, JerkLimitedAdmittance, LimiterParams
+from jerkadm_env.envs.measure import noise_window
 from jerkadm_env.loop.admittance_loop import AdmittanceLoop
 from jerkadm_env.metrics import band_rms, contact_losses
 from jerkadm_env.paper.reproduce import experiment_metrics, measure_fig6
-from jerkadm_env.robots.sensing import ForceEstimator, deadzone
+from jerkadm_env.robots.sensing import NOISE_BLOCK, ForceEstimator, deadzone, seeded_generator
 from jerkadm_env.robots.sim.plant import URPlant
 from jerkadm_env.tasks.experiment import HOME_POSE, experiment_config, run_experiment
 
@@ -38,6 +39,44 @@ def test_force_estimate_recovers_external_torque_at_rest(noise):
     bound = 4 * noise * plant.torque_constants + 1e-3  # 4 sigma of the current noise, Nm
     np.testing.assert_array_less(np.abs(f - deadzone(tau_ext, F)), bound)
     np.testing.assert_allclose(plant.getActualQ(), q0, atol=1e-4)  # held stiffly
+
+
+def test_the_current_noise_is_one_stream_whoever_draws_it():
+    """Windows of current noise taken by the estimator (Python) and by the compiled window from the
+    estimator's own state, in any mix, give the sequence the estimator alone gives, bit for bit,
+    across block ends; it has the configured standard deviation per joint (A)."""
+    std = np.array([0.01, 0.02, 0.04, 0.0, 0.03, 0.015])
+    sizes = [1, 50, 50, 973, 2, 50, NOISE_BLOCK, 3 * NOISE_BLOCK + 5, 50, 1]
+
+    def estimator():
+        return ForceEstimator(
+            np.ones(6), 0.0, lambda q: np.zeros(6), current_noise_std=std, rng=np.random.default_rng(9)
+        )
+
+    alone = estimator()
+    expected = np.concatenate([alone.noise_rows(n).copy() for n in sizes])
+    for compiled_at in ({0, 2, 4, 6}, {1, 3, 5, 7, 8, 9}, set(range(len(sizes)))):
+        mixed = estimator()
+        rows = []
+        for i, n in enumerate(sizes):
+            if i in compiled_at:
+                rows.append(noise_window(*mixed.noise_block(), n, np.zeros((n, 6))).copy())
+            else:
+                rows.append(mixed.noise_rows(n).copy())
+        np.testing.assert_array_equal(np.concatenate(rows), expected)
+    np.testing.assert_allclose(expected.std(axis=0), std, rtol=0.05)
+    quiet = ForceEstimator(np.ones(6), 0.0, lambda q: np.zeros(6))
+    np.testing.assert_array_equal(noise_window(*quiet.noise_block(), 50, np.zeros((50, 6))), np.zeros((50, 6)))
+
+
+def test_a_reseeded_generator_is_a_fresh_one_in_the_same_object():
+    used = np.random.default_rng(3)
+    used.standard_normal(17)
+    again = seeded_generator(42, used)
+    assert again is used
+    np.testing.assert_array_equal(again.standard_normal(100), np.random.default_rng(42).standard_normal(100))
+    with pytest.raises(TypeError, match="PCG64"):
+        seeded_generator(1, np.random.Generator(np.random.MT19937(1)))
 
 
 def test_deadzone_is_eq2():

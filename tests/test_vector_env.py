@@ -161,9 +161,9 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
     stepped = []
     batch = vector_env.batch_window
 
-    def counted(items, robots, *a):
+    def counted(items, rngs, robots, *a):
         stepped.extend(vec.envs[i].experiment.cfg.name == "exp2" for i in robots)
-        return batch(items, robots, *a)
+        return batch(items, rngs, robots, *a)
 
     monkeypatch.setattr(vector_env, "batch_window", counted)
     n, steps = 4, 70

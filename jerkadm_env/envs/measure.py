@@ -446,8 +446,45 @@ def env_window(
 
 
 @numba.njit(nogil=True, cache=True)
+def noise_window(rng, block, pos, std, n, scratch):
+    """The next ``n`` rows of a robot's current noise (A), taken from its estimator's block.
+
+    :meth:`jerkadm_env.robots.sensing.ForceEstimator.noise_rows`, compiled, on the state of its
+    ``noise_block`` (generator, block, [next row, rows drawn], std): rows of the block where they
+    lie in it, else copied into ``scratch`` around a new block, drawn in place as
+    ``rng.standard_normal`` times std (the same numbers, in the same order). No noise (an empty
+    block): ``scratch``'s zeros.
+    """
+    if block.shape[0] == 0:
+        return scratch[:n]
+    nxt = pos[0]
+    drawn = pos[1]
+    if nxt + n <= drawn:
+        pos[0] = nxt + n
+        return block[nxt : nxt + n]
+    done = 0
+    while done < n:
+        if nxt >= drawn:
+            for i in range(block.shape[0]):
+                for j in range(block.shape[1]):
+                    block[i, j] = rng.standard_normal()
+            for i in range(block.shape[0]):
+                for j in range(block.shape[1]):
+                    block[i, j] *= std[j]
+            nxt = 0
+            drawn = block.shape[0]
+        take = min(n - done, drawn - nxt)
+        scratch[done : done + take] = block[nxt : nxt + take]
+        nxt += take
+        done += take
+    pos[0] = nxt
+    pos[1] = drawn
+    return scratch[:n]
+
+
+@numba.njit(nogil=True, cache=True)
 def batch_window(
-    items, robots, k0, n_ticks, noise_at, switch, rows, u, w, clip, obs, ran, code, measured, contact, metrics, counts
+    items, rngs, robots, k0, n_ticks, switch, rows, u, w, clip, obs, ran, code, measured, contact, metrics, counts
 ):
     """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
 
@@ -456,7 +493,7 @@ def batch_window(
     spring, then :func:`env_window` of ticks k0[b]..k0[b] + n_ticks[b] - 1 with the arguments of
     ``items[r]`` (:meth:`jerkadm_env.tasks.experiment.Experiment.batch_item`, then the measurement's
     arguments and the observation's length): p_d and the log are rows of the episode's, the
-    current noise rows of its block from noise_at[b] (-1: its scratch rows), the limiter switch at
+    current noise the estimator's next rows (:func:`noise_window`, its generator ``rngs[r]``), the limiter switch at
     switch[b] to rows[b] ((8, 1) coefficient rows; -1: none), the observation into obs[r] from
     u[b] and w[b] (NaN: none).
 
@@ -466,7 +503,7 @@ def batch_window(
     """
     for b in range(robots.shape[0]):
         r = robots[b]
-        (plant, hand, est, ctrl, wcfg, joints, fd, accel_step, pd_all, block, scratch, no_target,
+        (plant, hand, est, ctrl, wcfg, joints, fd, accel_step, pd_all, noise_state, scratch, no_target,
          log_rows, contact_all, hand_force_all, bound, tendon_kd, _no_rows, counters, meas, n_obs) = items[r]  # fmt: skip
         k = k0[b]
         n = n_ticks[b]
@@ -483,8 +520,8 @@ def batch_window(
             hand[3][1] = tendon_kd[1][t]
         counters[0] = 0
         counters[1] = 0
-        at = noise_at[b]
-        noise = block[at : at + n] if at >= 0 else scratch[:n]
+        block, pos, std = noise_state
+        noise = noise_window(rngs[r], block, pos, std, n, scratch)
         log = log_rows + (contact_all[k : k + n], hand_force_all[k : k + n], bound)
         done, status, ok = env_window(
             n, plant, hand, est, ctrl, wcfg, joints, pd_all[k : k + n], fd, accel_step, noise, no_target, log,

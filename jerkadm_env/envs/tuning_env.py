@@ -646,7 +646,10 @@ class JerkAdmittanceTuningEnv(gym.Env):
             sigma = np.array([PLANT_ESTIMATE_SIGMA[name] for name in PLANT_OBSERVATION])
             self._plant_obs = true + sigma * rng.standard_normal(len(PLANT_OBSERVATION))
         previous = self._exp.plant if self._exp is not None else None
-        self._exp = Experiment(cfg, self.variant, seed=seed, plant=previous, compiled=self.compiled)
+        noise_rng = self._exp.estimator.rng if self._exp is not None else None  # reseeded: the same object
+        self._exp = Experiment(
+            cfg, self.variant, seed=seed, plant=previous, compiled=self.compiled, noise_rng=noise_rng
+        )
         # rates, derived once per episode from the plant: T, the env step and the episode length
         self.control_period = T = self.experiment.plant.control_period
         self.dt = self.ticks_per_step * T
@@ -759,12 +762,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
             before[2] = exp.pd_at(max(exp.k - 1, 0))
             before[3] = exp.pd_at(max(exp.k - 2, 0))
 
-    def batch_begin(self, decided: tuple) -> tuple[int, int, int, int] | None:
+    def batch_begin(self, decided: tuple) -> tuple[int, int, int] | None:
         """Take the step's decision for a window of :func:`.measure.batch_window` (the native vector env).
 
         ``decided``: (u, limiter, coefficient rows) as :meth:`begin_step` takes it; the rows must be
-        (8, 1) (None: this path is not taken). Returns the window's plan (first tick, ticks, noise
-        row, switch tick; :meth:`Experiment.batch_plan`), or None where the window needs the
+        (8, 1) (None: this path is not taken). Returns the window's plan (first tick, ticks, switch
+        tick; :meth:`Experiment.batch_plan`), or None where the window needs the
         separate calls (a world event or hand motion inside it, a stopped run, a kept trace):
         nothing is taken then, and :meth:`begin_step` and :meth:`run_step` step it.
         """

@@ -109,6 +109,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
         self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
         self._item_src: list[tuple | None] = [None] * self.num_envs  # the sub-env's entry each slot holds
+        self._rngs: Any = None  # each sub-env's current-noise generator (a typed List), kept across its episodes
+        self._rng_src: list[np.random.Generator | None] = [None] * self.num_envs
         self._items_lock = threading.Lock()
         self._every = np.ones(self.num_envs, dtype=bool)  # the step info's masks: one array, read-only
         self._every.setflags(write=False)
@@ -203,7 +205,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                     continue
                 env.begin_step(actions[i], decided[p])
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
-            items = self._batch_items(order) if order else None
+            items = self._batch_items(order) if order else (None, None)
             batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, obs)
             batch.run()
             batch.finish(rewards, terminated, truncated, rows)
@@ -245,21 +247,29 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         decoded, cols, rows = decode_batch([e.codec for e in envs], u, joints, with_arrays=True)
         return [(u[b], lim, r) for b, (lim, r) in enumerate(decoded)], cols, rows, u
 
-    def _batch_items(self, order: list[tuple]) -> Any:
-        """:func:`.measure.batch_window`'s ``items`` (a numba typed List), each listed robot's entry current.
+    def _batch_items(self, order: list[tuple]) -> tuple[Any, Any]:
+        """:func:`.measure.batch_window`'s ``items`` and ``rngs`` (numba typed Lists), each listed robot's current.
 
-        The threads share the list (each its own robots' slots); a lock keeps its making and its
-        changes one at a time.
+        A robot's generator is the same object from episode to episode (reseeded in place), so its
+        slot is set once. The threads share the lists (each its own robots' slots); a lock keeps
+        their making and their changes one at a time.
         """
         with self._items_lock:
             for i, _, _ in order:
-                item = self.envs[i].batch_item()
+                env = self.envs[i]
+                item = env.batch_item()
                 if self._item_src[i] is not item:
                     if self._items is None:
                         self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
                     set_item(self._items, i, item)
                     self._item_src[i] = item
-            return self._items
+                rng = env.experiment.estimator.rng
+                if self._rng_src[i] is not rng:
+                    if self._rngs is None:
+                        self._rngs = new_items(rng, self.num_envs)
+                    set_item(self._rngs, i, rng)
+                    self._rng_src[i] = rng
+            return self._items, self._rngs
 
     def _batch_columns(self, rows: list[tuple | None], batches: list[_Batch], cols: dict | None) -> dict:
         """Gymnasium's vector info: the robots' info rows and the batches' results as one array per key.
@@ -370,16 +380,18 @@ class _Batch:
     """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
 
     ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots);
-    ``coeff_rows`` and ``u``: the decoding's coefficient rows and parameters, by position.
+    ``items``: batch_window's (items, rngs); ``coeff_rows`` and ``u``: the decoding's coefficient
+    rows and parameters, by position.
     """
 
-    def __init__(self, order: list[tuple], envs: list, items, coeff_rows, u, obs) -> None:
+    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, obs) -> None:
         m = len(order)
-        self.order, self.envs, self.obs, self.items = order, envs, obs, items
+        self.order, self.envs, self.obs = order, envs, obs
+        self.items, self.rngs = items
         self.robots = np.array([i for i, _, _ in order], dtype=np.int64)
         self.positions = np.array([p for _, p, _ in order], dtype=np.intp)
-        plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 4)
-        self.k0, self.n, self.noise_at, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(4))
+        plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 3)
+        self.k0, self.n, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(3))
         self.fast = np.zeros(0, dtype=np.intp)
         self.names: list[str] = []
         self.periods: list[float] = []
@@ -400,7 +412,7 @@ class _Batch:
         """The robots' windows, in one compiled call that holds no GIL."""
         if self.order:
             batch_window(
-                self.items, self.robots, self.k0, self.n, self.noise_at, self.switch, self.rows, self.u, self.w,
+                self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, self.w,
                 OBS_CLIP, self.obs, self.ran, self.code, self.measured, self.contact, self.metrics, self.counts,
             )  # fmt: skip
 

@@ -20,10 +20,23 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["ForceEstimator", "deadzone"]
+__all__ = ["ForceEstimator", "deadzone", "seeded_generator"]
 
 #: Current-noise samples drawn from the generator at once (readings).
 NOISE_BLOCK = 1024
+
+
+def seeded_generator(seed: int, reuse: np.random.Generator | None = None) -> np.random.Generator:
+    """``np.random.default_rng(seed)``, or ``reuse`` set to that state (the same stream, the same object).
+
+    A compiled window that holds a generator keeps holding it when the next episode reseeds it.
+    """
+    if reuse is None:
+        return np.random.default_rng(seed)
+    if type(reuse.bit_generator) is not np.random.PCG64:
+        raise TypeError(f"reuse must be a PCG64 Generator (default_rng's), got {type(reuse.bit_generator).__name__}")
+    reuse.bit_generator.state = np.random.PCG64(seed).state
+    return reuse
 
 
 def deadzone(x: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -77,9 +90,10 @@ class ForceEstimator:
         self.gravity = gravity
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self._noisy = bool((self.current_noise_std > 0).any())
-        self._noise = np.zeros((0, n))
+        # the block drawn, refilled in place (a compiled window draws into it too: :meth:`noise_block`)
+        self._noise = np.zeros((NOISE_BLOCK if self._noisy else 0, n))
+        self._noise_pos = np.zeros(2, dtype=np.int64)  # [the next row, the rows drawn: 0 before the first draw]
         self._scaled = bool((self.gravity_scale != 1.0).any())
-        self._noise_next = 0
 
     def measured_current(self, current: np.ndarray) -> np.ndarray:
         """The current as read, with the configured noise added, A.
@@ -96,43 +110,42 @@ class ForceEstimator:
         """Whether the readings carry current noise (a standard deviation above 0 somewhere)."""
         return self._noisy
 
-    def noise_in_block(self, n: int) -> tuple[np.ndarray, int] | None:
-        """The next ``n`` readings' current noise as (the block drawn, the row they start at), taken.
+    def noise_block(self) -> tuple[np.random.Generator, np.ndarray, np.ndarray, np.ndarray]:
+        """(generator, block, position, std): the noise state a compiled window draws from itself.
 
-        None where they do not lie inside the block drawn (or there is no noise): then take them with
-        :meth:`noise_rows`. Rows ``[at, at + n)`` of the block are what :meth:`noise_rows` would return
-        (read them, do not write).
+        ``block`` (NOISE_BLOCK, joints) holds the noise drawn, A; ``position`` [the next row, the
+        rows drawn]; a new block is ``rng.standard_normal`` of its shape times ``std``, in place
+        (:func:`jerkadm_env.envs.measure.noise_window` does the same compiled). Both ways take the
+        same sequence from the same state.
         """
-        if self._noisy and self._noise_next + n <= len(self._noise):
-            at = self._noise_next
-            self._noise_next += n
-            return self._noise, at
-        return None
+        return self.rng, self._noise, self._noise_pos, self.current_noise_std
 
     def noise_rows(self, n: int) -> np.ndarray:
         """The next ``n`` readings' current noise, A, shape (n, joints).
 
-        The same sequence whether taken one reading at a time or a window at once (read it, do not write:
-        it may be a view of the block drawn).
+        The same sequence whether taken one reading at a time or a window at once (read it, do not
+        write, and use it before the next call: it may be a view of the block, which is refilled in place).
         """
         width = self.current_noise_std.shape[0]
         if not self._noisy:
             return np.zeros((n, width))
-        if self._noise_next + n <= len(self._noise):  # inside the block: a view
-            out = self._noise[self._noise_next : self._noise_next + n]
-            self._noise_next += n
-            return out
+        pos = self._noise_pos
+        nxt, drawn = int(pos[0]), int(pos[1])
+        if nxt + n <= drawn:  # inside the block: a view
+            pos[0] = nxt + n
+            return self._noise[nxt : nxt + n]
         out = np.empty((n, width))
         done = 0
         while done < n:
-            if self._noise_next >= len(self._noise):
-                self._noise = self.rng.standard_normal((NOISE_BLOCK, width))
+            if nxt >= drawn:
+                self.rng.standard_normal(out=self._noise)
                 self._noise *= self.current_noise_std
-                self._noise_next = 0
-            take = min(n - done, len(self._noise) - self._noise_next)
-            out[done : done + take] = self._noise[self._noise_next : self._noise_next + take]
-            self._noise_next += take
+                nxt, drawn = 0, len(self._noise)
+            take = min(n - done, drawn - nxt)
+            out[done : done + take] = self._noise[nxt : nxt + take]
+            nxt += take
             done += take
+        pos[0], pos[1] = nxt, drawn
         return out
 
     def estimate(self, current: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -42,7 +42,7 @@ from ..control.status import Status
 from ..loop import window
 from ..loop.admittance_loop import DIVERGED_REASON, LOG_FIELDS, AdmittanceLoop, LoopLog
 from ..robots.gravity import GravityModel
-from ..robots.sensing import NOISE_BLOCK, ForceEstimator
+from ..robots.sensing import ForceEstimator, seeded_generator
 from ..robots.sim.plant import SERVO_BANDWIDTH_HZ, URPlant
 from ..robots.ur3e import N_JOINTS
 from .task import (  # noqa: F401  (re-exported: the experiments' public names)
@@ -165,6 +165,9 @@ class Experiment:
             world events (:func:`jerkadm_env.loop.window.run_window`); False runs
             the reference: :meth:`AdmittanceLoop.tick` over the plant protocol,
             tick by tick, with the numpy controller. Both give the same trace.
+        noise_rng: a generator to reseed with ``seed`` for the current noise (an env's previous
+            episode's; :func:`~jerkadm_env.robots.sensing.seeded_generator`): the same noise as a
+            new one, and a compiled batch that holds it need not take it again.
     """
 
     def __init__(
@@ -176,6 +179,7 @@ class Experiment:
         *,
         compiled: bool = True,
         plant: URPlant | None = None,
+        noise_rng: np.random.Generator | None = None,
     ):
         self.cfg, self.variant, self.seed, self.compiled = cfg, variant, seed, bool(compiled)
         scene = EXPERIMENT_SCENES[cfg.name]
@@ -195,7 +199,7 @@ class Experiment:
             GravityModel(cfg.payload_mass, (0.0, 0.0, cfg.payload_com_z)),
             current_noise_std=cfg.current_noise_std,
             gravity_scale=cfg.gravity_scale,
-            rng=np.random.default_rng(seed),
+            rng=seeded_generator(seed, noise_rng),
         )
         ctrl = JerkLimitedAdmittance(
             cfg.admittance(), limiter or cfg.limiter(), self.T, n_dof=len(cfg.joints), variant=variant
@@ -234,11 +238,6 @@ class Experiment:
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
         self._batch: tuple | None = None  # batch_item's arguments, for the log of _log_buffer
-        self._batch_noise: np.ndarray | None = None  # the estimator's block that batch_item's copy holds
-        self._batch_noise_rows: tuple[np.ndarray, np.ndarray] = (
-            np.zeros((0, 0)),
-            np.zeros((0, 0)),
-        )  # its block, scratch
 
     def pd_at(self, k: int) -> np.ndarray:
         """Desired position of the controlled joints at tick k, rad."""
@@ -545,14 +544,13 @@ class Experiment:
         )
 
     # ------------------------------------------- windows of a batch of robots
-    def batch_plan(self, ticks: int, limiter_tick: int, switching: bool) -> tuple[int, int, int, int] | None:
+    def batch_plan(self, ticks: int, limiter_tick: int, switching: bool) -> tuple[int, int, int] | None:
         """Take the next ``ticks`` ticks for :func:`jerkadm_env.envs.measure.batch_window`, or None.
 
-        The window's (first tick, ticks, noise row, switch tick): the noise row is where the
-        window's current noise starts in the block of :meth:`batch_item` (-1: in its scratch rows),
-        the switch tick where a new limiter (``switching``) takes effect (-1: none). None (nothing
-        taken) where :meth:`window_call` would give None or the hand moves: :meth:`run` runs it.
-        After the call, :meth:`end_batch_window`.
+        The window's (first tick, ticks, switch tick): the switch tick where a new limiter
+        (``switching``) takes effect (-1: none); the call takes the window's current noise from
+        the estimator itself. None (nothing taken) where :meth:`window_call` would give None or the
+        hand moves: :meth:`run` runs it. After the call, :meth:`end_batch_window`.
         """
         k0 = self.k
         n = self._begin_segment(ticks)
@@ -562,24 +560,15 @@ class Experiment:
         if log is None or len(log["q"]) != n or self._batch is None:  # the log's and the item's arrays, anew
             self._reused_log(n)
             self.batch_item()
-        block, scratch = self._batch_noise_rows
-        taken = self.estimator.noise_in_block(n)
-        if taken is None:
-            scratch[:] = self.estimator.noise_rows(n)
-            at = -1
-        else:
-            if taken[0] is not self._batch_noise:  # a new block: the item's copy follows it
-                block[:] = taken[0]
-                self._batch_noise = taken[0]
-            at = taken[1]
         switch = int(limiter_tick) if switching and limiter_tick < n else -1
-        return k0, n, at, switch
+        return k0, n, switch
 
     def batch_item(self) -> tuple:
         """The arguments of :func:`jerkadm_env.envs.measure.batch_window` that last the window's log.
 
-        (plant, hand, estimator, controller, W_* codes, joints, f_d, A* T, the episode's p_d, the noise
-        block, the scratch noise rows, the hand's (0, 3) targets, the log's arrays, the episode's
+        (plant, hand, estimator, controller, W_* codes, joints, f_d, A* T, the episode's p_d, the
+        estimator's noise block, position and std (``noise_block`` without its generator), the scratch noise rows of a window that crosses
+        blocks, the hand's (0, 3) targets, the log's arrays, the episode's
         contact and hand force, the log's Bound codes, the tendons' stiffness and damping, the
         empty switch rows, the counters).
         """
@@ -587,9 +576,7 @@ class Experiment:
             log = self._log_buffer
             assert log is not None
             width = self.estimator.current_noise_std.shape[0]
-            block = np.zeros((NOISE_BLOCK if self.estimator.noisy else 0, width))  # a copy of the estimator's
-            scratch = np.zeros((len(log["q"]), width))  # a window's noise that crosses blocks
-            self._batch_noise_rows, self._batch_noise = (block, scratch), None
+            scratch = np.zeros((len(log["q"]), width))  # a window's noise that crosses blocks (zeros: none)
             pd_all = np.ascontiguousarray(self.task.pd(0, self.ticks))
             log_rows = tuple(log[name] for name in KERNEL_LOG_FIELDS)
             self._batch = (
@@ -599,7 +586,7 @@ class Experiment:
                 self._fd,
                 self._accel_step,
                 pd_all,
-                block,
+                self.estimator.noise_block()[1:],  # the generator apart: the vector env's list holds it
                 scratch,
                 np.zeros((0, 3)),  # the hand's targets: it does not move
                 log_rows,
