@@ -280,6 +280,12 @@ def test_init_action_is_refused_by_name_when_it_cannot_apply(tmp_path):
         read_init_action(load_config(None, env_id=ENV, init_action=str(tmp_path / "missing.json")))
     with pytest.raises(ValueError, match="exclude"):
         load_config(None, init_action=SHIPPED_BEST_FIXED, init_from="models/pole")
+    # a start given alone replaces the config's other one (--init-from over a config that starts at an action)
+    configs = os.path.join(os.path.dirname(__file__), "..", "configs")
+    first = load_config(os.path.join(configs, "shipped_pole.yaml"), init_from="models/pole")
+    assert (first.init_from, first.init_action) == ("models/pole", None)
+    second = load_config(os.path.join(configs, "shipped_pole_finetune.yaml"), init_action=SHIPPED_BEST_FIXED)
+    assert (second.init_from, second.init_action) == (None, SHIPPED_BEST_FIXED)
     from stable_baselines3 import PPO
 
     model = PPO("MlpPolicy", gym.make(ENV, per_joint=True), device="cpu")

@@ -147,6 +147,16 @@ def test_train_plant_config_centres_the_draws_on_the_identified_robot(identified
     assert all(lo <= b <= hi for b in drawn) and len(set(drawn)) == len(drawn)
 
 
+def test_train_plant_config_refuses_a_mixture_of_draws(identified, tmp_path, capsys):
+    """A mixture's components would replace the robot's ranges in their episodes: refused by name, nothing made."""
+    _, path = identified
+    runs = tmp_path / "runs"
+    mix = "env_kwargs:\n  randomization_mix: [{weight: 1, randomization: {servo_bandwidth: [10, 18]}}]\n"
+    code = cli.main(["train", "--config", _tiny(tmp_path, mix), "--plant-config", path, "--runs-dir", str(runs)])
+    assert code == USAGE_EXIT and "randomization_mix" in capsys.readouterr().err
+    assert not runs.exists()
+
+
 def test_train_plant_config_of_version_1_pins_its_values(tmp_path):
     path = write_plant_config(
         str(tmp_path / "v1.json"), {"env_kwargs": {"deadtime": 0.008, "overrides": {"gravity_scale": 0.97}}}

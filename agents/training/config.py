@@ -136,8 +136,15 @@ INTERRUPTED_EXIT = 130
 TORCH_THREADS = 1
 
 
+#: The keys that say where a run starts: one at most.
+START_KEYS = ("init_from", "init_action")
+
+
 def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
     """Read a YAML config; ``overrides`` (not None) replace its keys.
+
+    A start given alone (``init_from`` or ``init_action``, e.g. ``--init-from`` on the command line)
+    replaces the config's other one: a run starts from one of them.
 
     Raises:
         ValueError: on unknown keys (with the list of valid ones) or bad values.
@@ -148,6 +155,9 @@ def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
             doc = yaml.safe_load(fh) or {}
         if not isinstance(doc, dict):
             raise ValueError(f"{path}: a config must be a YAML mapping")
+    given = {k for k in START_KEYS if overrides.get(k) is not None}
+    if len(given) == 1:  # the start given replaces the config's other one
+        doc.pop(next(k for k in START_KEYS if k not in given), None)
     doc.update({k: v for k, v in overrides.items() if v is not None})
     doc.pop(OBS_LAYOUT_KEY, None)  # recorded by train(), checked by load_run(); not a setting
     valid = {f.name for f in dataclasses.fields(TrainConfig)}

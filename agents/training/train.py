@@ -454,10 +454,20 @@ def with_plant_config(cfg: TrainConfig, path: str) -> TrainConfig:
 
     The draws (:func:`agents.training.plant_config.plant_randomization`) are merged into ``env_kwargs``
     (the plant config's ranges and values win).
+
+    Raises:
+        UsageError: the config draws from a mixture (``randomization_mix``), whose components would
+            replace the plant config's ranges in their episodes.
     """
+    from ..common.errors import UsageError
     from .integrity import file_sha256
     from .plant_config import load_plant_config, plant_randomization
 
+    if cfg.env_kwargs.get("randomization_mix"):
+        raise UsageError(
+            f"--plant-config {path}: the config draws from a mixture (env_kwargs.randomization_mix), whose "
+            "components would replace your robot's ranges; use a config without one (e.g. configs/shipped_pole.yaml)"
+        )
     doc = load_plant_config(path)
     plant = plant_randomization(doc)
     env_kwargs = dict(cfg.env_kwargs)
