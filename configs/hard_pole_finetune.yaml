@@ -1,6 +1,6 @@
 # The shipped pole tuner fine-tuned on the plants where it is below the hindsight oracle
 # (docs/studies.md round 14: servos at or below about 17 Hz and stiff poles, where it does not reach
-# its contact setting): init_from models/pole, the servo drawn in 10-18 Hz and the pole's stiffness
+# its contact setting): init_from models/pole_base, the servo drawn in 10-18 Hz and the pole's stiffness
 # in 1.2-2.0x, 200,000 env steps at a third of the shipped step size. Evaluated on the standard draws.
 #   jerkadm train --config configs/hard_pole_finetune.yaml --seed S
 algo: ppo
@@ -26,4 +26,4 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-init_from: models/pole
+init_from: models/pole_base

@@ -27,4 +27,4 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-init_from: models/pole
+init_from: models/pole_base

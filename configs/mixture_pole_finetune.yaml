@@ -3,7 +3,7 @@
 # (configs/hard_pole_finetune.yaml) shrank the worst loss to the oracle from -20.31 to -3.5 but
 # lost on easy plants and on the nominal setting. Here half the episodes are the shipped draws
 # (servo 10-40 Hz, Coulomb friction 0.5-3x) and half the hard ones (servo 10-18 Hz, pole 1.2-2.0x):
-# init_from models/pole, 200,000 env steps at a third of the shipped step size. Evaluated on the
+# init_from models/pole_base, 200,000 env steps at a third of the shipped step size. Evaluated on the
 # standard draws.
 #   jerkadm train --config configs/mixture_pole_finetune.yaml --seed S
 algo: ppo
@@ -32,4 +32,4 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-init_from: models/pole
+init_from: models/pole_base

@@ -2,10 +2,10 @@
 
     python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
     python scripts/ship_results.py evaluate STUDY --tasks mixed --no-ood --out results/X.json   # a study's record
-    python scripts/ship_results.py ship runs/ship            # models/pole, models/mixed (+ SHA256SUMS)
+    python scripts/ship_results.py ship runs/ship            # models/pole_base, models/pole, models/mixed (+ SHA256SUMS)
     python scripts/ship_results.py ship STUDY --tasks circle general   # the circle's tuner, the distilled general one
     python scripts/ship_results.py table                     # the README's tables from results/
-    python scripts/ship_results.py check [results/shipped_pole.json]   # retrained seeds inside the shipped one's intervals?
+    python scripts/ship_results.py check [results/shipped_pole_finetune.json]   # retrained seeds inside the shipped one's intervals?
 
 Long runs are not tests. Every comparison is on the 20 EVAL seeds (never trained on), paired by
 seed, with 95 % bootstrap intervals (``agents.evaluation.evaluate``):
@@ -43,7 +43,18 @@ TUNER = "PPO tuner"
 SHIPPED_SEED = 0
 SEEDS = (0, 1, 2)
 TASKS = {
-    "pole": {"env": "jerkadm/PoleContact-v0", "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"}},
+    # the pole tuner's first stage (configs/shipped_pole.yaml), shipped as models/pole_base
+    "pole": {
+        "env": "jerkadm/PoleContact-v0",
+        "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"},
+        "model": "pole_base",
+    },
+    # the shipped pole tuner: the first stage's seed 0 fine-tuned (configs/shipped_pole_finetune.yaml)
+    "pole_finetune": {
+        "env": "jerkadm/PoleContact-v0",
+        "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"},
+        "model": "pole",
+    },
     "mixed": {
         "env": "jerkadm/Mixed-v0",
         "best_fixed": {
@@ -58,7 +69,7 @@ TASKS = {
 # the distilled general tuner (jerkadm distill): played and shipped as the PPO general tuner is
 TASKS["general"] = {**TASKS["mixed"]}
 #: The tasks that evaluate and ship take by default: the PPO tuners of scripts/ship_study.sh.
-DEFAULT_TASKS = ["pole", "mixed"]
+DEFAULT_TASKS = ["pole", "pole_finetune", "mixed"]
 #: What travels with a shipped model: the run's files and its BestFixed result(s).
 SHIPPED_RUN_FILES = ("config.yaml", "model.zip", "vecnormalize.pkl")
 #: Beside them, from a run that chose its policy on the validation episodes: when and on which.
@@ -129,7 +140,7 @@ def evaluate_task(task: str, study: str, episodes: int, ood: bool = True) -> dic
         for env_id in searched:
             own = [fixed[env_id]] if env_id in fixed else []
             row["eval"][env_id] = compare([tuner, *own, *baselines], [env_id], seeds)
-        if task == "pole":
+        if spec["env"] == "jerkadm/PoleContact-v0":  # the pole tuners: the nominal setting too
             env_id = spec["env"]
             row["nominal"] = compare([tuner, fixed[env_id], *baselines], [env_id], seeds, {"randomize": False})
         if seed == SHIPPED_SEED and ood:  # each condition against the BestFixed searched on its env
@@ -180,7 +191,7 @@ def ship(study: str, tasks: list[str] | None = None) -> None:
             print(f"not shipped: {run_dir} has no model.zip yet")
             continue
         src = tuner_dir(run_dir)
-        dst = os.path.join(MODELS_DIR, task)
+        dst = os.path.join(MODELS_DIR, spec.get("model", task))
         if os.path.exists(dst):
             shutil.rmtree(dst)  # nothing of an older model stays beside the new one
         os.makedirs(dst)
@@ -279,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("study", nargs="?", default="runs/ship")
     s.add_argument("--tasks", nargs="+", default=DEFAULT_TASKS, choices=list(TASKS))
     c = sub.add_parser("check", help="do the retrained seeds' means lie inside the shipped seed's intervals?")
-    c.add_argument("path", nargs="?", default=os.path.join(RESULTS_DIR, "shipped_pole.json"))
+    c.add_argument("path", nargs="?", default=os.path.join(RESULTS_DIR, "shipped_pole_finetune.json"))
     t = sub.add_parser("table")
     shipped = [os.path.join(RESULTS_DIR, f"shipped_{k}.json") for k in TASKS]
     t.add_argument("paths", nargs="*", default=[path for path in shipped if os.path.exists(path)])

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The shipped tuners' training study: 3 training seeds of configs/shipped_pole.yaml and of
-# configs/shipped_mixed.yaml (400,000 env steps each), and the BestFixed searches with the same
+# The shipped tuners' training study: 3 training seeds of configs/shipped_pole.yaml, of
+# configs/shipped_pole_finetune.yaml (from the first's seed 0) and of configs/shipped_mixed.yaml
+# (400,000 env steps each), and the BestFixed searches with the same
 # budget (PoleContact, HandGuide, Circle6D), in two lanes side by side on a 2-core machine. The pole
 # tuners start at the study's own PoleContact BestFixed (--init-action), so they follow its search.
 # Long runs are not tests; this is how models/ and the README's tables are made:
@@ -43,6 +44,9 @@ start=(--init-action "$out/bf_pole.json")  # the pole tuners start at this study
 (
     search jerkadm/PoleContact-v0 bf_pole
     train configs/shipped_pole.yaml 0 pole_s0 "${start[@]}"
+    for s in 0 1 2; do  # the shipped tuner: this study's first stage (seed 0) fine-tuned
+        train configs/shipped_pole_finetune.yaml $s pole_finetune_s$s --init-from "$out/pole_s0"
+    done
     train configs/shipped_pole.yaml 1 pole_s1 "${start[@]}"
     search jerkadm/Circle6D-v0 bf_circle6d
     train configs/shipped_mixed.yaml 1 mixed_s1

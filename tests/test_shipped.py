@@ -18,8 +18,9 @@ from jerkadm_env.envs import VALIDATION_SEEDS
 from jerkadm_env.envs.tuning_env import DEFAULT_DECISION_DELAY
 
 MODELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
-#: the PoleContact tuner, the PPO general (Mixed-v0) one, Circle6D's own, and the general one distilled from them
-SHIPPED = ("pole", "mixed", "circle", "general")
+#: the PoleContact tuner and its first stage, the PPO general (Mixed-v0) one, Circle6D's own, and the general
+#: one distilled from them
+SHIPPED = ("pole", "pole_base", "mixed", "circle", "general")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -71,9 +72,11 @@ def test_the_distilled_general_tuner_beats_table1_on_the_pole_and_names_its_teac
     with open(os.path.join(path, "distill.json")) as fh:
         teachers = json.load(fh)["teachers"]
     assert sorted(teachers) == ["jerkadm/Circle6D-v0", "jerkadm/HandGuide-v0", "jerkadm/PoleContact-v0"]
-    for record in teachers.values():  # each teacher is a shipped model, the one that was distilled
-        manifest = read_manifest(os.path.join(os.path.dirname(MODELS), record["run"], MANIFEST_NAME))
-        assert manifest["model.zip"] == record["model_sha256"]
+    shipped = {read_manifest(os.path.join(MODELS, name, MANIFEST_NAME))["model.zip"]: name for name in SHIPPED}
+    for env_id, record in teachers.items():  # each teacher is a shipped model, the one that was distilled
+        assert record["model_sha256"] in shipped, (env_id, record)
+    # the pole's teacher was models/pole when it was distilled; it ships as the first stage now
+    assert shipped[teachers["jerkadm/PoleContact-v0"]["model_sha256"]] == "pole_base"
 
 
 def _ship_results():
@@ -116,7 +119,7 @@ def test_the_retrain_check_finds_a_mean_outside_the_shipped_interval(tmp_path):
 
 
 def test_the_retrained_seeds_lie_inside_the_shipped_seeds_intervals_on_the_randomised_eval_table():
-    """The record (results/shipped_pole.json): seeds 1 and 2 retrained with the shipped config land inside
+    """The first stage's record (results/shipped_pole.json, models/pole_base): seeds 1 and 2 retrained with its config land inside
     seed 0's 95 % intervals against every baseline on the randomised EVAL seeds. (On the nominal
     setting, whose intervals hold episode noise only, seed 2 lies below them: the README says so.)"""
     ship = _ship_results()
