@@ -1,4 +1,4 @@
-# The shipped pole tuner fine-tuned on the plants where it is below the hindsight oracle
+# The first-stage pole tuner (models/pole_base, round 14's shipped one) fine-tuned on the plants where it is below the hindsight oracle
 # (docs/studies.md round 14: servos at or below about 17 Hz and stiff poles, where it does not reach
 # its contact setting): init_from models/pole_base, the servo drawn in 10-18 Hz and the pole's stiffness
 # in 1.2-2.0x, 200,000 env steps at a third of the shipped step size. Evaluated on the standard draws.

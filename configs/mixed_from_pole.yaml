@@ -1,4 +1,4 @@
-# A study of the general tuner fine-tuned from the shipped pole tuner (init_from: its weights and its
+# A study of the general tuner fine-tuned from the first-stage pole tuner (models/pole_base; init_from: its weights and its
 # VecNormalize statistics), else configs/shipped_mixed.yaml: PPO on the mixture of Experiments I-III,
 # 16 robots in the native vector env, 400,000 env steps, with the robot's unknowns drawn (servo,
 # friction, armature, gravity error, payload) and decisions applied 20 ms into each window (the

@@ -1,4 +1,4 @@
-# The shipped pole tuner fine-tuned on its own training draws mixed with the plants where it is
+# The first-stage pole tuner (models/pole_base) fine-tuned on its own training draws mixed with the plants where it is
 # below the hindsight oracle (docs/studies.md round 15). Round 14's fine-tune on those plants alone
 # (configs/hard_pole_finetune.yaml) shrank the worst loss to the oracle from -20.31 to -3.5 but
 # lost on easy plants and on the nominal setting. Here half the episodes are the shipped draws

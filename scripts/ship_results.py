@@ -1,6 +1,6 @@
 """Evaluate the shipped tuners' study (``scripts/ship_study.sh``) into ``results/``, and ship models.
 
-    python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_mixed.json
+    python scripts/ship_results.py evaluate runs/ship        # results/shipped_pole.json, shipped_pole_finetune.json, shipped_mixed.json
     python scripts/ship_results.py evaluate STUDY --tasks mixed --no-ood --out results/X.json   # a study's record
     python scripts/ship_results.py ship runs/ship            # models/pole_base, models/pole, models/mixed (+ SHA256SUMS)
     python scripts/ship_results.py ship STUDY --tasks circle general   # the circle's tuner, the distilled general one

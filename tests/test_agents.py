@@ -286,6 +286,12 @@ def test_init_action_is_refused_by_name_when_it_cannot_apply(tmp_path):
     assert (first.init_from, first.init_action) == ("models/pole", None)
     second = load_config(os.path.join(configs, "shipped_pole_finetune.yaml"), init_action=SHIPPED_BEST_FIXED)
     assert (second.init_from, second.init_action) == (None, SHIPPED_BEST_FIXED)
+    with pytest.raises(ValueError, match="must name"):  # an unset shell variable does not drop the config's start
+        load_config(os.path.join(configs, "shipped_pole.yaml"), init_from="")
+    both = tmp_path / "both.yaml"
+    both.write_text(f"init_from: models/pole\ninit_action: {SHIPPED_BEST_FIXED}\n")
+    with pytest.raises(ValueError, match="exclude"):  # a config that names both is refused, whatever is given
+        load_config(str(both), init_from="models/pole_base")
     from stable_baselines3 import PPO
 
     model = PPO("MlpPolicy", gym.make(ENV, per_joint=True), device="cpu")

@@ -191,6 +191,7 @@ def test_a_mixture_draws_each_component_at_its_weight_and_it_reaches_the_plant()
 def test_bad_mixtures_are_refused_by_name():
     assert check_mixture(None) == ()
     assert [p for p, _ in check_mixture([{"weight": 1}, {"weight": 3}])] == [0.25, 0.75]
+    assert [p for p, _ in check_mixture([{"weight": 1e308}, {"weight": 1e308}])] == [0.5, 0.5]
     for bad, match in (
         ({"weight": 1}, "non-empty list"),
         ([], "non-empty list"),
@@ -198,6 +199,9 @@ def test_bad_mixtures_are_refused_by_name():
         ([{"weight": 1}, {"weight": 0.0}], r"randomization_mix\[1\].weight"),
         ([{"weight": math.nan}], "finite"),
         ([{"weight": "heavy"}], "number"),
+        ([{"weight": True}], "number"),
+        ([{"weight": 1, "randomization": [["servo_bandwidth", 10, 20]]}], "mapping"),
+        ([{"weight": 1, "randomization": None}], "mapping"),
         ([{"weight": 1, "ranges": {}}], r"randomization_mix\[0\]"),
         ([{"weight": 1, "randomization": {"servo_bandwith": (10, 20)}}], r"randomization_mix\[0\]: .*not a drawn"),
     ):

@@ -283,19 +283,24 @@ def check_mixture(mixture: Any) -> tuple[tuple[float, dict[str, tuple[float, flo
     for i, part in enumerate(mixture):
         if not isinstance(part, dict) or not set(part) <= {"weight", "randomization"} or "weight" not in part:
             raise ValueError(f"randomization_mix[{i}] must be {{weight, randomization}}, got {part!r}")
-        try:
-            weight = float(part["weight"])
-        except (TypeError, ValueError):
-            raise ValueError(f"randomization_mix[{i}].weight must be a number > 0, got {part['weight']!r}") from None
+        raw = part["weight"]
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise ValueError(f"randomization_mix[{i}].weight must be a number > 0, got {raw!r}")
+        weight = float(raw)
         if not (math.isfinite(weight) and weight > 0.0):
-            raise ValueError(f"randomization_mix[{i}].weight must be a finite number > 0, got {part['weight']!r}")
+            raise ValueError(f"randomization_mix[{i}].weight must be a finite number > 0, got {raw!r}")
+        ranges = part.get("randomization", {})
+        if not isinstance(ranges, dict):
+            raise ValueError(
+                f"randomization_mix[{i}].randomization must be a mapping field -> (low, high), got {ranges!r}"
+            )
         try:
-            parts.append(check_ranges(part.get("randomization")))
+            parts.append(check_ranges(ranges))
         except ValueError as err:
             raise ValueError(f"randomization_mix[{i}]: {err}") from None
         weights.append(weight)
-    total = math.fsum(weights)
-    return tuple((w / total, ranges) for w, ranges in zip(weights, parts, strict=True))
+    total = math.fsum(w / len(weights) for w in weights)  # a mean: no overflow for finite weights
+    return tuple((w / len(weights) / total, ranges) for w, ranges in zip(weights, parts, strict=True))
 
 
 def pick_component(
