@@ -49,12 +49,6 @@ TASKS = {
         "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"},
         "model": "pole_base",
     },
-    # the shipped pole tuner: the first stage's seed 0 fine-tuned (configs/shipped_pole_finetune.yaml)
-    "pole_finetune": {
-        "env": "jerkadm/PoleContact-v0",
-        "best_fixed": {"jerkadm/PoleContact-v0": "bf_pole"},
-        "model": "pole",
-    },
     "mixed": {
         "env": "jerkadm/Mixed-v0",
         "best_fixed": {
@@ -66,6 +60,8 @@ TASKS = {
     # Circle6D's own tuner, a teacher of the distilled general tuner
     "circle": {"env": "jerkadm/Circle6D-v0", "best_fixed": {"jerkadm/Circle6D-v0": "bf_circle6d"}},
 }
+# the shipped pole tuner: the first stage's seed 0 fine-tuned (configs/shipped_pole_finetune.yaml)
+TASKS["pole_finetune"] = {**TASKS["pole"], "model": "pole"}
 # the distilled general tuner (jerkadm distill): played and shipped as the PPO general tuner is
 TASKS["general"] = {**TASKS["mixed"]}
 #: The tasks that evaluate and ship take by default: the PPO tuners of scripts/ship_study.sh.

@@ -60,13 +60,15 @@ def test_the_current_noise_is_one_stream_whoever_draws_it():
         rows = []
         for i, n in enumerate(sizes):
             if i in compiled_at:
-                rows.append(noise_window(*mixed.noise_block(), n, np.zeros((n, 6))).copy())
+                rows.append(noise_window(mixed.rng, *mixed.noise_block(), n, np.zeros((n, 6))).copy())
             else:
                 rows.append(mixed.noise_rows(n).copy())
         np.testing.assert_array_equal(np.concatenate(rows), expected)
     np.testing.assert_allclose(expected.std(axis=0), std, rtol=0.05)
     quiet = ForceEstimator(np.ones(6), 0.0, lambda q: np.zeros(6))
-    np.testing.assert_array_equal(noise_window(*quiet.noise_block(), 50, np.zeros((50, 6))), np.zeros((50, 6)))
+    np.testing.assert_array_equal(
+        noise_window(quiet.rng, *quiet.noise_block(), 50, np.zeros((50, 6))), np.zeros((50, 6))
+    )
 
 
 def test_a_reseeded_generator_is_a_fresh_one_in_the_same_object():

@@ -158,10 +158,9 @@ def load_config(path: str | None = None, **overrides: Any) -> TrainConfig:
     for key in START_KEYS:
         if overrides.get(key) == "" or doc.get(key) == "":
             raise ValueError(f"{key} must name a run directory or a BestFixed JSON, got ''")
-    given = {k for k in START_KEYS if overrides.get(k) is not None}
-    if len(given) == 1 and all(doc.get(k) is not None for k in START_KEYS):
-        raise ValueError(f"{path}: init_action and init_from exclude each other: init_from brings its own weights")
-    if len(given) == 1:  # the start given replaces the config's other one
+    given = [k for k in START_KEYS if overrides.get(k) is not None]
+    if len(given) == 1 and not all(doc.get(k) is not None for k in START_KEYS):
+        # the start given replaces the config's other one (a config naming both is refused by TrainConfig)
         doc.pop(next(k for k in START_KEYS if k not in given), None)
     doc.update({k: v for k, v in overrides.items() if v is not None})
     doc.pop(OBS_LAYOUT_KEY, None)  # recorded by train(), checked by load_run(); not a setting

@@ -449,36 +449,30 @@ def env_window(
 def noise_window(rng, block, pos, std, n, scratch):
     """The next ``n`` rows of a robot's current noise (A), taken from its estimator's block.
 
-    :meth:`jerkadm_env.robots.sensing.ForceEstimator.noise_rows`, compiled, on the state of its
-    ``noise_block`` (generator, block, [next row, rows drawn], std): rows of the block where they
-    lie in it, else copied into ``scratch`` around a new block, drawn in place as
-    ``rng.standard_normal`` times std (the same numbers, in the same order). No noise (an empty
-    block): ``scratch``'s zeros.
+    :meth:`jerkadm_env.robots.sensing.ForceEstimator.noise_rows`, compiled, on its estimator's
+    ``rng`` and ``noise_block`` (block, [next row], std): rows of the block where they lie in it,
+    else copied into ``scratch`` around a new block, drawn in place as ``rng.standard_normal``
+    times std (the same numbers, in the same order). No noise (an empty block): ``scratch``'s zeros.
     """
-    if block.shape[0] == 0:
+    end = block.shape[0]
+    if end == 0:
         return scratch[:n]
     nxt = pos[0]
-    drawn = pos[1]
-    if nxt + n <= drawn:
+    if nxt + n <= end:
         pos[0] = nxt + n
         return block[nxt : nxt + n]
     done = 0
     while done < n:
-        if nxt >= drawn:
-            for i in range(block.shape[0]):
+        if nxt >= end:
+            for i in range(end):
                 for j in range(block.shape[1]):
-                    block[i, j] = rng.standard_normal()
-            for i in range(block.shape[0]):
-                for j in range(block.shape[1]):
-                    block[i, j] *= std[j]
+                    block[i, j] = rng.standard_normal() * std[j]
             nxt = 0
-            drawn = block.shape[0]
-        take = min(n - done, drawn - nxt)
+        take = min(n - done, end - nxt)
         scratch[done : done + take] = block[nxt : nxt + take]
         nxt += take
         done += take
     pos[0] = nxt
-    pos[1] = drawn
     return scratch[:n]
 
 

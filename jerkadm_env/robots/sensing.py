@@ -92,7 +92,7 @@ class ForceEstimator:
         self._noisy = bool((self.current_noise_std > 0).any())
         # the block drawn, refilled in place (a compiled window draws into it too: :meth:`noise_block`)
         self._noise = np.zeros((NOISE_BLOCK if self._noisy else 0, n))
-        self._noise_pos = np.zeros(2, dtype=np.int64)  # [the next row, the rows drawn: 0 before the first draw]
+        self._noise_pos = np.full(1, len(self._noise), dtype=np.int64)  # [the next row]: at the end, none drawn yet
         self._scaled = bool((self.gravity_scale != 1.0).any())
 
     def measured_current(self, current: np.ndarray) -> np.ndarray:
@@ -110,15 +110,15 @@ class ForceEstimator:
         """Whether the readings carry current noise (a standard deviation above 0 somewhere)."""
         return self._noisy
 
-    def noise_block(self) -> tuple[np.random.Generator, np.ndarray, np.ndarray, np.ndarray]:
-        """(generator, block, position, std): the noise state a compiled window draws from itself.
+    def noise_block(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(block, position, std): the noise state a compiled window draws from itself, with ``rng``.
 
-        ``block`` (NOISE_BLOCK, joints) holds the noise drawn, A; ``position`` [the next row, the
-        rows drawn]; a new block is ``rng.standard_normal`` of its shape times ``std``, in place
-        (:func:`jerkadm_env.envs.measure.noise_window` does the same compiled). Both ways take the
-        same sequence from the same state.
+        ``block`` (NOISE_BLOCK, joints) holds the noise drawn, A; ``position`` [the next row] (the
+        block's end before the first draw); a new block is ``rng.standard_normal`` of its shape
+        times ``std``, in place (:func:`jerkadm_env.envs.measure.noise_window` does the same
+        compiled). Both ways take the same sequence from the same state.
         """
-        return self.rng, self._noise, self._noise_pos, self.current_noise_std
+        return self._noise, self._noise_pos, self.current_noise_std
 
     def noise_rows(self, n: int) -> np.ndarray:
         """The next ``n`` readings' current noise, A, shape (n, joints).
@@ -129,23 +129,23 @@ class ForceEstimator:
         width = self.current_noise_std.shape[0]
         if not self._noisy:
             return np.zeros((n, width))
-        pos = self._noise_pos
-        nxt, drawn = int(pos[0]), int(pos[1])
-        if nxt + n <= drawn:  # inside the block: a view
+        pos, end = self._noise_pos, len(self._noise)
+        nxt = int(pos[0])
+        if nxt + n <= end:  # inside the block: a view
             pos[0] = nxt + n
             return self._noise[nxt : nxt + n]
         out = np.empty((n, width))
         done = 0
         while done < n:
-            if nxt >= drawn:
+            if nxt >= end:
                 self.rng.standard_normal(out=self._noise)
                 self._noise *= self.current_noise_std
-                nxt, drawn = 0, len(self._noise)
-            take = min(n - done, drawn - nxt)
+                nxt = 0
+            take = min(n - done, end - nxt)
             out[done : done + take] = self._noise[nxt : nxt + take]
             nxt += take
             done += take
-        pos[0], pos[1] = nxt, drawn
+        pos[0] = nxt
         return out
 
     def estimate(self, current: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

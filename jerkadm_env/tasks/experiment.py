@@ -567,7 +567,7 @@ class Experiment:
         """The arguments of :func:`jerkadm_env.envs.measure.batch_window` that last the window's log.
 
         (plant, hand, estimator, controller, W_* codes, joints, f_d, A* T, the episode's p_d, the
-        estimator's noise block, position and std (``noise_block`` without its generator), the scratch noise rows of a window that crosses
+        estimator's noise block, position and std (``noise_block``; its generator apart), the scratch noise rows of a window that crosses
         blocks, the hand's (0, 3) targets, the log's arrays, the episode's
         contact and hand force, the log's Bound codes, the tendons' stiffness and damping, the
         empty switch rows, the counters).
@@ -586,7 +586,7 @@ class Experiment:
                 self._fd,
                 self._accel_step,
                 pd_all,
-                self.estimator.noise_block()[1:],  # the generator apart: the vector env's list holds it
+                self.estimator.noise_block(),  # its generator apart: the vector env's list holds it
                 scratch,
                 np.zeros((0, 3)),  # the hand's targets: it does not move
                 log_rows,
