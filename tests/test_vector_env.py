@@ -189,30 +189,48 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
         _exactly_equal_steps(out, ref)
         done = out[2] | out[3]
         for sub, env in zip(vec.envs, singles, strict=True):  # the limiters made on first read: the same
-            for lim, ref_lim in (
-                (sub.limiter, env.limiter),
-                (sub.experiment.controller.limiter, env.experiment.controller.limiter),
-            ):
-                assert type(lim) is type(ref_lim)
-                for key, value in ref_lim.as_dict().items():
-                    np.testing.assert_array_equal(getattr(lim, key), value)
+            assert type(sub.limiter) is type(env.limiter)
+            assert type(sub.experiment.controller.limiter) is type(env.experiment.controller.limiter)
+            _same_bookkeeping(sub, env)
     vec.close()
     assert sum(stepped) == pole_steps > 0
 
 
-def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does():
-    """A divergence in the middle of an episode (a batched window) ends it with the single env's reward and reason."""
-    vec = JerkAdmittanceTuningVecEnv(2, scenario="pole_contact", num_threads=2)
-    single = JerkAdmittanceTuningEnv("pole_contact")
+def _same_bookkeeping(sub, env):
+    """The sub-env's clock, controller tally and limiters are the single env's."""
+    exp, ref = sub.experiment, env.experiment
+    assert (exp.k, exp.controller.steps, exp.controller.empty_set_count) == (
+        ref.k,
+        ref.controller.steps,
+        ref.controller.empty_set_count,
+    )
+    for lim, ref_lim in ((sub.limiter, env.limiter), (exp.controller.limiter, ref.controller.limiter)):
+        for key, value in ref_lim.as_dict().items():
+            np.testing.assert_array_equal(getattr(lim, key), value)
+
+
+@pytest.mark.parametrize("decision_delay", [0, 45])
+def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does(decision_delay):
+    """A divergence in the middle of an episode (a batched window) ends it with the single env's reward and reason.
+
+    With the decision applied at the window's first tick (0) the divergence comes after the switch;
+    45 ticks in, before it: the controller keeps the limiter in force before, as the single env's does.
+    """
+    kwargs = {"scenario": "pole_contact", "decision_delay": decision_delay}
+    vec = JerkAdmittanceTuningVecEnv(2, num_threads=2, **kwargs)
+    single = JerkAdmittanceTuningEnv(**kwargs)
     vec.reset(seed=[3, 4])
     single.reset(seed=4)
+    rng = np.random.default_rng(1)
     for t in range(6):
         if t == 3:  # sub-env 1's velocity loop turned into huge positive feedback, in both
             for model in (vec.envs[1]._exp.plant.model, single._exp.plant.model):
                 model.actuator_gainprm[6:12, 0] *= -1e6
                 model.actuator_biasprm[6:12, 2] *= -1e6
-        out = vec.step(np.zeros((2, 5)))
-        ref = single.step(np.zeros(5))
+        a = rng.uniform(-1, 1, (2, 5))
+        out = vec.step(a)
+        ref = single.step(a[1])
+        _same_bookkeeping(vec.envs[1], single)
         np.testing.assert_array_equal(out[0][1], ref[0])
         assert out[1][1] == ref[1] and (out[2][1], out[3][1]) == ref[2:4]
         for key, value in ref[4].items():
@@ -223,4 +241,26 @@ def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_do
             break
     else:
         raise AssertionError("the sub-env did not diverge")
+    vec.close()
+
+
+def test_new_reward_weights_reach_the_batched_windows_from_the_next_step():
+    """set_reward_weights between steps: the compiled windows' rewards use the new weights, as single envs do."""
+    n = 2
+    vec = JerkAdmittanceTuningVecEnv(n, scenario="pole_contact", num_threads=2)
+    singles = [JerkAdmittanceTuningEnv("pole_contact") for _ in range(n)]
+    vec.reset(seed=[8, 9])
+    for env, seed in zip(singles, [8, 9], strict=True):
+        env.reset(seed=seed)
+    rng = np.random.default_rng(2)
+    for t in range(6):
+        if t == 3:
+            vec.call("set_reward_weights", 0.2, 0.8)
+            for env in singles:
+                env.set_reward_weights(0.2, 0.8)
+        a = rng.uniform(-1, 1, (n, 5))
+        rewards = vec.step(a)[1]
+        ref = [env.step(a[i])[1] for i, env in enumerate(singles)]
+        np.testing.assert_array_equal(rewards, ref)
+    assert vec.envs[0].reward_weights == {"vibration": 0.2, "responsiveness": 0.8}
     vec.close()

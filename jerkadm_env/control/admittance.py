@@ -62,6 +62,7 @@ from .layout import (
     C_VV,
     N_COEFFS,
     N_STATE,
+    N_TALLY,
     S_A,
     S_APREV,
     S_DPD,
@@ -74,12 +75,15 @@ from .layout import (
     S_V,
     S_VPREV,
     STEP_NONFINITE,
+    TALLY_EMPTY,
+    TALLY_STEPS,
     VARIANT_CODES,
 )
 from .params import (
     VARIANTS,
     AdmittanceParams,
     ArrayLike,
+    DeferredLimiter,
     LimiterParams,
     LimiterSlot,
     Variant,
@@ -317,6 +321,10 @@ class JerkLimitedAdmittance:
     #: the kernel's coefficients, (N_COEFFS, ..., n_dof) (set by the first reset)
     coeffs: np.ndarray = np.empty((0,))
 
+    #: (steps since the last reset, of them by the empty-L_k rule), int64: what :attr:`steps` and
+    #: :attr:`empty_set_count` read; compiled windows add to it in place
+    tally: np.ndarray
+
     #: The limiter in force (a :class:`DeferredLimiter` set here is made on first read).
     limiter = LimiterSlot()
 
@@ -355,6 +363,7 @@ class JerkLimitedAdmittance:
             self._scalar_buffers = (np.zeros(1), np.zeros(1), np.zeros(1))
         self.admittance = admittance
         self.limiter = limiter
+        self.tally = np.zeros(N_TALLY, dtype=np.int64)
         if variant != "linear" and enforce_condition_28:
             check_condition_28(limiter, self.dt, check_h=variant == "proposed")
         self.reset(np.zeros(tuple(batch_shape) + (self.n_dof,)))
@@ -370,6 +379,17 @@ class JerkLimitedAdmittance:
         """
         self.coeffs[C_VV:] = self.limiter_rows(limiter)
         self.limiter = limiter
+
+    def swap_limiter(self, limiter: LimiterParams | DeferredLimiter) -> LimiterParams | DeferredLimiter:
+        """Put ``limiter`` in force without deriving or checking its rows; return the one it replaces.
+
+        For a compiled window that writes the rows itself at its switch (already checked,
+        :func:`jerkadm_env.envs.codec.decode_batch`). The replaced limiter is returned as it was
+        set (a :class:`DeferredLimiter` stays unmade), to be put back the same way.
+        """
+        previous = self.__dict__["_limiter"]
+        self.limiter = limiter
+        return previous
 
     def limiter_rows(self, limiter: LimiterParams) -> np.ndarray:
         """The coefficient rows C_VV..C_JY that :meth:`set_limiter` would write, not applied.
@@ -433,13 +453,30 @@ class JerkLimitedAdmittance:
             self.coeffs = np.concatenate(
                 [admittance_coefficients(adm, self.dt, shape), limiter_coefficients(self.limiter, self.dt, shape)]
             )
-        self.empty_set_count = 0
-        self.steps = 0
+        self.tally[:] = 0
         if self.backend == "compiled":
             size = self.state[0].size
             self._flat = (self.state.reshape(N_STATE, size), self.coeffs.reshape(N_COEFFS, size))
 
     # ------------------------------------------------------------------ state
+    @property
+    def steps(self) -> int:
+        """Control steps taken since the last :meth:`reset`."""
+        return int(self.tally[TALLY_STEPS])
+
+    @steps.setter
+    def steps(self, value: int) -> None:
+        self.tally[TALLY_STEPS] = value
+
+    @property
+    def empty_set_count(self) -> int:
+        """Of :attr:`steps`, those where L_k was empty and the empty-L_k rule chose the jerk."""
+        return int(self.tally[TALLY_EMPTY])
+
+    @empty_set_count.setter
+    def empty_set_count(self, value: int) -> None:
+        self.tally[TALLY_EMPTY] = value
+
     @property
     def shape(self) -> tuple[int, ...]:
         """The state shape ``(..., n_dof)``."""
@@ -532,8 +569,9 @@ class JerkLimitedAdmittance:
             raise ValueError(
                 f"non-finite input or command: f, pd and fd must be finite (f={f!r}, pd={pd!r}, fd={fd!r})"
             )
-        self.empty_set_count += status
-        self.steps += 1
+        tally = self.tally
+        tally[TALLY_EMPTY] += status
+        tally[TALLY_STEPS] += 1
         return self.state[S_Q].copy()
 
     def _step_compiled(self, f, pd, fd) -> int:

@@ -43,6 +43,15 @@ C_J = 13  # J, rad/s^3
 C_JY = 14  # J_y, rad/s^3
 N_COEFFS = 15
 
+# The controller's tally (JerkLimitedAdmittance.tally, int64): the steps since its reset and, of
+# them, those taken by the empty-L_k rule. Compiled windows add to it in place.
+TALLY_STEPS = 0
+TALLY_EMPTY = 1
+N_TALLY = 2
+# The experiment's clock (Experiment.clock, int64): the ticks run so far and the episode's ticks.
+CLOCK_K = 0
+CLOCK_TICKS = 1
+
 #: Variant codes of the kernel.
 VARIANT_CODES = {"proposed": 0, "simple": 1, "linear": 2}
 #: Status of a step that met a non-finite input or command (the state is untouched).

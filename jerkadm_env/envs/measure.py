@@ -17,8 +17,8 @@ import functools
 import numba
 import numpy as np
 
-from ..control.layout import S_Q, S_V
-from ..loop.window import run_window
+from ..control.layout import CLOCK_K, CLOCK_TICKS, S_Q, S_V, TALLY_EMPTY, TALLY_STEPS
+from ..loop.window import ST_OK, ST_PROTECTIVE_STOP, run_window
 from ..metrics import CHATTER_CUTOFF_HZ
 from .codec import J_MAX
 
@@ -35,6 +35,11 @@ __all__ = [
     "observation_into",
     "env_window",
     "batch_window",
+    "ROW_W_VIBRATION",
+    "ROW_W_RESPONSIVENESS",
+    "ROW_PERIOD",
+    "ROW_PREFERENCE",
+    "N_ROW",
     "new_items",
     "set_item",
 ]
@@ -45,6 +50,13 @@ TAU_VIB_SCALE = 1.0  # Nm of band RMS
 ACC_VIB_SCALE = 1.0  # rad/s^2 of band RMS
 #: Features per joint (see :func:`window_features`).
 N_FEATURES = 13
+# The episode's row (float64) a sub-env keeps for :func:`batch_window`: the reward's weights
+# (vibration, responsiveness), the control period T (s) and the preference w (NaN: none).
+ROW_W_VIBRATION = 0
+ROW_W_RESPONSIVENESS = 1
+ROW_PERIOD = 2
+ROW_PREFERENCE = 3
+N_ROW = 4
 
 
 @numba.njit(nogil=True, cache=True)
@@ -478,7 +490,25 @@ def noise_window(rng, block, pos, std, n, scratch):
 
 @numba.njit(nogil=True, cache=True)
 def batch_window(
-    items, rngs, robots, k0, n_ticks, switch, rows, u, w, clip, obs, ran, code, measured, contact, metrics, counts
+    items,
+    rngs,
+    robots,
+    k0,
+    n_ticks,
+    switch,
+    rows,
+    u,
+    clip,
+    obs,
+    rewards,
+    truncated,
+    ran,
+    code,
+    measured,
+    contact,
+    metrics,
+    counts,
+    info,
 ):
     """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
 
@@ -486,19 +516,27 @@ def batch_window(
     env's ``begin_step`` notes: the controller's q and v, p_d of the two ticks before), the hand's
     spring, then :func:`env_window` of ticks k0[b]..k0[b] + n_ticks[b] - 1 with the arguments of
     ``items[r]`` (:meth:`jerkadm_env.tasks.experiment.Experiment.batch_item`, then the measurement's
-    arguments and the observation's length): p_d and the log are rows of the episode's, the
-    current noise the estimator's next rows (:func:`noise_window`, its generator ``rngs[r]``), the limiter switch at
-    switch[b] to rows[b] ((8, 1) coefficient rows; -1: none), the observation into obs[r] from
-    u[b] and w[b] (NaN: none).
+    arguments, the observation's length without its plant tail, the episode's row (ROW_*) and the
+    plant tail): p_d and the log are rows of the episode's, the current noise the estimator's next
+    rows (:func:`noise_window`, its generator ``rngs[r]``), the limiter switch at switch[b] to
+    rows[b] ((8, 1) coefficient rows; -1: none), the observation into obs[r] from u[b] and the
+    episode's w (NaN: none), then the plant tail.
+
+    Then the bookkeeping the env would do: the experiment's clock (the ticks run) and the
+    controller's tally (its steps, those of the empty-L_k rule); where the window ran to its end
+    (status OK), the reward ``w_vib * vibration + w_resp * responsiveness`` into rewards[r] and
+    whether the episode's ticks are all run into truncated[r] (a window that stopped leaves them
+    to the env's ``finish_window``).
 
     Writes, at b: the ticks run (ran), the status code (code), whether it measured (measured),
-    the contact of its last tick (contact), the metrics (METRIC_ROWS; zeros unmeasured) and the
-    counters (empty-L_k ticks, switched).
+    the contact of its last tick (contact), the metrics (METRIC_ROWS; zeros unmeasured), the
+    counters (empty-L_k ticks, switched) and the info's (time s, w).
     """
     for b in range(robots.shape[0]):
         r = robots[b]
         (plant, hand, est, ctrl, wcfg, joints, fd, accel_step, pd_all, noise_state, scratch, no_target,
-         log_rows, contact_all, hand_force_all, bound, tendon_kd, _no_rows, counters, meas, n_obs) = items[r]  # fmt: skip
+         log_rows, contact_all, hand_force_all, bound, tendon_kd, _no_rows, counters, clock, tally, meas, n_obs,
+         row, tail) = items[r]  # fmt: skip
         k = k0[b]
         n = n_ticks[b]
         before = meas[8]
@@ -517,10 +555,13 @@ def batch_window(
         block, pos, std = noise_state
         noise = noise_window(rngs[r], block, pos, std, n, scratch)
         log = log_rows + (contact_all[k : k + n], hand_force_all[k : k + n], bound)
+        w = row[ROW_PREFERENCE]
         done, status, ok = env_window(
             n, plant, hand, est, ctrl, wcfg, joints, pd_all[k : k + n], fd, accel_step, noise, no_target, log,
-            (switch[b], rows[b]), meas, (u[b], w[b], clip, obs[r, :n_obs]),
+            (switch[b], rows[b]), meas, (u[b], w, clip, obs[r, :n_obs]),
         )  # fmt: skip
+        for i in range(tail.shape[0]):
+            obs[r, n_obs + i] = tail[i]
         ran[b] = done
         code[b] = status
         measured[b] = ok
@@ -530,6 +571,14 @@ def batch_window(
             metrics[b, i] = values[i] if ok else 0.0
         counts[b, 0] = counters[0]
         counts[b, 1] = counters[1]
+        clock[CLOCK_K] = k + done
+        tally[TALLY_STEPS] += done + (1 if status == ST_PROTECTIVE_STOP else 0)
+        tally[TALLY_EMPTY] += counters[0]
+        if status == ST_OK:
+            rewards[r] = row[ROW_W_VIBRATION] * metrics[b, 0] + row[ROW_W_RESPONSIVENESS] * metrics[b, 1] + 0.0
+            truncated[r] = clock[CLOCK_K] >= clock[CLOCK_TICKS]
+        info[b, 0] = (k + done) * row[ROW_PERIOD]
+        info[b, 1] = w
 
 
 @numba.njit(cache=True)

@@ -19,6 +19,7 @@ from gymnasium import spaces
 from ..control.admittance import IdealAdmittance, LimiterParams, Variant
 from ..control.params import LimiterSlot, resolved
 from ..control.status import Status
+from ..loop.admittance_loop import LoopLog
 from ..robots.sim.plant import CONTROL_PERIOD, N_JOINTS  # CONTROL_PERIOD: before the first plant exists
 from ..tasks.experiment import Experiment, ExperimentConfig, experiment_config
 from ..tasks.task import RANDOMIZATION, check_mixture, check_ranges, draw_config, pick_component
@@ -26,7 +27,12 @@ from .measure import (  # noqa: F401  (re-exported)
     ACC_VIB_SCALE,
     METRIC_ROWS,
     N_FEATURES,
+    N_ROW,
     RESP_SCALE,
+    ROW_PERIOD,
+    ROW_PREFERENCE,
+    ROW_W_RESPONSIVENESS,
+    ROW_W_VIBRATION,
     TAU_SCALE,
     TAU_VIB_SCALE,
     env_window,
@@ -501,12 +507,15 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.per_joint = bool(per_joint)
         self.variant = Variant(variant)
         self.randomize = bool(randomize)
+        # the episode's reward weights, period and w, for the native vector env's compiled windows (N_ROW)
+        self._episode_row = np.full(N_ROW, np.nan)
         self.reward_weights = {"vibration": float(vibration_weight), "responsiveness": float(responsiveness_weight)}
         self.preference = check_preference(preference)
         # this episode's w (a random preference draws it at each reset)
         self._w: float | None = 0.5 if self.preference == PREFERENCE_RANDOM else self.preference  # type: ignore[assignment]
         if self._w is not None:
             self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
+            self._episode_row[ROW_PREFERENCE] = self._w
         self.stop_penalty = float(stop_penalty)
         self.max_param_rate = max_param_rate
         self.vibration_cutoff_hz = float(vibration_cutoff_hz)
@@ -537,6 +546,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._pending_rows: np.ndarray | None = None  # its coefficient rows, where decoded in a batch
         self._batch_src: tuple | None = None  # the Experiment.batch_item that _batch_full extends
         self._batch_full: tuple = ()
+        # the plant estimates' observation tail (observe_plant; float32, clipped), for the compiled windows too
+        self._tail = np.zeros(len(PLANT_OBSERVATION) if self.observe_plant else 0, dtype=np.float32)
         self._table1_limiter: tuple | None = None  # ((codec key, joints), Table 1's LimiterParams)
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
@@ -569,6 +580,17 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if self._exp is None:  # only while __init__ runs
             raise RuntimeError("the env has no experiment yet")
         return self._exp
+
+    @property
+    def reward_weights(self) -> dict[str, float]:
+        """The reward's weights, {"vibration": w_v, "responsiveness": w_r} (dimensionless; a copy)."""
+        return dict(self._reward_weights)
+
+    @reward_weights.setter
+    def reward_weights(self, weights: dict[str, float]) -> None:
+        self._reward_weights = {key: float(weights[key]) for key in ("vibration", "responsiveness")}
+        self._episode_row[ROW_W_VIBRATION] = self._reward_weights["vibration"]
+        self._episode_row[ROW_W_RESPONSIVENESS] = self._reward_weights["responsiveness"]
 
     def set_reward_weights(self, vibration: float, responsiveness: float) -> None:
         """Weigh the reward's vibration and responsiveness terms anew, from the next step on.
@@ -645,6 +667,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             true = plant_observation({name: getattr(cfg, name) for name in PLANT_OBSERVATION})
             sigma = np.array([PLANT_ESTIMATE_SIGMA[name] for name in PLANT_OBSERVATION])
             self._plant_obs = true + sigma * rng.standard_normal(len(PLANT_OBSERVATION))
+            self._tail[:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
         previous = self._exp.plant if self._exp is not None else None
         noise_rng = self._exp.estimator.rng if self._exp is not None else None  # reseeded: the same object
         self._exp = Experiment(
@@ -652,6 +675,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         )
         # rates, derived once per episode from the plant: T, the env step and the episode length
         self.control_period = T = self.experiment.plant.control_period
+        self._episode_row[ROW_PERIOD] = T
         self.dt = self.ticks_per_step * T
         self._vib_ticks = max(int(round(self._vibration_window / T)), self.ticks_per_step)
         self.max_episode_steps = math.ceil(self.experiment.ticks / self.ticks_per_step)
@@ -704,6 +728,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if self.preference == PREFERENCE_RANDOM:  # drawn last: the episode itself is the one without preference
             self._w = float(self.np_random.uniform(0.0, 1.0))
             self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
+            self._episode_row[ROW_PREFERENCE] = self._w
         obs = self._observation(None)
         info = self._info(terms={"vibration": 0.0, "responsiveness": 0.0, "stop": 0.0}, reason="", metrics=None)
         return obs, info
@@ -769,12 +794,13 @@ class JerkAdmittanceTuningEnv(gym.Env):
         (8, 1) (None: this path is not taken). Returns the window's plan (first tick, ticks, switch
         tick; :meth:`Experiment.batch_plan`), or None where the window needs the
         separate calls (a world event or hand motion inside it, a stopped run, a kept trace):
-        nothing is taken then, and :meth:`begin_step` and :meth:`run_step` step it.
+        nothing is taken then, and :meth:`begin_step` and :meth:`run_step` step it. After the
+        call, :meth:`batch_stop` where the window stopped; nothing where it ran to its end.
         """
         u, pending, rows = decided
         if self.record_trace or (pending is not None and rows is None):
             return None
-        plan = self.experiment.batch_plan(self.ticks_per_step, self.decision_delay, pending is not None)
+        plan = self._exp.batch_plan(self.ticks_per_step, self.decision_delay, pending)  # type: ignore[union-attr]
         if plan is None:
             return None
         self._take_decision(u, pending, rows)
@@ -786,36 +812,35 @@ class JerkAdmittanceTuningEnv(gym.Env):
         if pending is not None:
             self.limiter = pending
 
-    def batch_end(
-        self, k0: int, ran: int, code: int, empty: int, switched: bool, obs: np.ndarray
-    ) -> tuple[int, float, float, float, str]:
-        """The bookkeeping after :func:`.measure.batch_window` ran this robot's window (:meth:`batch_begin`'s plan).
+    def batch_stop(self, ran: int, code: int, switched: bool, measured: bool, obs: np.ndarray):
+        """The step's result where :func:`.measure.batch_window` ran this robot's window and it stopped.
 
-        ``ran`` ticks from ``k0`` with status ``code``, ``empty`` of them by the empty-L_k rule,
-        ``switched``: the decision took effect; ``obs``: the observation the call wrote, whose plant
-        tail (``observe_plant``) is written here. The step's result is then the vector env's, or
-        :meth:`finish_window`'s where the window stopped.
+        ``ran`` ticks with status ``code`` (not OK), ``switched``: the decision took effect;
+        ``measured``: the call measured it; ``obs``: the observation it wrote. A window that ran to
+        its end needs nothing here: the call wrote its clock, counters, reward and truncation.
 
         Returns:
-            What the vector env makes the step's result of: the episode's ticks, the reward's
-            weights (vibration, responsiveness), the control period (s) and the experiment's name.
+            :meth:`finish_window`'s (observation, reward, terminated, truncated, info row).
         """
         exp = self.experiment
-        exp.end_batch_window(k0, ran, code, empty, switched, self._pending)
-        if self.observe_plant:
-            self._plant_tail(obs)
-        weights = self.reward_weights
-        return exp.ticks, weights["vibration"], weights["responsiveness"], self.control_period, exp.cfg.name
+        exp.end_batch_stop(code, switched)
+        buffer = exp.log_buffer
+        assert buffer is not None  # batch_plan made it
+        log = LoopLog(buffer, ran, exp.loop.stop_reason, exp.loop.status)
+        return self.finish_window(log, measured, info_as_row=True, obs=obs)
 
     def batch_item(self) -> tuple:
         """This robot's entry of :func:`.measure.batch_window`'s ``items``, for the plan :meth:`batch_begin` made.
 
-        :meth:`Experiment.batch_item`, the measurement's arguments (:meth:`_measure_args`) and the
-        observation's length without its plant tail. The same tuple while the episode and its log last.
+        :meth:`Experiment.batch_item`, the measurement's arguments (:meth:`_measure_args`), the
+        observation's length without its plant tail, the episode's row (reward weights, period, w:
+        ``measure.ROW_*``, kept current in place) and the plant tail. The same tuple while the
+        episode and its log last.
         """
         item = self.experiment.batch_item()
         if self._batch_src is not item:
-            self._batch_src, self._batch_full = item, item + (self._measure_args(), self._obs_features_size)
+            extra = (self._measure_args(), self._obs_features_size, self._episode_row, self._tail)
+            self._batch_src, self._batch_full = item, item + extra
         return self._batch_full
 
     def run_window(self):
@@ -922,7 +947,8 @@ class JerkAdmittanceTuningEnv(gym.Env):
             steps_left = math.ceil(max(exp.ticks - window_end, 0) / self.ticks_per_step)
             terms["stop"] = -self.stop_penalty * (1 + steps_left)
         truncated = (not terminated) and exp.k >= exp.ticks
-        reward = sum(self.reward_weights[k] * terms[k] for k in self.reward_weights) + terms["stop"]
+        weights = self._reward_weights
+        reward = sum(weights[k] * terms[k] for k in weights) + terms["stop"]
         if obs is None:
             obs = self._observation(self._feats if measured else None)
         info = self._info(terms, reason, metrics, log.status, as_row=info_as_row)
@@ -956,7 +982,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
     def _plant_tail(self, obs: np.ndarray) -> None:
         """Write the plant estimates (``observe_plant``), clipped, into the observation's tail."""
         if self.observe_plant:
-            obs[-len(PLANT_OBSERVATION) :] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
+            obs[-len(PLANT_OBSERVATION) :] = self._tail
 
     def _info(
         self,

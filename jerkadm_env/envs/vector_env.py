@@ -6,10 +6,11 @@ numpy pass, then ``num_threads`` threads each take their share of the robots
 through the whole env step: a robot that resets, or whose window has a world
 event or hand motion inside it, through the single env's Python step; all the
 others in one compiled call (:func:`jerkadm_env.envs.measure.batch_window`:
-each robot's window of control ticks, its measurement and its observation,
-holding no GIL), then their bookkeeping. So one thread's Python runs beside the
-other's compiled windows; the threads join once per env step, and rewards, ends
-and the info are made as batch arrays. Transitions equal those of N single envs
+each robot's window of control ticks, its measurement, observation, reward and
+truncation, and the sub-env's clock and counters, holding no GIL); only a
+window that stopped comes back to its sub-env's Python. So one thread's Python
+runs beside the other's compiled windows; the threads join once per env step,
+and the info is made as batch arrays. Transitions equal those of N single envs
 seeded alike, bit for bit, whatever the threads' order.
 
 Autoreset follows Gymnasium >= 1.1's default, NEXT_STEP: the step after a
@@ -31,7 +32,6 @@ from gymnasium.vector.utils import batch_space
 
 from ..control.layout import C_VV, N_COEFFS
 from ..control.status import Status
-from ..loop.admittance_loop import LoopLog
 from .codec import decode_batch
 from .measure import METRIC_ROWS, batch_window, new_items, set_item
 from .tuning_env import OBS_CLIP, JerkAdmittanceTuningEnv
@@ -111,6 +111,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._item_src: list[tuple | None] = [None] * self.num_envs  # the sub-env's entry each slot holds
         self._rngs: Any = None  # each sub-env's current-noise generator (a typed List), kept across its episodes
         self._rng_src: list[np.random.Generator | None] = [None] * self.num_envs
+        self._names = np.array([env.experiment.cfg.name for env in self.envs], dtype=object)  # each one's experiment
         self._items_lock = threading.Lock()
         self._every = np.ones(self.num_envs, dtype=bool)  # the step info's masks: one array, read-only
         self._every.setflags(write=False)
@@ -206,9 +207,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 env.begin_step(actions[i], decided[p])
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
             items = self._batch_items(order) if order else (None, None)
-            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, obs)
+            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, obs, rewards, truncated)
             batch.run()
-            batch.finish(rewards, terminated, truncated, rows)
+            batch.finish(terminated, rows)
 
         if self._pool is None:
             run(0)
@@ -258,11 +259,13 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             for i, _, _ in order:
                 env = self.envs[i]
                 item = env.batch_item()
-                if self._item_src[i] is not item:
-                    if self._items is None:
-                        self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
-                    set_item(self._items, i, item)
-                    self._item_src[i] = item
+                if self._item_src[i] is item:
+                    continue
+                if self._items is None:
+                    self._items = new_items(item, self.num_envs)  # every slot this item until its robot's own
+                set_item(self._items, i, item)
+                self._item_src[i] = item
+                self._names[i] = env.experiment.cfg.name  # a new item: a new episode
                 rng = env.experiment.estimator.rng
                 if self._rng_src[i] is not rng:
                     if self._rngs is None:
@@ -299,8 +302,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 out[key][robots] = column
             out["reward_stop"][robots] = 0.0
             out["contact"][robots] = batch.contact[fast]
-            out["experiment"][robots] = batch.names
-            out["time"][robots] = (batch.k0[fast] + batch.ran[fast]) * np.array(batch.periods)
+            out["experiment"][robots] = self._names[robots]
+            out["time"][robots] = batch.info[fast, 0]
             out["termination_reason"][robots] = ""
             out["status"][robots] = _OK
             if cols is not None:
@@ -312,7 +315,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 for j, key in enumerate(LIMITER_INFO):
                     out[key][robots] = means[:, j]
             if "preference" in out:
-                out["preference"][robots] = batch.w[fast]
+                out["preference"][robots] = batch.info[fast, 1]
         return out
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
@@ -381,72 +384,60 @@ class _Batch:
 
     ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots);
     ``items``: batch_window's (items, rngs); ``coeff_rows`` and ``u``: the decoding's coefficient
-    rows and parameters, by position.
+    rows and parameters, by position; ``obs``, ``rewards`` and ``truncated``: the step's arrays,
+    which the call writes at its robots' rows.
     """
 
-    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, obs) -> None:
+    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, obs, rewards, truncated) -> None:
         m = len(order)
-        self.order, self.envs, self.obs = order, envs, obs
+        self.order, self.envs, self.obs, self.rewards, self.truncated = order, envs, obs, rewards, truncated
         self.items, self.rngs = items
-        self.robots = np.array([i for i, _, _ in order], dtype=np.int64)
-        self.positions = np.array([p for _, p, _ in order], dtype=np.intp)
-        plans = np.array([plan for _, _, plan in order], dtype=np.int64).reshape(m, 3)
-        self.k0, self.n, self.switch = (np.ascontiguousarray(plans[:, j]) for j in range(3))
         self.fast = np.zeros(0, dtype=np.intp)
-        self.names: list[str] = []
-        self.periods: list[float] = []
         if not m:
             return
+        robots, positions, plans = zip(*order, strict=True)
+        self.robots = np.array(robots, dtype=np.int64)
+        self.positions = np.array(positions, dtype=np.intp)
+        table = np.array(plans, dtype=np.int64).reshape(m, 3)
+        self.k0, self.n, self.switch = (np.ascontiguousarray(table[:, j]) for j in range(3))
         self.rows = coeff_rows[self.positions]
         self.u = u[self.positions]
-        subs = [envs[i] for i in self.robots.tolist()]
-        self.w = np.array([np.nan if e.episode_preference is None else e.episode_preference for e in subs])
         self.ran = np.zeros(m, dtype=np.int64)
         self.code = np.zeros(m, dtype=np.int64)
         self.measured = np.zeros(m, dtype=bool)
         self.contact = np.zeros(m, dtype=bool)
         self.metrics = np.zeros((m, len(METRIC_ROWS)))
         self.counts = np.zeros((m, 2), dtype=np.int64)
+        self.info = np.zeros((m, 2))  # time (s), w
 
     def run(self) -> None:
         """The robots' windows, in one compiled call that holds no GIL."""
         if self.order:
             batch_window(
-                self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, self.w,
-                OBS_CLIP, self.obs, self.ran, self.code, self.measured, self.contact, self.metrics, self.counts,
+                self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, OBS_CLIP,
+                self.obs, self.rewards, self.truncated, self.ran, self.code, self.measured, self.contact,
+                self.metrics, self.counts, self.info,
             )  # fmt: skip
 
-    def finish(self, rewards: np.ndarray, terminated: np.ndarray, truncated: np.ndarray, rows: list) -> None:
-        """Each robot's bookkeeping, then the results; ``fast``: the positions whose info the arrays give.
+    def finish(self, terminated: np.ndarray, rows: list) -> None:
+        """The robots whose window stopped; ``fast``: the positions whose info the arrays give.
 
-        A robot that stopped gets its result from :meth:`JerkAdmittanceTuningEnv.finish_window` (its
-        row in ``rows``); the others get theirs here, as arrays, with the same numbers.
+        A robot that stopped gets its result from :meth:`JerkAdmittanceTuningEnv.batch_stop` (its
+        row in ``rows``); the call wrote the others' (reward, truncation, observation and the
+        sub-env's own bookkeeping), and their info comes from its arrays.
         """
         if not self.order:
             return
-        envs = self.envs
-        ran, code, counts = self.ran.tolist(), self.code.tolist(), self.counts.tolist()
-        ok, done = [], []
-        for b, (i, _, plan) in enumerate(self.order):
-            env = envs[i]
-            ended = env.batch_end(plan[0], ran[b], code[b], counts[b][0], counts[b][1] != 0, self.obs[i])
-            if code[b] == _OK:
-                ok.append(b)
-                done.append(ended)
-                continue
-            exp = env.experiment
-            log = LoopLog(exp.log_buffer, ran[b], exp.loop.stop_reason, exp.loop.status)
-            _, rewards[i], terminated[i], truncated[i], rows[i] = env.finish_window(
-                log, bool(self.measured[b]), info_as_row=True, obs=self.obs[i]
-            )
-        fast = self.fast = np.array(ok, dtype=np.intp)
-        if len(fast):
-            ticks, w_vib, w_resp, periods, names = zip(*done, strict=True)
-            self.names, self.periods = list(names), list(periods)  # of the fast positions, for the info
-            robots = self.robots[fast]
-            m = self.metrics[fast]
-            truncated[robots] = self.k0[fast] + self.ran[fast] >= np.array(ticks)
-            rewards[robots] = np.array(w_vib) * m[:, 0] + np.array(w_resp) * m[:, 1] + 0.0  # finish_window's sum
+        stopped = self.code != _OK
+        if stopped.any():
+            for b in np.flatnonzero(stopped).tolist():
+                i = self.order[b][0]
+                _, self.rewards[i], terminated[i], self.truncated[i], rows[i] = self.envs[i].batch_stop(
+                    int(self.ran[b]), int(self.code[b]), bool(self.counts[b, 1]), bool(self.measured[b]), self.obs[i]
+                )
+            self.fast = np.flatnonzero(~stopped)
+        else:
+            self.fast = np.arange(len(self.order))
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..control.admittance import VARIANT_CODES, JerkLimitedAdmittance, LimiterParams, Variant
-from ..control.layout import C_VV, N_COEFFS
+from ..control.layout import C_VV, CLOCK_K, N_COEFFS, TALLY_EMPTY, TALLY_STEPS
 from ..control.params import CONTROL_PERIOD
 from ..control.status import Status
 from ..loop import window
@@ -120,6 +120,9 @@ class Trace:
         """Boolean mask of the ticks in ``phase``."""
         return self.phase == phase
 
+
+#: The loop's status while it runs normally (Status.OK, looked up once: an enum member's lookup is slow).
+_OK = Status.OK
 
 #: URPlant keyword arguments that set the servo's gains (then ``servo_bandwidth`` must stay nominal).
 SERVO_GAIN_KWARGS = ("servo_kp", "servo_kv", "servo_ki")
@@ -207,7 +210,8 @@ class Experiment:
         self.controller = ctrl
         self.loop = AdmittanceLoop(plant, ctrl, self.estimator, cfg.joints, speedj_acceleration=cfg.speedj_acceleration)
         self.ticks = self.task.ticks
-        self.k = 0  # ticks run so far
+        # [ticks run so far, the episode's ticks] (int64): :attr:`k` reads it; a batched window writes it
+        self.clock = np.array([0, self.ticks], dtype=np.int64)
         self.contact = np.zeros(self.ticks, dtype=bool)
         self.hand_force = np.zeros((self.ticks, 3))
         q0 = np.asarray(cfg.q0, dtype=float)
@@ -238,6 +242,16 @@ class Experiment:
         self._fd = np.zeros(len(cfg.joints))  # f_d, Nm: the experiments ask for no force
         self._tendon_kd = (m.tendon_stiffness, m.tendon_damping)
         self._batch: tuple | None = None  # batch_item's arguments, for the log of _log_buffer
+        self._replaced: tuple = ()  # (the limiter batch_plan replaced,) until its window ran
+
+    @property
+    def k(self) -> int:
+        """Ticks run so far (the next tick's index)."""
+        return int(self.clock[CLOCK_K])
+
+    @k.setter
+    def k(self, value: int) -> None:
+        self.clock[CLOCK_K] = value
 
     def pd_at(self, k: int) -> np.ndarray:
         """Desired position of the controlled joints at tick k, rad."""
@@ -430,21 +444,31 @@ class Experiment:
         The controller's step counters (``empty`` of the ticks by the empty-L_k rule), and the
         loop's status and stop reason.
         """
-        plant, ctrl = self.plant, self.controller
-        ctrl.steps += ran + (code == window.ST_PROTECTIVE_STOP)
-        ctrl.empty_set_count += empty
-        if code != window.ST_OK:
-            status = Status(code)
-            if status == Status.PROTECTIVE_STOP:
-                reason = f"protective stop: {plant.protective_stop_reason}"
-            elif status == Status.DIVERGED:
-                plant.diverged = True
-                reason = DIVERGED_REASON
-            elif status == Status.NONFINITE_READING:
-                reason = "diverged: non-finite robot readings"
-            else:
-                reason = "diverged: non-finite input or command in the controller"
-            self.loop.status, self.loop.stop_reason = status, reason
+        tally = self.controller.tally
+        tally[TALLY_STEPS] += ran + (code == window.ST_PROTECTIVE_STOP)
+        tally[TALLY_EMPTY] += empty
+        self.note_stop(code)
+
+    def note_stop(self, code: int) -> None:
+        """The loop's status and stop reason after a window that ended with status ``code`` (nothing if OK).
+
+        All the bookkeeping a window of :func:`jerkadm_env.envs.measure.batch_window` leaves to
+        Python (the call itself writes the ticks run and the controller's tally), and that only
+        where it stopped.
+        """
+        if code == window.ST_OK:
+            return
+        status = Status(code)
+        if status == Status.PROTECTIVE_STOP:
+            reason = f"protective stop: {self.plant.protective_stop_reason}"
+        elif status == Status.DIVERGED:
+            self.plant.diverged = True
+            reason = DIVERGED_REASON
+        elif status == Status.NONFINITE_READING:
+            reason = "diverged: non-finite robot readings"
+        else:
+            reason = "diverged: non-finite input or command in the controller"
+        self.loop.status, self.loop.stop_reason = status, reason
 
     # ------------------------------------------------- one window as one call
     def window_call(
@@ -479,7 +503,10 @@ class Experiment:
         """The log of the call :meth:`window_call` set up, once it ran ``ran`` ticks with status ``code``."""
         k0, limiter = self._window
         ran = int(ran)
-        self.end_batch_window(k0, ran, code, int(self._counters[0]), bool(self._counters[1]), limiter)
+        self._note_window(ran, code, int(self._counters[0]))
+        if self._counters[1] and limiter is not None:
+            self.controller.limiter = limiter  # the kernel wrote its coefficient rows
+        self.k = k0 + ran
         log = self._log_buffer
         assert log is not None
         return LoopLog(log, ran, self.loop.stop_reason, self.loop.status)
@@ -492,15 +519,18 @@ class Experiment:
         due before their first tick (such as each task's at tick 0) are applied here, as :meth:`run`
         applies them before its first segment, so a window that starts with one is still one call.
         """
-        k0 = self.k
-        n = max(min(int(ticks), self.ticks - k0), 0)
-        if not self.compiled or self.loop.status != Status.OK or n == 0:
+        k0 = int(self.clock[CLOCK_K])
+        n = min(int(ticks), self.ticks - k0)
+        if n <= 0 or not self.compiled or self.loop.status != _OK:
             return 0
         events = self.task.events
-        while self._next_event < len(events) and events[self._next_event] == k0:
-            self.task.apply_event(k0, self.plant)
-            self._next_event += 1
-        if self._next_event < len(events) and events[self._next_event] < k0 + n:
+        nxt, last = self._next_event, len(events)
+        if nxt < last and events[nxt] == k0:
+            while nxt < last and events[nxt] == k0:
+                self.task.apply_event(k0, self.plant)
+                nxt += 1
+            self._next_event = nxt
+        if nxt < last and events[nxt] < k0 + n:
             return 0
         return n
 
@@ -544,15 +574,18 @@ class Experiment:
         )
 
     # ------------------------------------------- windows of a batch of robots
-    def batch_plan(self, ticks: int, limiter_tick: int, switching: bool) -> tuple[int, int, int] | None:
+    def batch_plan(self, ticks: int, limiter_tick: int, limiter: Any) -> tuple[int, int, int] | None:
         """Take the next ``ticks`` ticks for :func:`jerkadm_env.envs.measure.batch_window`, or None.
 
-        The window's (first tick, ticks, switch tick): the switch tick where a new limiter
-        (``switching``) takes effect (-1: none); the call takes the window's current noise from
-        the estimator itself. None (nothing taken) where :meth:`window_call` would give None or the
-        hand moves: :meth:`run` runs it. After the call, :meth:`end_batch_window`.
+        The window's (first tick, ticks, switch tick): the switch tick where ``limiter`` (None:
+        no new one) takes effect (-1: none); the call takes the window's current noise from the
+        estimator itself, and writes the ticks run and the controller's tally. A limiter that
+        switches inside the window is the controller's from now on (its rows the call writes at
+        the switch). None (nothing taken) where :meth:`window_call` would give None or the hand
+        moves: :meth:`run` runs it. After the call, nothing more where it ran to its end, else
+        :meth:`end_batch_stop`.
         """
-        k0 = self.k
+        k0 = int(self.clock[CLOCK_K])
         n = self._begin_segment(ticks)
         if n == 0 or limiter_tick < 0 or self.task.moves_hand(k0):
             return None
@@ -560,8 +593,11 @@ class Experiment:
         if log is None or len(log["q"]) != n or self._batch is None:  # the log's and the item's arrays, anew
             self._reused_log(n)
             self.batch_item()
-        switch = int(limiter_tick) if switching and limiter_tick < n else -1
-        return k0, n, switch
+        if limiter is not None and limiter_tick < n:
+            self._replaced = (self.controller.swap_limiter(limiter),)
+            return k0, n, int(limiter_tick)
+        self._replaced = ()
+        return k0, n, -1
 
     def batch_item(self) -> tuple:
         """The arguments of :func:`jerkadm_env.envs.measure.batch_window` that last the window's log.
@@ -570,7 +606,7 @@ class Experiment:
         estimator's noise block, position and std (``noise_block``; its generator apart), the scratch noise rows of a window that crosses
         blocks, the hand's (0, 3) targets, the log's arrays, the episode's
         contact and hand force, the log's Bound codes, the tendons' stiffness and damping, the
-        empty switch rows, the counters).
+        empty switch rows, the counters, :attr:`clock`, the controller's tally).
         """
         if self._batch is None:
             log = self._log_buffer
@@ -596,19 +632,22 @@ class Experiment:
                 self._tendon_kd,
                 self._no_rows,
                 self._counters,
+                self.clock,
+                self.controller.tally,
             )
         return self._batch
 
-    def end_batch_window(self, k0: int, ran: int, code: int, empty: int, switched: bool, limiter) -> None:
-        """The bookkeeping after :func:`jerkadm_env.envs.measure.batch_window` ran this robot's window.
+    def end_batch_stop(self, code: int, switched: bool) -> None:
+        """The bookkeeping of a window of :func:`jerkadm_env.envs.measure.batch_window` that stopped.
 
-        ``ran`` ticks from ``k0`` with status ``code``, ``empty`` of them by the empty-L_k rule;
-        ``switched``: the limiter switched to ``limiter`` inside it (what :meth:`end_window` does).
+        Status ``code`` (not OK): the loop's status and stop reason (:meth:`note_stop`); where it
+        stopped before its switch (not ``switched``), the limiter :meth:`batch_plan` replaced is
+        the controller's again.
         """
-        self._note_window(ran, code, empty)
-        if switched and limiter is not None:
-            self.controller.limiter = limiter  # the kernel wrote its coefficient rows
-        self.k = k0 + ran
+        self.note_stop(code)
+        if self._replaced and not switched:
+            self.controller.swap_limiter(self._replaced[0])
+        self._replaced = ()
 
 
 #: The loop's log fields the compiled window writes, in its order (``bound`` is classified after).
