@@ -1,7 +1,9 @@
 # The shipped pole tuner (models/pole/): the first stage (models/pole_base, configs/shipped_pole.yaml
-# seed 0) fine-tuned for 400,000 env steps on its own training draws mixed half and half with the
-# plants where it was below the hindsight oracle (servo 10-18 Hz, pole 1.2-2.0x), at a third of the
-# first stage's step size (docs/studies.md round 15, configs/mixture_pole_finetune.yaml at 200,000).
+# seed 0) fine-tuned for 400,000 env steps, at a third of the first stage's step size, on three
+# kinds of episode in equal shares: the first stage's own training draws; slow servos with stiff
+# poles (servo 10-18 Hz, pole 1.2-2.0x), where the first stage was below the hindsight oracle; and
+# stiff poles at any servo (pole 1.6-2.0x, servo 15-40 Hz), where round 15's fine-tune
+# (configs/half_mixture_pole_finetune.yaml, the first two only) still was (docs/studies.md round 16).
 # Evaluated on the standard draws. Its budget: BestFixed's search (400,000 env steps), the first
 # stage's 400,000 and these 400,000.
 # Retrain one: jerkadm train --config configs/shipped_pole_finetune.yaml --seed S
@@ -12,6 +14,7 @@ env_kwargs:
   randomization_mix:
     - {weight: 1.0, randomization: {}}
     - {weight: 1.0, randomization: {servo_bandwidth: [10.0, 18.0], pole_stiffness_scale: [1.2, 2.0]}}
+    - {weight: 1.0, randomization: {servo_bandwidth: [15.0, 40.0], pole_stiffness_scale: [1.6, 2.0]}}
 n_envs: 16
 vec_env: native
 total_timesteps: 400000
