@@ -40,6 +40,12 @@ __all__ = [
     "ROW_PERIOD",
     "ROW_PREFERENCE",
     "N_ROW",
+    "INFO_METRICS",
+    "INFO_STOP",
+    "INFO_TIME",
+    "INFO_PREFERENCE",
+    "INFO_LIMITER",
+    "N_INFO",
     "new_items",
     "set_item",
 ]
@@ -234,6 +240,16 @@ def vibration_band_rms(tau_hist, acc_hist, dt: float, cutoff_hz: float) -> tuple
 # =============================================================================
 #: Rows of :func:`measure_window`'s ``metrics`` output, in order.
 METRIC_ROWS = ("vibration", "responsiveness", "vib_tau_Nm", "vib_acc_rad_s2", "resp_err_rad")
+N_METRICS = len(METRIC_ROWS)
+# The rows of :func:`batch_window`'s ``finfo`` (float64, (N_INFO, robots)): the metrics (METRIC_ROWS
+# from INFO_METRICS on), the stop term, the time (s) and w (NaN: none); the limiter's J, J_y, J_s,
+# P and H (INFO_LIMITER on), which the native vector env writes itself.
+INFO_METRICS = 0
+INFO_STOP = N_METRICS
+INFO_TIME = N_METRICS + 1
+INFO_PREFERENCE = N_METRICS + 2
+INFO_LIMITER = N_METRICS + 3
+N_INFO = INFO_LIMITER + 5
 
 
 @numba.njit(nogil=True, cache=True)
@@ -502,13 +518,12 @@ def batch_window(
     obs,
     rewards,
     truncated,
-    ran,
-    code,
-    measured,
+    status,
     contact,
-    metrics,
+    finfo,
+    ran,
+    measured,
     counts,
-    info,
 ):
     """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
 
@@ -528,9 +543,10 @@ def batch_window(
     whether the episode's ticks are all run into truncated[r] (a window that stopped leaves them
     to the env's ``finish_window``).
 
-    Writes, at b: the ticks run (ran), the status code (code), whether it measured (measured),
-    the contact of its last tick (contact), the metrics (METRIC_ROWS; zeros unmeasured), the
-    counters (empty-L_k ticks, switched) and the info's (time s, w).
+    Writes, at r: the status code (status), the contact of the last tick (contact), the info's
+    numbers (finfo[:, r], rows INFO_*: the metrics of METRIC_ROWS, zeros unmeasured; the stop
+    term 0; the time, s; w); at b: the ticks run (ran), whether it measured (measured) and the
+    counters (empty-L_k ticks, switched).
     """
     for b in range(robots.shape[0]):
         r = robots[b]
@@ -556,29 +572,31 @@ def batch_window(
         noise = noise_window(rngs[r], block, pos, std, n, scratch)
         log = log_rows + (contact_all[k : k + n], hand_force_all[k : k + n], bound)
         w = row[ROW_PREFERENCE]
-        done, status, ok = env_window(
+        done, code, ok = env_window(
             n, plant, hand, est, ctrl, wcfg, joints, pd_all[k : k + n], fd, accel_step, noise, no_target, log,
             (switch[b], rows[b]), meas, (u[b], w, clip, obs[r, :n_obs]),
         )  # fmt: skip
         for i in range(tail.shape[0]):
             obs[r, n_obs + i] = tail[i]
         ran[b] = done
-        code[b] = status
+        status[r] = code
         measured[b] = ok
-        contact[b] = contact_all[k + done - 1] if k + done > 0 else False
+        contact[r] = contact_all[k + done - 1] if k + done > 0 else False
         values = meas[10]
-        for i in range(metrics.shape[1]):
-            metrics[b, i] = values[i] if ok else 0.0
+        for i in range(N_METRICS):
+            finfo[INFO_METRICS + i, r] = values[i] if ok else 0.0
+        finfo[INFO_STOP, r] = 0.0
+        finfo[INFO_TIME, r] = (k + done) * row[ROW_PERIOD]
+        finfo[INFO_PREFERENCE, r] = w
         counts[b, 0] = counters[0]
         counts[b, 1] = counters[1]
         clock[CLOCK_K] = k + done
-        tally[TALLY_STEPS] += done + (1 if status == ST_PROTECTIVE_STOP else 0)
+        tally[TALLY_STEPS] += done + (1 if code == ST_PROTECTIVE_STOP else 0)
         tally[TALLY_EMPTY] += counters[0]
-        if status == ST_OK:
-            rewards[r] = row[ROW_W_VIBRATION] * metrics[b, 0] + row[ROW_W_RESPONSIVENESS] * metrics[b, 1] + 0.0
+        if code == ST_OK:
+            vibration, responsiveness = finfo[INFO_METRICS, r], finfo[INFO_METRICS + 1, r]
+            rewards[r] = row[ROW_W_VIBRATION] * vibration + row[ROW_W_RESPONSIVENESS] * responsiveness + 0.0
             truncated[r] = clock[CLOCK_K] >= clock[CLOCK_TICKS]
-        info[b, 0] = (k + done) * row[ROW_PERIOD]
-        info[b, 1] = w
 
 
 @numba.njit(cache=True)

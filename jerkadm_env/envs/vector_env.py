@@ -33,7 +33,18 @@ from gymnasium.vector.utils import batch_space
 from ..control.layout import C_VV, N_COEFFS
 from ..control.status import Status
 from .codec import decode_batch
-from .measure import METRIC_ROWS, batch_window, new_items, set_item
+from .measure import (
+    INFO_LIMITER,
+    INFO_METRICS,
+    INFO_PREFERENCE,
+    INFO_STOP,
+    INFO_TIME,
+    METRIC_ROWS,
+    N_INFO,
+    batch_window,
+    new_items,
+    set_item,
+)
 from .tuning_env import OBS_CLIP, JerkAdmittanceTuningEnv
 
 __all__ = ["JerkAdmittanceTuningVecEnv", "DEFAULT_THREADS"]
@@ -59,6 +70,14 @@ INFO_DTYPES: dict[str, Any] = {
     "status": np.int64,
     **dict.fromkeys(LIMITER_INFO, np.float64),
     "preference": np.float64,
+}
+#: The row of each float info key in the step's block of float info (:data:`.measure.N_INFO` rows).
+FLOAT_INFO_ROWS = {
+    **{key: INFO_METRICS + i for i, key in enumerate(METRIC_INFO)},
+    "reward_stop": INFO_STOP,
+    "time": INFO_TIME,
+    "preference": INFO_PREFERENCE,
+    **{key: INFO_LIMITER + j for j, key in enumerate(LIMITER_INFO)},
 }
 
 
@@ -173,6 +192,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         rewards = np.zeros(n_envs)
         terminated = np.zeros(n_envs, dtype=bool)
         truncated = np.zeros(n_envs, dtype=bool)
+        status = np.zeros(n_envs, dtype=np.int64)  # the info's status, contact and numbers, written where made
+        contact = np.zeros(n_envs, dtype=bool)
+        finfo = np.zeros((N_INFO, n_envs))
         rows: list[tuple | None] = [None] * n_envs  # each robot's info values, in its info_keys order
         autoreset = self._autoreset
         stepping = np.flatnonzero(~autoreset).tolist()
@@ -207,7 +229,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 env.begin_step(actions[i], decided[p])
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
             items = self._batch_items(order) if order else (None, None)
-            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, obs, rewards, truncated)
+            outputs = (obs, rewards, truncated, status, contact, finfo)
+            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, outputs)
             batch.run()
             batch.finish(terminated, rows)
 
@@ -216,7 +239,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         else:
             for _ in self._pool.map(run, range(self.num_threads)):  # re-raises a thread's exception here
                 pass
-        info = self._batch_columns(rows, [b for b in batches if b is not None], cols)
+        info = self._batch_columns(rows, [b for b in batches if b is not None], cols, (status, contact, finfo))
         self._autoreset = terminated | truncated
         self._obs = obs
         return obs.copy(), rewards, terminated, truncated, info
@@ -274,48 +297,47 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                     self._rng_src[i] = rng
             return self._items, self._rngs
 
-    def _batch_columns(self, rows: list[tuple | None], batches: list[_Batch], cols: dict | None) -> dict:
+    def _batch_columns(self, rows: list[tuple | None], batches: list[_Batch], cols: dict | None, made_arrays) -> dict:
         """Gymnasium's vector info: the robots' info rows and the batches' results as one array per key.
 
         ``rows``: the info values (:attr:`JerkAdmittanceTuningEnv.info_keys` order) of the robots that
-        made them; each batch's robots whose window ended without a stop get theirs here, from its
-        arrays, with the values :meth:`JerkAdmittanceTuningEnv.finish_window` gives (each key's mask
-        all True).
+        made them; ``made_arrays``: the step's (status, contact, float info block) that the batches'
+        call wrote for its robots, with the values :meth:`JerkAdmittanceTuningEnv.finish_window`
+        gives; the float keys are rows of the block. Each key's mask is all True.
         """
+        status, contact, finfo = made_arrays
         keys = self.envs[0].info_keys
         made = [i for i in range(self.num_envs) if rows[i] is not None]
         if any(len(rows[i]) != len(keys) for i in made):  # type: ignore[arg-type]
             raise RuntimeError("the sub-envs' infos do not share their keys")
-        out: dict[str, Any] = {}
-        for j, key in enumerate(keys):
-            arr = np.empty(self.num_envs, dtype=INFO_DTYPES.get(key, object))
-            for i in made:
-                arr[i] = rows[i][j]  # type: ignore[index]
-            out[key] = arr
-            out["_" + key] = self._every  # every sub-env has every key here
-        for batch in batches:
+        for batch in batches:  # the limiter decided last, where the call took the robot's window
             fast = batch.fast
             if not len(fast):
                 continue
             robots = batch.robots[fast]
-            for key, column in zip(METRIC_INFO, batch.metrics[fast].T, strict=True):
-                out[key][robots] = column
-            out["reward_stop"][robots] = 0.0
-            out["contact"][robots] = batch.contact[fast]
-            out["experiment"][robots] = self._names[robots]
-            out["time"][robots] = batch.info[fast, 0]
-            out["termination_reason"][robots] = ""
-            out["status"][robots] = _OK
             if cols is not None:
                 pos = batch.positions[fast]
-                for key in LIMITER_INFO:
-                    out[key][robots] = cols[key][pos]
+                for j, key in enumerate(LIMITER_INFO):
+                    finfo[INFO_LIMITER + j, robots] = cols[key][pos]
             else:
                 means = np.array([self.envs[i].limiter_means() for i in robots.tolist()])
-                for j, key in enumerate(LIMITER_INFO):
-                    out[key][robots] = means[:, j]
-            if "preference" in out:
-                out["preference"][robots] = batch.info[fast, 1]
+                finfo[INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), robots] = means.T
+        arrays = {
+            "contact": contact,
+            "status": status,
+            "experiment": self._names.copy(),
+            "termination_reason": np.full(self.num_envs, "", dtype=object),
+        }
+        out: dict[str, Any] = {}
+        for j, key in enumerate(keys):
+            row = FLOAT_INFO_ROWS.get(key)
+            arr = finfo[row] if row is not None else arrays.get(key)
+            if arr is None:
+                arr = np.empty(self.num_envs, dtype=object)
+            for i in made:
+                arr[i] = rows[i][j]  # type: ignore[index]
+            out[key] = arr
+            out["_" + key] = self._every  # every sub-env has every key here
         return out
 
     def _batch_infos(self, infos: list[dict]) -> dict[str, Any]:
@@ -384,13 +406,13 @@ class _Batch:
 
     ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots);
     ``items``: batch_window's (items, rngs); ``coeff_rows`` and ``u``: the decoding's coefficient
-    rows and parameters, by position; ``obs``, ``rewards`` and ``truncated``: the step's arrays,
-    which the call writes at its robots' rows.
+    rows and parameters, by position; ``outputs``: the step's arrays that the call writes at its
+    robots' rows (observations, rewards, truncated, the info's status, contact and float block).
     """
 
-    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, obs, rewards, truncated) -> None:
+    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, outputs: tuple) -> None:
         m = len(order)
-        self.order, self.envs, self.obs, self.rewards, self.truncated = order, envs, obs, rewards, truncated
+        self.order, self.envs, self.outputs = order, envs, outputs
         self.items, self.rngs = items
         self.fast = np.zeros(0, dtype=np.intp)
         if not m:
@@ -403,37 +425,34 @@ class _Batch:
         self.rows = coeff_rows[self.positions]
         self.u = u[self.positions]
         self.ran = np.zeros(m, dtype=np.int64)
-        self.code = np.zeros(m, dtype=np.int64)
         self.measured = np.zeros(m, dtype=bool)
-        self.contact = np.zeros(m, dtype=bool)
-        self.metrics = np.zeros((m, len(METRIC_ROWS)))
         self.counts = np.zeros((m, 2), dtype=np.int64)
-        self.info = np.zeros((m, 2))  # time (s), w
 
     def run(self) -> None:
         """The robots' windows, in one compiled call that holds no GIL."""
         if self.order:
+            obs, rewards, truncated, status, contact, finfo = self.outputs
             batch_window(
                 self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, OBS_CLIP,
-                self.obs, self.rewards, self.truncated, self.ran, self.code, self.measured, self.contact,
-                self.metrics, self.counts, self.info,
+                obs, rewards, truncated, status, contact, finfo, self.ran, self.measured, self.counts,
             )  # fmt: skip
 
     def finish(self, terminated: np.ndarray, rows: list) -> None:
         """The robots whose window stopped; ``fast``: the positions whose info the arrays give.
 
         A robot that stopped gets its result from :meth:`JerkAdmittanceTuningEnv.batch_stop` (its
-        row in ``rows``); the call wrote the others' (reward, truncation, observation and the
-        sub-env's own bookkeeping), and their info comes from its arrays.
+        row in ``rows``); the call wrote the others' (reward, truncation, observation, info and the
+        sub-env's own bookkeeping).
         """
         if not self.order:
             return
-        stopped = self.code != _OK
+        obs, rewards, truncated, status = self.outputs[:4]
+        stopped = status[self.robots] != _OK
         if stopped.any():
             for b in np.flatnonzero(stopped).tolist():
                 i = self.order[b][0]
-                _, self.rewards[i], terminated[i], self.truncated[i], rows[i] = self.envs[i].batch_stop(
-                    int(self.ran[b]), int(self.code[b]), bool(self.counts[b, 1]), bool(self.measured[b]), self.obs[i]
+                _, rewards[i], terminated[i], truncated[i], rows[i] = self.envs[i].batch_stop(
+                    int(self.ran[b]), int(status[i]), bool(self.counts[b, 1]), bool(self.measured[b]), obs[i]
                 )
             self.fast = np.flatnonzero(~stopped)
         else:
