@@ -437,7 +437,8 @@ class JerkLimitedAdmittance:
         pd0 = q0 if pd0 is None else np.asarray(pd0, dtype=np.float64)
         v_start = np.zeros(shape) if v0 is None else np.broadcast_to(np.asarray(v0, dtype=np.float64), shape)
         a_start = np.zeros(shape) if a0 is None else np.broadcast_to(np.asarray(a0, dtype=np.float64), shape)
-        if not all(np.isfinite(x).all() for x in (q0, pd0, v_start, a_start)):
+        given = (q0, pd0) + tuple(x for x, arg in ((v_start, v0), (a_start, a0)) if arg is not None)  # zeros: finite
+        if not all(np.isfinite(x).all() for x in given):
             raise ValueError("reset: q0, pd0, v0 and a0 must be finite")
         adm = self.admittance
         _check_broadcast("admittance", {"M": adm.M, "B": adm.B, "K": adm.K}, shape)

@@ -124,6 +124,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.num_threads = min(int(num_threads), self.num_envs)
         self._pool = ThreadPoolExecutor(self.num_threads) if self.num_threads > 1 else None
+        # the robots each thread takes through the step: i % num_threads == t
+        self._thread_robots = [range(t, self.num_envs, self.num_threads) for t in range(self.num_threads)]
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros((self.num_envs, *(first.observation_space.shape or ())), dtype=np.float32)
         self._items: Any = None  # batch_window's items (a numba typed List), made at the first batch
@@ -199,11 +201,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         autoreset = self._autoreset
         stepping = np.flatnonzero(~autoreset).tolist()
         decided, cols, coeff_rows, u = self._decide(actions, stepping)
-        mine: list[list] = [[] for _ in range(self.num_threads)]  # per thread: (robot, position; -1: reset)
-        for i in range(n_envs):
-            mine[i % self.num_threads].append((i, -1))
+        position = [-1] * n_envs  # each robot's position in the decoding (-1: it resets)
         for p, i in enumerate(stepping):
-            mine[i % self.num_threads][i // self.num_threads] = (i, p)
+            position[i] = p
         batches: list[_Batch | None] = [None] * self.num_threads
 
         def run(t: int) -> None:
@@ -216,7 +216,8 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
             change under a lock).
             """
             order = []
-            for i, p in mine[t]:
+            for i in self._thread_robots[t]:
+                p = position[i]
                 env = self.envs[i]
                 if p < 0:
                     obs[i], info = env.reset()

@@ -177,8 +177,11 @@ def _integer_ratio(numerator: float, denominator: float, what: str) -> int:
 
 def _per_joint(value, name: str) -> np.ndarray:
     """Broadcast a scalar or (6,) value to a finite float array of shape (6,)."""
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (N_JOINTS,)).copy()
-    if not np.all(np.isfinite(arr)):
+    if type(value) is np.ndarray and value.shape == (N_JOINTS,) and value.dtype == np.float64:
+        arr = value.copy()  # the common case (servo_gains' arrays), without numpy's broadcast
+    else:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (N_JOINTS,)).copy()
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {value!r}")
     return arr
 
