@@ -19,6 +19,14 @@ env_kwargs:
       pole_stiffness_scale:
       - 1.2
       - 2.0
+  - weight: 1.0
+    randomization:
+      servo_bandwidth:
+      - 15.0
+      - 40.0
+      pole_stiffness_scale:
+      - 1.6
+      - 2.0
 n_envs: 16
 vec_env: native
 total_timesteps: 400000
@@ -41,8 +49,8 @@ eval_freq: 0
 n_eval_episodes: 5
 checkpoint_freq: 50000
 progress_bar: false
-runs_dir: /tmp/r15/study
-name: pole_finetune_s0
+runs_dir: /tmp/r16
+name: stiff_s0
 init_from: models/pole_base
 plant_config: null
 init_action: null
