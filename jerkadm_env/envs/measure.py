@@ -547,7 +547,12 @@ def batch_window(
     numbers (finfo[:, r], rows INFO_*: the metrics of METRIC_ROWS, zeros unmeasured; the stop
     term 0; the time, s; w); at b: the ticks run (ran), whether it measured (measured) and the
     counters (empty-L_k ticks, switched).
+
+    Returns:
+        How many of the windows stopped (status not OK), so that the caller touches no array
+        where none did.
     """
+    stopped = 0
     for b in range(robots.shape[0]):
         r = robots[b]
         (plant, hand, est, ctrl, wcfg, joints, fd, accel_step, pd_all, noise_state, scratch, no_target,
@@ -597,6 +602,9 @@ def batch_window(
             vibration, responsiveness = finfo[INFO_METRICS, r], finfo[INFO_METRICS + 1, r]
             rewards[r] = row[ROW_W_VIBRATION] * vibration + row[ROW_W_RESPONSIVENESS] * responsiveness + 0.0
             truncated[r] = clock[CLOCK_K] >= clock[CLOCK_TICKS]
+        else:
+            stopped += 1
+    return stopped
 
 
 @numba.njit(cache=True)

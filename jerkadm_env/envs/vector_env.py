@@ -201,6 +201,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         autoreset = self._autoreset
         stepping = np.flatnonzero(~autoreset).tolist()
         decided, cols, coeff_rows, u = self._decide(actions, stepping)
+        limits = None if cols is None else np.array([cols[key] for key in LIMITER_INFO])  # (5, B), by position
         position = [-1] * n_envs  # each robot's position in the decoding (-1: it resets)
         for p, i in enumerate(stepping):
             position[i] = p
@@ -231,7 +232,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
                 obs[i], rewards[i], terminated[i], truncated[i], rows[i] = env.run_step(info_as_row=True)
             items = self._batch_items(order) if order else (None, None)
             outputs = (obs, rewards, truncated, status, contact, finfo)
-            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, outputs)
+            batch = batches[t] = _Batch(order, self.envs, items, coeff_rows, u, outputs, limits)
             batch.run()
             batch.finish(terminated, rows)
 
@@ -311,18 +312,13 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         made = [i for i in range(self.num_envs) if rows[i] is not None]
         if any(len(rows[i]) != len(keys) for i in made):  # type: ignore[arg-type]
             raise RuntimeError("the sub-envs' infos do not share their keys")
-        for batch in batches:  # the limiter decided last, where the call took the robot's window
+        for batch in batches if cols is None else ():  # per-joint limiters: their means (the batch wrote the rest)
             fast = batch.fast
             if not len(fast):
                 continue
             robots = batch.robots[fast]
-            if cols is not None:
-                pos = batch.positions[fast]
-                for j, key in enumerate(LIMITER_INFO):
-                    finfo[INFO_LIMITER + j, robots] = cols[key][pos]
-            else:
-                means = np.array([self.envs[i].limiter_means() for i in robots.tolist()])
-                finfo[INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), robots] = means.T
+            means = np.array([self.envs[i].limiter_means() for i in robots.tolist()])
+            finfo[INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), robots] = means.T
         arrays = {
             "contact": contact,
             "status": status,
@@ -406,16 +402,18 @@ class _Batch:
     """The robots of one vector step that :func:`.measure.batch_window` steps: their plans in, results out.
 
     ``order``: (sub-env, position in the step's decoding, plan) of each (one thread's robots);
-    ``items``: batch_window's (items, rngs); ``coeff_rows`` and ``u``: the decoding's coefficient
-    rows and parameters, by position; ``outputs``: the step's arrays that the call writes at its
-    robots' rows (observations, rewards, truncated, the info's status, contact and float block).
+    ``items``: batch_window's (items, rngs); ``coeff_rows``, ``u`` and ``limits``: the decoding's
+    coefficient rows, parameters and limiter (J, J_y, J_s, P, H: (5, B); None for per-joint groups),
+    by position; ``outputs``: the step's arrays that the call writes at its robots' rows
+    (observations, rewards, truncated, the info's status, contact and float block).
     """
 
-    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, outputs: tuple) -> None:
+    def __init__(self, order: list[tuple], envs: list, items: tuple, coeff_rows, u, outputs: tuple, limits) -> None:
         m = len(order)
         self.order, self.envs, self.outputs = order, envs, outputs
         self.items, self.rngs = items
-        self.fast = np.zeros(0, dtype=np.intp)
+        self.fast = np.arange(m)  # all of them until finish finds a stopped one
+        self.stopped = 0
         if not m:
             return
         robots, positions, plans = zip(*order, strict=True)
@@ -424,6 +422,8 @@ class _Batch:
         table = np.array(plans, dtype=np.int64).reshape(m, 3)
         self.k0, self.n, self.switch = (np.ascontiguousarray(table[:, j]) for j in range(3))
         self.rows = coeff_rows[self.positions]
+        if limits is not None:  # the info's limiter, written before the call (the arrays are warm here)
+            outputs[5][INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), self.robots] = limits[:, self.positions]
         self.u = u[self.positions]
         self.ran = np.zeros(m, dtype=np.int64)
         self.measured = np.zeros(m, dtype=bool)
@@ -433,7 +433,7 @@ class _Batch:
         """The robots' windows, in one compiled call that holds no GIL."""
         if self.order:
             obs, rewards, truncated, status, contact, finfo = self.outputs
-            batch_window(
+            self.stopped = batch_window(
                 self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, OBS_CLIP,
                 obs, rewards, truncated, status, contact, finfo, self.ran, self.measured, self.counts,
             )  # fmt: skip
@@ -445,19 +445,16 @@ class _Batch:
         row in ``rows``); the call wrote the others' (reward, truncation, observation, info and the
         sub-env's own bookkeeping).
         """
-        if not self.order:
+        if not self.stopped:  # the call counted them: nothing to touch after it, where none stopped
             return
         obs, rewards, truncated, status = self.outputs[:4]
         stopped = status[self.robots] != _OK
-        if stopped.any():
-            for b in np.flatnonzero(stopped).tolist():
-                i = self.order[b][0]
-                _, rewards[i], terminated[i], truncated[i], rows[i] = self.envs[i].batch_stop(
-                    int(self.ran[b]), int(status[i]), bool(self.counts[b, 1]), bool(self.measured[b]), obs[i]
-                )
-            self.fast = np.flatnonzero(~stopped)
-        else:
-            self.fast = np.arange(len(self.order))
+        for b in np.flatnonzero(stopped).tolist():
+            i = self.order[b][0]
+            _, rewards[i], terminated[i], truncated[i], rows[i] = self.envs[i].batch_stop(
+                int(self.ran[b]), int(status[i]), bool(self.counts[b, 1]), bool(self.measured[b]), obs[i]
+            )
+        self.fast = np.flatnonzero(~stopped)
 
 
 def _full_batch(keys, columns) -> dict[str, Any]:
