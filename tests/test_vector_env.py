@@ -133,21 +133,34 @@ def test_a_diverging_sub_env_ends_its_episode_with_a_reason_and_its_sibling_goes
     vec.close()
 
 
+def _same_bits(a, b) -> bool:
+    """a and b are the same float64 bit for bit (-0.0 is not 0.0; NaN equals the same NaN)."""
+    return np.float64(a).tobytes() == np.float64(b).tobytes()
+
+
 def _exactly_equal_steps(vec_out, singles_out):
     """The vector step's results equal the single envs' bit for bit (observations, rewards, ends, info)."""
     obs, rew, term, trunc, info = vec_out
     for i, (o, r, te, tr, inf) in enumerate(singles_out):
-        np.testing.assert_array_equal(obs[i], o)
-        assert rew[i] == r and (term[i], trunc[i]) == (te, tr)
+        np.testing.assert_array_equal(obs[i].view(np.uint32), o.view(np.uint32))
+        assert _same_bits(rew[i], r) and (term[i], trunc[i]) == (te, tr)
         assert sorted(k for k in info if not k.startswith("_")) == sorted(inf)
         for key, value in inf.items():
             got = info[key][i]
-            assert info["_" + key][i] and got == value, key
+            assert info["_" + key][i] and (_same_bits(got, value) if isinstance(value, float) else got == value), key
             assert type(got.item() if isinstance(got, np.generic) else got) is type(value), key
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"scenario": "mixed"}, {"scenario": "pole_contact", "preference": "random", "max_param_rate": 0.5}]
+    "kwargs",
+    [
+        {"scenario": "mixed"},
+        {"scenario": "pole_contact", "preference": "random", "max_param_rate": 0.5},
+        {"scenario": "pole_contact", "observe_plant": True},
+        {"scenario": "pole_contact", "variant": "linear"},
+        # the episode's last window (35 ticks) ends before the decision's tick (40): no switch in it
+        {"scenario": "pole_contact", "episode_seconds": 0.97, "decision_delay": 40},
+    ],
 )
 def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
     """Robots whose windows have no world event or hand motion run in one compiled call per thread.
@@ -196,6 +209,19 @@ def test_the_batched_windows_equal_single_envs_bit_for_bit(monkeypatch, kwargs):
     assert sum(stepped) == pole_steps > 0
 
 
+def _count_batch_stops(monkeypatch, vec) -> list[int]:
+    """The sub-envs (their index in ``vec``) whose batched windows stop, in order, as they stop."""
+    stopped: list[int] = []
+    original = JerkAdmittanceTuningEnv.batch_stop
+
+    def batch_stop(self, *args):
+        stopped.append(vec.envs.index(self))
+        return original(self, *args)
+
+    monkeypatch.setattr(JerkAdmittanceTuningEnv, "batch_stop", batch_stop)
+    return stopped
+
+
 def _same_bookkeeping(sub, env):
     """The sub-env's clock, controller tally and limiters are the single env's."""
     exp, ref = sub.experiment, env.experiment
@@ -210,14 +236,16 @@ def _same_bookkeeping(sub, env):
 
 
 @pytest.mark.parametrize("decision_delay", [0, 45])
-def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does(decision_delay):
-    """A divergence in the middle of an episode (a batched window) ends it with the single env's reward and reason.
+def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_does(monkeypatch, decision_delay):
+    """A divergence in a batched window ends the episode with the single env's reward and reason.
 
-    With the decision applied at the window's first tick (0) the divergence comes after the switch;
-    45 ticks in, before it: the controller keeps the limiter in force before, as the single env's does.
+    With the decision applied at the window's first tick (0) the new limiter is in force when the
+    window diverges; 45 ticks in, it diverges before the switch: the controller keeps the limiter in
+    force before, as the single env's does.
     """
     kwargs = {"scenario": "pole_contact", "decision_delay": decision_delay}
     vec = JerkAdmittanceTuningVecEnv(2, num_threads=2, **kwargs)
+    stopped = _count_batch_stops(monkeypatch, vec)
     single = JerkAdmittanceTuningEnv(**kwargs)
     vec.reset(seed=[3, 4])
     single.reset(seed=4)
@@ -237,6 +265,7 @@ def test_a_sub_env_that_diverges_inside_a_batched_window_ends_as_a_single_env_do
             assert out[4][key][1] == value, key
         if ref[2]:
             assert out[4]["status"][1] == Status.DIVERGED and t == 3
+            assert stopped == [1]  # the batched window's stop, through batch_stop
             assert "diverged" in out[4]["termination_reason"][1] and out[1][1] < -5.0
             break
     else:
@@ -263,4 +292,45 @@ def test_new_reward_weights_reach_the_batched_windows_from_the_next_step():
         ref = [env.step(a[i])[1] for i, env in enumerate(singles)]
         np.testing.assert_array_equal(rewards, ref)
     assert vec.envs[0].reward_weights == {"vibration": 0.2, "responsiveness": 0.8}
+    vec.envs[0].reward_weights["vibration"] = 5.0  # a copy: nothing changes
+    assert vec.envs[0].reward_weights["vibration"] == 0.2
+    with pytest.raises(ValueError, match="exactly the keys"):
+        vec.envs[0].reward_weights = {"vibration": 1.0}
     vec.close()
+
+
+#: Joint 0's torque limit (Nm) that the pole's contact reaches (the UR3e's is 54 Nm): protective stops.
+WEAK_SHOULDER = {"plant_kwargs": {"torque_limits": [6.0, 54.0, 28.0, 9.0, 9.0, 9.0]}}
+
+
+@pytest.mark.parametrize("decision_delay", [20, 49])
+def test_protective_stops_inside_batched_windows_equal_single_envs(monkeypatch, decision_delay):
+    """A torque-limit stop in the middle of a batched window: the stop's step counted, the reward, the
+    info and the controller's state and limiter as the single env's, then the autoreset."""
+    kwargs = {"scenario": "pole_contact", "overrides": WEAK_SHOULDER, "decision_delay": decision_delay}
+    n, seeds = 3, [0, 1, 2]
+    vec = JerkAdmittanceTuningVecEnv(n, num_threads=2, **kwargs)
+    stopped = _count_batch_stops(monkeypatch, vec)
+    singles = [JerkAdmittanceTuningEnv(**kwargs) for _ in range(n)]
+    vec.reset(seed=seeds)
+    for env, seed in zip(singles, seeds, strict=True):
+        env.reset(seed=seed)
+    rng = np.random.default_rng(3)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (n, 5))
+        out = vec.step(a)
+        ref = []
+        for i, env in enumerate(singles):
+            if done[i]:  # NEXT_STEP: this step resets it
+                o, inf = env.reset()
+                ref.append((o, 0.0, False, False, inf))
+            else:
+                ref.append(env.step(a[i]))
+        _exactly_equal_steps(out, ref)
+        for sub, env in zip(vec.envs, singles, strict=True):
+            _same_bookkeeping(sub, env)
+            assert sub.experiment.loop.stop_reason == env.experiment.loop.stop_reason
+        done = out[2] | out[3]
+    vec.close()
+    assert len(stopped) >= 2  # stops inside batched windows happened

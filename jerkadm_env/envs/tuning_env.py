@@ -104,6 +104,9 @@ INFO_KEYS = (
     "H",
 )
 
+#: The reward's weighted terms, in the order the reward sums them (``reward_weights``' keys).
+REWARD_WEIGHT_KEYS = ("vibration", "responsiveness")
+
 DEFAULT_TICKS_PER_STEP = 50  # 0.1 s
 #: Ticks into a window at which the policy's decision takes effect (20 ms at T = 2 ms); the
 #: previous parameters hold until then. On a robot the tuner cannot observe and infer inside a
@@ -583,12 +586,18 @@ class JerkAdmittanceTuningEnv(gym.Env):
 
     @property
     def reward_weights(self) -> dict[str, float]:
-        """The reward's weights, {"vibration": w_v, "responsiveness": w_r} (dimensionless; a copy)."""
+        """The reward's weights, {"vibration": w_v, "responsiveness": w_r} (dimensionless).
+
+        A copy: editing it changes nothing; assign a new dict, or call :meth:`set_reward_weights`
+        (which also checks the values). Assigning a dict with other keys raises ValueError.
+        """
         return dict(self._reward_weights)
 
     @reward_weights.setter
     def reward_weights(self, weights: dict[str, float]) -> None:
-        self._reward_weights = {key: float(weights[key]) for key in ("vibration", "responsiveness")}
+        if set(weights) != set(REWARD_WEIGHT_KEYS):
+            raise ValueError(f"reward_weights needs exactly the keys {REWARD_WEIGHT_KEYS}, got {sorted(weights)}")
+        self._reward_weights = {key: float(weights[key]) for key in REWARD_WEIGHT_KEYS}
         self._episode_row[ROW_W_VIBRATION] = self._reward_weights["vibration"]
         self._episode_row[ROW_W_RESPONSIVENESS] = self._reward_weights["responsiveness"]
 

@@ -57,20 +57,8 @@ DEFAULT_THREADS = 2
 METRIC_INFO = tuple("reward_" + name if name in ("vibration", "responsiveness") else name for name in METRIC_ROWS)
 #: The info keys of the limiter decided last (means over the joints), in the info's order.
 LIMITER_INFO = ("J", "Jy", "Js", "P", "H")
-#: The dtype of each info key's array (Gymnasium's vector info; object for a key not listed).
-INFO_DTYPES: dict[str, Any] = {
-    **dict.fromkeys(
-        ("reward_vibration", "reward_responsiveness", "reward_stop", "vib_tau_Nm", "vib_acc_rad_s2", "resp_err_rad"),
-        np.float64,
-    ),
-    "contact": bool,
-    "experiment": object,
-    "time": np.float64,
-    "termination_reason": object,
-    "status": np.int64,
-    **dict.fromkeys(LIMITER_INFO, np.float64),
-    "preference": np.float64,
-}
+#: The info keys that are not floats: each a column of its own in the step's info.
+OTHER_INFO = ("contact", "status", "experiment", "termination_reason")
 #: The row of each float info key in the step's block of float info (:data:`.measure.N_INFO` rows).
 FLOAT_INFO_ROWS = {
     **{key: INFO_METRICS + i for i, key in enumerate(METRIC_INFO)},
@@ -134,6 +122,9 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         self._rng_src: list[np.random.Generator | None] = [None] * self.num_envs
         self._names = np.array([env.experiment.cfg.name for env in self.envs], dtype=object)  # each one's experiment
         self._items_lock = threading.Lock()
+        unbatched = set(first.info_keys) - set(FLOAT_INFO_ROWS) - set(OTHER_INFO)
+        if unbatched:
+            raise RuntimeError(f"the vector env has no batched info column for {sorted(unbatched)}")
         self._every = np.ones(self.num_envs, dtype=bool)  # the step info's masks: one array, read-only
         self._every.setflags(write=False)
 
@@ -328,9 +319,7 @@ class JerkAdmittanceTuningVecEnv(VectorEnv):
         out: dict[str, Any] = {}
         for j, key in enumerate(keys):
             row = FLOAT_INFO_ROWS.get(key)
-            arr = finfo[row] if row is not None else arrays.get(key)
-            if arr is None:
-                arr = np.empty(self.num_envs, dtype=object)
+            arr = finfo[row] if row is not None else arrays[key]  # every key has its column (checked at init)
             for i in made:
                 arr[i] = rows[i][j]  # type: ignore[index]
             out[key] = arr
