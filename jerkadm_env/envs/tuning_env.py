@@ -264,6 +264,15 @@ def next_u(codec: ActionCodec, action, u_prev: np.ndarray, max_param_rate: float
     return u
 
 
+def _hashable(key: tuple) -> bool:
+    """Whether ``key`` can key a cache (per-joint admittance arrays cannot)."""
+    try:
+        hash(key)
+    except TypeError:
+        return False
+    return True
+
+
 def _mean(x: Any) -> float:
     """float(np.mean(x)) of an array (0-d or per joint, as the limiter's fields), without numpy's reduction for 0-d."""
     return float(x) if x.ndim == 0 else float(np.mean(x))
@@ -552,6 +561,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         # the plant estimates' observation tail (observe_plant; float32, clipped), for the compiled windows too
         self._tail = np.zeros(len(PLANT_OBSERVATION) if self.observe_plant else 0, dtype=np.float32)
         self._table1_limiter: tuple | None = None  # ((codec key, joints), Table 1's LimiterParams)
+        self._ideal_key: tuple | None = None  # (M, B, K, T, joints) of the ideal admittance made last
         # Build a first experiment so that ``model`` exists before reset,
         # as in Gymnasium's MuJoCo envs.
         self._start(self._draw_config(np.random.default_rng(0)), seed=0)
@@ -695,12 +705,15 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._joints = np.asarray(cfg.joints, dtype=np.intp)
         self._mask = np.zeros(N_JOINTS)
         self._mask[self._joints] = 1.0
-        self._ideal = IdealAdmittance(cfg.admittance(), T, n_dof=n_c)
+        key = (cfg.M, cfg.B, cfg.K, T, n_c)  # the ideal admittance's: the same from episode to episode
+        if not _hashable(key) or key != self._ideal_key:
+            self._ideal = IdealAdmittance(cfg.admittance(), T, n_dof=n_c)
+            self._ideal_c = self._ideal.coefficients  # read only, by measure_window
+            self._ideal_key = key if _hashable(key) else None
         self._logs = []
         # what measure_window keeps and fills: the trailing vibration history, the ideal proxy's
         # recursion, the state before the window, the features and the metrics
         self._hist = (np.zeros((self._vib_ticks, n_c)), np.zeros((self._vib_ticks, n_c)), np.zeros(1, dtype=np.int64))
-        self._ideal_c = self._ideal.coefficients
         self._before = np.zeros((4, n_c))
         self._feats = np.zeros((n_c, N_FEATURES))
         self._metrics = np.zeros(len(METRIC_ROWS))
