@@ -523,7 +523,7 @@ def batch_window(
     finfo,
     ran,
     measured,
-    counts,
+    switched,
 ):
     """Robots' env steps in one call: for each, :func:`env_window` of its next window, from its state.
 
@@ -545,8 +545,8 @@ def batch_window(
 
     Writes, at r: the status code (status), the contact of the last tick (contact), the info's
     numbers (finfo[:, r], rows INFO_*: the metrics of METRIC_ROWS, zeros unmeasured; the stop
-    term 0; the time, s; w); at b: the ticks run (ran), whether it measured (measured) and the
-    counters (empty-L_k ticks, switched).
+    term 0; the time, s; w); at b: the ticks run (ran), whether it measured (measured) and
+    whether the decision took effect inside it (switched).
 
     Returns:
         How many of the windows stopped (status not OK), so that the caller touches no array
@@ -593,8 +593,7 @@ def batch_window(
         finfo[INFO_STOP, r] = 0.0
         finfo[INFO_TIME, r] = (k + done) * row[ROW_PERIOD]
         finfo[INFO_PREFERENCE, r] = w
-        counts[b, 0] = counters[0]
-        counts[b, 1] = counters[1]
+        switched[b] = counters[1] != 0
         clock[CLOCK_K] = k + done
         tally[TALLY_STEPS] += done + (1 if code == ST_PROTECTIVE_STOP else 0)
         tally[TALLY_EMPTY] += counters[0]

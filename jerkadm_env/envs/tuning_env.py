@@ -508,7 +508,6 @@ class JerkAdmittanceTuningEnv(gym.Env):
             raise ValueError(
                 "observe_plant does not go with a preference yet (w must stay the observation's last entry)"
             )
-        self._plant_obs = np.zeros(len(PLANT_OBSERVATION))
         self.randomization = check_ranges(randomization)
         self.randomization_mix = check_mixture(randomization_mix)
         self.scenario = scenario
@@ -524,10 +523,9 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self.reward_weights = {"vibration": float(vibration_weight), "responsiveness": float(responsiveness_weight)}
         self.preference = check_preference(preference)
         # this episode's w (a random preference draws it at each reset)
-        self._w: float | None = 0.5 if self.preference == PREFERENCE_RANDOM else self.preference  # type: ignore[assignment]
-        if self._w is not None:
-            self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
-            self._episode_row[ROW_PREFERENCE] = self._w
+        self._w: float | None = None
+        if self.preference is not None:
+            self._take_preference(0.5 if self.preference == PREFERENCE_RANDOM else self.preference)  # type: ignore[arg-type]
         self.stop_penalty = float(stop_penalty)
         self.max_param_rate = max_param_rate
         self.vibration_cutoff_hz = float(vibration_cutoff_hz)
@@ -611,6 +609,12 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._episode_row[ROW_W_VIBRATION] = self._reward_weights["vibration"]
         self._episode_row[ROW_W_RESPONSIVENESS] = self._reward_weights["responsiveness"]
 
+    def _take_preference(self, w: float) -> None:
+        """The episode's trade-off w in [0, 1]: the reward weighs vibration by w and responsiveness by 1 - w."""
+        self._w = w
+        self.reward_weights = {"vibration": w, "responsiveness": 1.0 - w}
+        self._episode_row[ROW_PREFERENCE] = w
+
     def set_reward_weights(self, vibration: float, responsiveness: float) -> None:
         """Weigh the reward's vibration and responsiveness terms anew, from the next step on.
 
@@ -685,8 +689,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
             rng = np.random.default_rng([int(seed), PLANT_ESTIMATE_STREAM])
             true = plant_observation({name: getattr(cfg, name) for name in PLANT_OBSERVATION})
             sigma = np.array([PLANT_ESTIMATE_SIGMA[name] for name in PLANT_OBSERVATION])
-            self._plant_obs = true + sigma * rng.standard_normal(len(PLANT_OBSERVATION))
-            self._tail[:] = np.clip(self._plant_obs, -OBS_CLIP, OBS_CLIP)
+            self._tail[:] = np.clip(true + sigma * rng.standard_normal(len(PLANT_OBSERVATION)), -OBS_CLIP, OBS_CLIP)
         previous = self._exp.plant if self._exp is not None else None
         noise_rng = self._exp.estimator.rng if self._exp is not None else None  # reseeded: the same object
         self._exp = Experiment(
@@ -748,9 +751,7 @@ class JerkAdmittanceTuningEnv(gym.Env):
         self._start(cfg, seed=int(self.np_random.integers(2**31 - 1)))
         self._set_table1()  # every episode starts with Table 1
         if self.preference == PREFERENCE_RANDOM:  # drawn last: the episode itself is the one without preference
-            self._w = float(self.np_random.uniform(0.0, 1.0))
-            self.reward_weights = {"vibration": self._w, "responsiveness": 1.0 - self._w}
-            self._episode_row[ROW_PREFERENCE] = self._w
+            self._take_preference(float(self.np_random.uniform(0.0, 1.0)))
         obs = self._observation(None)
         info = self._info(terms={"vibration": 0.0, "responsiveness": 0.0, "stop": 0.0}, reason="", metrics=None)
         return obs, info

@@ -412,11 +412,12 @@ class _Batch:
         self.k0, self.n, self.switch = (np.ascontiguousarray(table[:, j]) for j in range(3))
         self.rows = coeff_rows[self.positions]
         if limits is not None:  # the info's limiter, written before the call (the arrays are warm here)
-            outputs[5][INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), self.robots] = limits[:, self.positions]
+            finfo = outputs[-1]
+            finfo[INFO_LIMITER : INFO_LIMITER + len(LIMITER_INFO), self.robots] = limits[:, self.positions]
         self.u = u[self.positions]
         self.ran = np.zeros(m, dtype=np.int64)
         self.measured = np.zeros(m, dtype=bool)
-        self.counts = np.zeros((m, 2), dtype=np.int64)
+        self.switched = np.zeros(m, dtype=bool)
 
     def run(self) -> None:
         """The robots' windows, in one compiled call that holds no GIL."""
@@ -424,7 +425,7 @@ class _Batch:
             obs, rewards, truncated, status, contact, finfo = self.outputs
             self.stopped = batch_window(
                 self.items, self.rngs, self.robots, self.k0, self.n, self.switch, self.rows, self.u, OBS_CLIP,
-                obs, rewards, truncated, status, contact, finfo, self.ran, self.measured, self.counts,
+                obs, rewards, truncated, status, contact, finfo, self.ran, self.measured, self.switched,
             )  # fmt: skip
 
     def finish(self, terminated: np.ndarray, rows: list) -> None:
@@ -441,7 +442,7 @@ class _Batch:
         for b in np.flatnonzero(stopped).tolist():
             i = self.order[b][0]
             _, rewards[i], terminated[i], truncated[i], rows[i] = self.envs[i].batch_stop(
-                int(self.ran[b]), int(status[i]), bool(self.counts[b, 1]), bool(self.measured[b]), obs[i]
+                int(self.ran[b]), int(status[i]), bool(self.switched[b]), bool(self.measured[b]), obs[i]
             )
         self.fast = np.flatnonzero(~stopped)
 
