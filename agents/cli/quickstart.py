@@ -4,8 +4,9 @@ On 2 CPU cores it takes about three minutes with the defaults:
 
 1. **the headline**: the shipped PoleContact tuner (``models/pole``, PPO trained for 400,000 env
    steps on Experiment II's randomised family, the robot's unknowns included, its policy started
-   at its BestFixed, then fine-tuned for 400,000 more with half its episodes on slow servos and
-   stiff poles; loaded only after its files match ``models/pole/SHA256SUMS``) against that
+   at its BestFixed, then fine-tuned for 400,000 more with a third of its episodes on slow servos
+   with stiff poles and a third on stiff poles; loaded only after its files match
+   ``models/pole/SHA256SUMS``) against that
    BestFixed (searched with 400,000 env steps), Table 1, SimpleJerk (cN) and Linear (plain
    admittance) on the held-out evaluation seeds, paired by seed; then the same on the paper's
    nominal setting;
@@ -98,7 +99,7 @@ def quickstart(
     baselines = [make() for make in BASELINES.values()]
     print(
         f"[1/2] the shipped tuner ({os.path.relpath(models)}, PPO, 400,000 env steps started at its BestFixed, "
-        "then 400,000 with half the episodes on slow servos and stiff poles) "
+        "then 400,000 with a third of the episodes on slow servos with stiff poles and a third on stiff poles) "
         f"against that BestFixed (searched with 400,000 env steps), Table 1, cN and plain admittance on "
         f"{episodes} held-out seeds "
         f"of {env_id} ...",
